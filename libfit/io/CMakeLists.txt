@@ -1,0 +1,7 @@
+# Offline I/O: errors with locations, atomic output, progress, log reader.
+file(GLOB LIBFIT_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(libfit_io ${LIBFIT_IO_SOURCES})
+add_library(libfit::io ALIAS libfit_io)
+target_include_directories(libfit_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(libfit_io PUBLIC libfit::model)
+libfit_warnings(libfit_io)

@@ -1,0 +1,78 @@
+// One-dimensional basis families of the general deflection model.
+//
+// A Basis maps one input variable v (in the unit of its log column: mm, deg,
+// kg, ...) to size() function values. All preparation (spline matrices) happens
+// in the factory functions; Evaluate() is noexcept and never allocates, so the
+// runtime module calls it every control cycle.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace libfit::model {
+
+// Bounds on the per-cycle scratch used by Evaluate callers (stack arrays).
+inline constexpr int kMaxBasisSize = 32;  // functions in one 1-D basis
+inline constexpr int kMaxFactors = 4;     // 1-D factors in one term block
+
+enum class BasisKind : int {
+  kPower = 0,           // u^k for k in powers(), u = v / scale
+  kChebyshev = 1,       // T_k(s), k = 0..n-1, s = 2 (v - lo) / (hi - lo) - 1
+  kLagrange = 2,        // cardinal polynomials through nodes() (v units)
+  kPaperSextic = 3,     // paper Eq. 6-7: 4 cardinal sextics in theta, v in deg
+  kPeriodicSpline = 4,  // N cardinal periodic cubic splines, nodes equally spaced over 360 deg
+  kFourier = 5,         // 1, cos(k th), sin(k th) for k = 1..n, v in deg
+  kCubicSpline = 6,     // natural cubic spline cardinal basis at nodes(); linear outside
+  kIndicator = 7,       // categorical channel: 1 where round(v) == level, per level
+};
+
+const char* ToString(BasisKind kind) noexcept;
+bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept;
+
+class Basis {
+ public:
+  Basis() = default;
+
+  // Factories (configuration time; throw std::invalid_argument on bad input).
+  static Basis Power(std::vector<int> powers, double scale);
+  static Basis Chebyshev(int n, double lo, double hi);
+  static Basis Lagrange(std::vector<double> nodes);
+  static Basis PaperSextic();
+  static Basis PeriodicSpline(int n_nodes);
+  static Basis Fourier(int n_harmonics);
+  static Basis CubicSpline(std::vector<double> nodes);
+  static Basis Indicator(std::vector<double> levels);
+
+  BasisKind kind() const noexcept { return kind_; }
+  int size() const noexcept { return size_; }
+  // Parameters as stored in the compensation file: powers (kPower), nodes
+  // (kLagrange, kCubicSpline), levels (kIndicator), else empty.
+  const std::vector<double>& params() const noexcept { return params_; }
+  double scale() const noexcept { return scale_; }  // kPower
+  double lo() const noexcept { return lo_; }        // kChebyshev
+  double hi() const noexcept { return hi_; }        // kChebyshev
+  int order() const noexcept { return order_; }     // kChebyshev n, kPeriodicSpline N, kFourier n
+  bool periodic() const noexcept;                   // theta bases: input wraps every 360 deg
+
+  // out[0..size()) = B_k(v); dout_dv (may be null) = dB_k/dv per unit of v.
+  void Evaluate(double v, double* out, double* dout_dv) const noexcept;
+
+  // True when every function is a polynomial in v of degree <= 2 (this
+  // enables the closed-form forward kinematics when v is z).
+  bool IsQuadraticPolynomial() const noexcept;
+
+ private:
+  BasisKind kind_ = BasisKind::kPower;
+  int size_ = 0;
+  int order_ = 0;
+  double scale_ = 1.0, lo_ = 0.0, hi_ = 1.0;
+  std::vector<double> params_;
+  // Precomputed: spline second-derivative maps (size x size, row-major),
+  // Lagrange denominators.
+  std::vector<double> aux_;
+};
+
+// Wraps an angle in degrees to [-180, 180).
+double WrapDeg(double theta_deg) noexcept;
+
+}  // namespace libfit::model

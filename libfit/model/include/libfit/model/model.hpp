@@ -1,0 +1,106 @@
+// The general static deflection model: a sum of term blocks, each block the
+// tensor product of 1-D bases in model variables, linear in its coefficients.
+//
+//   dz(v) = sum_b sum_{k1..kn} c_b[k1..kn] * B_b1,k1(v_b1) * ... * B_bn,kn(v_bn)
+//
+// dz is the downward sag in mm (contract section 2): the compensated command
+// is z' = z_r + dz(z_r, x, theta, ...) (paper Eq. 9) and Forward() recovers
+// z_r from z'. The paper's model (Eq. 5-8) is one block x^2 (x) Lagrange-z
+// (x) paper sextic in theta, whose 12 coefficients are delta_ij (paper.hpp).
+//
+// Variables are slots of one input array in the units of the log columns:
+// slot 0 z_mm, slot 1 x_mm, slot 2 theta_deg, then extra channels by name
+// (T_mm, payload_kg, ...). Evaluation is noexcept and allocation-free.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "libfit/model/basis.hpp"
+
+namespace libfit::model {
+
+inline constexpr int kSlotZ = 0;      // z_mm: z_r for dz, z' for Forward
+inline constexpr int kSlotX = 1;      // x_mm
+inline constexpr int kSlotTheta = 2;  // theta_deg
+inline constexpr int kMaxVariables = 16;
+
+struct Factor {
+  int variable = 0;  // slot index
+  Basis basis;
+};
+
+struct Block {
+  std::string name;              // e.g. "paper", "x^3 bending", "rail(T_mm)"
+  std::vector<Factor> factors;   // 1..kMaxFactors; coefficients are row-major, last factor fastest
+  bool compensable = true;       // false: nuisance, fitted but not exported
+  int offset = 0;                // index of the block's first coefficient (set by Model)
+  int size = 0;                  // product of factor sizes (set by Model)
+};
+
+enum class ForwardStatus : int {
+  kOk = 0,
+  kNonFinite = 1,       // input or result not finite
+  kNotInvertible = 2,   // dz'/dz_r <= 0 met, or no root in the bracket
+};
+
+struct ForwardResult {
+  ForwardStatus status = ForwardStatus::kOk;
+  double z_r_mm = 0.0;
+  int iterations = 0;
+};
+
+class Model {
+ public:
+  Model() = default;
+  // variables: names of the slots; the first three must be z_mm, x_mm, theta_deg.
+  explicit Model(std::vector<std::string> variables);
+
+  // Configuration time: adds a block (throws std::invalid_argument on a bad
+  // factor) and appends its coefficients, initialised to zero. Returns its index.
+  int AddBlock(Block block);
+  // Adds a variable slot if not present; returns its index.
+  int AddVariable(const std::string& name);
+  int FindVariable(const std::string& name) const noexcept;  // -1 if absent
+
+  const std::vector<std::string>& variables() const noexcept { return variables_; }
+  const std::vector<Block>& blocks() const noexcept { return blocks_; }
+  std::vector<double>& coefficients() noexcept { return coeffs_; }
+  const std::vector<double>& coefficients() const noexcept { return coeffs_; }
+  int num_coefficients() const noexcept { return static_cast<int>(coeffs_.size()); }
+  int num_variables() const noexcept { return static_cast<int>(variables_.size()); }
+
+  // dz in mm at the input in[0..num_variables()). J_dz_in (may be null,
+  // num_variables() entries) receives d(dz)/d(in[k]) per unit of slot k
+  // (mm/mm, mm/deg, ...). Non-finite input gives a non-finite result.
+  double Evaluate(const double* in, double* J_dz_in = nullptr) const noexcept;
+
+  // The design row: row[k] = d(dz)/d(c_k), so dz = row . c (num_coefficients()).
+  // Blocks not in mask (mask may be null = all) get zeros.
+  void DesignRow(const double* in, double* row, const bool* block_mask = nullptr) const noexcept;
+
+  // Same as Evaluate over the blocks with compensable == true only.
+  double EvaluateCompensable(const double* in, double* J_dz_in = nullptr) const noexcept;
+
+  // Forward kinematics (paper Section 3.2): given in[kSlotZ] = z' (commanded),
+  // solve z' = z_r + dz(z_r, ...) for z_r. When dz is quadratic in z (every z
+  // factor IsQuadraticPolynomial), the numerically stable root of Eq. 10 is
+  // used (no A ~ 0 branch needed); otherwise a safeguarded Newton iteration
+  // inside a bracket, at most kMaxForwardIterations steps (bisection halves the
+  // bracket whenever Newton leaves it, so the bound holds).
+  static constexpr int kMaxForwardIterations = 100;
+  static constexpr double kForwardTolMm = 1e-11;
+  ForwardResult Forward(const double* in) const noexcept;
+
+  // True when every block depends on z only through quadratic polynomials.
+  bool QuadraticInZ() const noexcept { return quadratic_in_z_; }
+
+ private:
+  double EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only) const noexcept;
+  std::vector<std::string> variables_;
+  std::vector<Block> blocks_;
+  std::vector<double> coeffs_;
+  bool quadratic_in_z_ = true;
+};
+
+}  // namespace libfit::model

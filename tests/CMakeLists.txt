@@ -1,0 +1,25 @@
+find_package(GTest REQUIRED)
+
+# Shared test main: --sweeps=N sets the count of seeded random sweeps
+# (default kept small for CI), --seed=S the base seed.
+add_library(libfit_test_main STATIC common/test_main.cpp)
+target_include_directories(libfit_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_link_libraries(libfit_test_main PUBLIC GTest::gtest)
+
+# libfit_test(NAME src... LIBS lib...) -> one gtest executable, registered with CTest.
+function(libfit_test name)
+  cmake_parse_arguments(T "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${T_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE libfit_test_main ${T_LIBS})
+  target_compile_definitions(${name} PRIVATE LIBFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             LIBFIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  libfit_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+include(GoogleTest)
+foreach(sub model io sim runtime interp fit diag plot cli)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
