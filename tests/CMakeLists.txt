@@ -23,3 +23,11 @@ foreach(sub model io sim runtime interp fit diag plot cli)
     add_subdirectory(${sub})
   endif()
 endforeach()
+
+# The exported package works for a controller project (not under sanitizers:
+# the consumer is built without them).
+if(NOT LIBFIT_SANITIZE)
+  add_test(NAME package_consumer
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
+endif()

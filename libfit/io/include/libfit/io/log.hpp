@@ -39,13 +39,18 @@ struct Log {
   std::vector<std::uint8_t> valid;               // default 1
   std::vector<double> comp_mm;                   // default 0
   std::vector<Channel> extra;                    // other numeric columns, file order
+  std::vector<Channel> derived;                  // "COLUMN:velocity" etc. (derived.hpp)
   std::vector<long> line;                        // 1-based source line of each row
 
   bool has_T = false, has_station = false, has_valid = false, has_comp = false;
 
   std::size_t size() const noexcept { return t_s.size(); }
-  // A column by name: required/optional/extra/derived; null if absent.
+  // A column by name: required/optional/extra/derived; null if absent or not
+  // filled (e.g. z_mm of a tracker-only log). `station` and `valid` are not
+  // double columns: use the fields.
   const std::vector<double>* Find(const std::string& name) const noexcept;
+  // Row i carries a tracker measurement: valid and X/Y/Z finite.
+  bool measured(std::size_t i) const noexcept;
 };
 
 }  // namespace libfit::io

@@ -21,7 +21,7 @@ enum class BasisKind : int {
   kLagrange = 2,        // cardinal polynomials through nodes() (v units)
   kPaperSextic = 3,     // paper Eq. 6-7: 4 cardinal sextics in theta, v in deg
   kPeriodicSpline = 4,  // N cardinal periodic cubic splines, nodes equally spaced over 360 deg
-  kFourier = 5,         // 1, cos(k th), sin(k th) for k = 1..n, v in deg
+  kFourier = 5,         // 1, cos(th), sin(th), cos(2 th), sin(2 th), ... up to k = n, v in deg
   kCubicSpline = 6,     // natural cubic spline cardinal basis at nodes(); linear outside
   kIndicator = 7,       // categorical channel: 1 where round(v) == level, per level
 };
@@ -60,6 +60,11 @@ class Basis {
   // True when every function is a polynomial in v of degree <= 2 (this
   // enables the closed-form forward kinematics when v is z).
   bool IsQuadraticPolynomial() const noexcept;
+
+  // When IsQuadraticPolynomial(): c[3 k + p] = coefficient of v^p in B_k(v)
+  // (p = 0..2, 3 * size() entries, exact expansion, not sampled). Returns
+  // false (c untouched) otherwise.
+  bool QuadraticCoefficients(double* c) const noexcept;
 
  private:
   BasisKind kind_ = BasisKind::kPower;

@@ -42,7 +42,9 @@ enum class ForwardStatus : int {
   kOk = 0,
   kNonFinite = 1,       // input or result not finite
   kNotInvertible = 2,   // dz'/dz_r <= 0 met, or no root in the bracket
+  kNotConverged = 3,    // general solve: bracket wider than the tolerance after kMaxForwardIterations
 };
+const char* ToString(ForwardStatus status) noexcept;
 
 struct ForwardResult {
   ForwardStatus status = ForwardStatus::kOk;
@@ -53,6 +55,7 @@ struct ForwardResult {
 class Model {
  public:
   Model() = default;
+  // Default: the slots z_mm, x_mm, theta_deg and no blocks.
   // variables: names of the slots; the first three must be z_mm, x_mm, theta_deg.
   explicit Model(std::vector<std::string> variables);
 
@@ -97,10 +100,18 @@ class Model {
 
  private:
   double EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only) const noexcept;
-  std::vector<std::string> variables_;
+  bool UsedInputsFinite(const double* in) const noexcept;
+  ForwardResult ForwardQuadratic(const double* in) const noexcept;
+  ForwardResult ForwardBracketed(const double* in) const noexcept;
+  std::vector<std::string> variables_ = {"z_mm", "x_mm", "theta_deg"};
   std::vector<Block> blocks_;
   std::vector<double> coeffs_;
   bool quadratic_in_z_ = true;
+  // Per block: index of its z factor (-1: none) and the offset of that
+  // factor's polynomial coefficients in z_poly_ (3 per function, Basis::QuadraticCoefficients).
+  std::vector<int> z_factor_, z_poly_offset_;
+  std::vector<double> z_poly_;
+  unsigned used_slots_ = 0;  // bit k: some factor reads slot k
 };
 
 }  // namespace libfit::model

@@ -1,0 +1,42 @@
+// The residual of one dwell group (fit.hpp measurement model) as an analytic
+// Ceres cost function. Exposed for the gradient check in tests/fit.
+//
+// Parameter blocks: q (4, Eigen order x, y, z, w; EigenQuaternionManifold),
+// t (3, mm), offsets (2: r0_mm, e_mm), then the model coefficients
+// (num_coefficients, omitted when the model has none).
+// Residuals (3): (M - R P - t) / sigma per axis.
+#pragma once
+
+#include <ceres/cost_function.h>
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "libfit/model/model.hpp"
+
+namespace libfit::fit {
+
+// Sag (mm) at motor position in[kSlotZ] for coefficients c: the root of
+// z = z_r + dz(z_r; c), sag = z - z_r. ds_dc (may be null, num_coefficients)
+// receives d(sag)/d(c) = row(z_r) / (1 + d(dz)/d(z_r)). row: scratch of
+// num_coefficients. in is modified only in a copy.
+double SagOf(const model::Model& model, const double* in, const double* c, double* ds_dc,
+             std::vector<double>* scratch);
+
+class GroupCost final : public ceres::CostFunction {
+ public:
+  // in: model input vector (z slot = motor z_mm); T_mm, x_mm, theta_deg the
+  // group's axis values; measured and inv_sigma in the tracker frame.
+  GroupCost(const model::Model* model, std::vector<double> in, double T_mm, double x_mm, double theta_deg,
+            const Eigen::Vector3d& measured_mm, const Eigen::Vector3d& inv_sigma);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  const model::Model* model_;
+  std::vector<double> in_;
+  double T_, x_, cth_, sth_;
+  Eigen::Vector3d m_, w_;
+  int nc_;
+};
+
+}  // namespace libfit::fit

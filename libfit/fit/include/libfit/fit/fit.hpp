@@ -1,0 +1,158 @@
+// Joint tracker registration and deflection fit (contract section 2).
+//
+// Measurement model per dwell group g at station s:
+//   P = [T + (r0 + x) cos th - e sin th, (r0 + x) sin th + e cos th, z - sag]
+//   M_g ~ R_s P + t_s            (so P_tracker = R_s (P - c_s), c_s = -R_s^T t_s)
+// with sag solving z = z_r + dz(z_r, x, th, ...), i.e. the fork sits at the
+// model's forward kinematics z_r of the motor position z (paper Eq. 9-17), so
+// a perfect model compensates exactly. Unknowns: R_s (unit quaternion on a
+// Ceres manifold), t_s, r0, e and the model's coefficients. The gauge is fixed
+// by the convention (theta axis = Z, theta = 0 along +X, z = T = 0 at the
+// origin); a model block that can represent a constant sag is refused (it is
+// confounded with the stations' vertical offsets), see identify.hpp.
+//
+// Residuals: (M_g - R_s P - t_s) / sigma_g per axis, a robust loss on the
+// 3-D whitened residual with a scale estimated from the data. Start values
+// come from a closed-form registration (Kabsch, no scale) on the nominal
+// kinematics and a linear solve; no manual values.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <string>
+#include <vector>
+
+#include "libfit/fit/problem.hpp"
+#include "libfit/model/model.hpp"
+
+namespace libfit::fit {
+
+enum class LossKind : int { kNone = 0, kHuber = 1, kCauchy = 2 };
+const char* ToString(LossKind k) noexcept;
+
+struct FitOptions {
+  LossKind loss = LossKind::kHuber;
+  // Robust threshold on the norm of a group's whitened 3-D residual, in
+  // robust sigmas (1.4826 MAD of the start residuals). 3.5: about 1 % of
+  // clean groups (chi^2 with 3 dof) are down-weighted, mildly.
+  double loss_threshold_sigmas = 3.5;
+  double loss_scale = 0.0;          // > 0: use this threshold (whitened units) instead of estimating
+  int max_iterations = 100;
+  double function_tolerance = 1e-12;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  bool fit_model = true;            // false: model coefficients held at the given values
+  bool fit_offsets = true;          // false: r0, e held at start values
+  bool compute_covariance = true;
+  bool compute_observability = true;
+  // Covariance scaled by the reduced chi^2 (the group sigmas only carry the
+  // within-dwell scatter; visit-to-visit scatter shows in chi^2).
+  bool scale_covariance = true;
+  double null_space_rel_tol = 1e-10;  // eigenvalue / max of the scaled J^T J below this: not identifiable
+  int num_threads = 2;
+  bool progress = false;            // solver iterations on stderr (terminal only)
+
+  bool IsValid(std::string* error) const;
+};
+
+// Tracker pose: P_tracker = R P + t (t = -R c).
+struct StationPose {
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d t_mm = Eigen::Vector3d::Zero();
+  bool observed = false;            // the fit had groups of this station
+  Eigen::Vector3d c_mm() const { return -(q.conjugate() * t_mm); }
+};
+
+struct IterationRecord {
+  int iteration = 0;
+  double cost = 0.0, gradient_max_norm = 0.0, step_norm = 0.0;
+};
+
+struct FitSummary {
+  bool usable = false;              // converged or no-progress with a finite cost
+  std::string termination;          // CONVERGENCE, NO_CONVERGENCE, FAILURE, USER_SUCCESS, ...
+  std::string message;
+  int iterations = 0;
+  double initial_cost = 0.0, final_cost = 0.0;  // Ceres cost (robust), whitened units
+  double time_s = 0.0;
+  std::vector<IterationRecord> trace;
+  int groups = 0;                   // active groups
+  int downweighted_groups = 0;      // beyond the robust threshold at the solution
+  double loss_scale = 0.0;          // threshold used (whitened units; 0: no loss)
+  double chi2 = 0.0;                // sum of squared whitened residuals of inliers
+  int dof = 0;                      // 3 * groups - free parameters
+  double reduced_chi2 = 0.0;
+  std::string covariance_algorithm;  // SPARSE_QR, DENSE_SVD, or "" when not computed
+  std::string covariance_message;
+};
+
+struct Estimate {
+  std::string name;                 // e.g. "r0_mm", "paper[3]", "station[a.csv#0].c_x_mm"
+  double value = 0.0;
+  double std_error = 0.0;           // NaN when not available / not identifiable
+};
+
+struct Observability {
+  std::vector<double> singular_values;   // of the column-scaled weighted Jacobian, descending
+  double condition_number = 0.0;
+  int rank = 0;
+  std::vector<std::string> non_identifiable;  // "direction k: 0.71 paper[0] - 0.70 r0_mm"
+};
+
+// Per group, at the solution (every group of the problem, active or not,
+// when its station's pose is known).
+struct GroupResidual {
+  Eigen::Vector3d r_tracker_mm = Eigen::Vector3d::Zero();  // measured - predicted (tracker frame)
+  double vertical_mm = 0.0;   // measured - predicted height in the robot frame (+: fork higher than model)
+  double sag_mm = 0.0;        // model sag at the group (z - z_r)
+  double measured_sag_mm = 0.0;  // z - measured height (the uncompensated error, sign: low > 0)
+  double weight = 1.0;        // robust weight (1 = full)
+  bool active = false;        // in the fit
+  bool has_pose = false;      // station pose known; residuals meaningful
+};
+
+struct FitResult {
+  model::Model model;                     // fitted coefficients
+  std::vector<StationPose> poses;         // per FitProblem::stations
+  double r0_mm = 0.0, e_mm = 0.0;
+  FitSummary summary;
+  // Parameter order of covariance/observability (tangent space): per station
+  // rot_x, rot_y, rot_z (rad, left perturbation), t_x, t_y, t_z (mm); r0, e;
+  // model coefficients. Fixed parameters are left out.
+  std::vector<std::string> parameter_names;
+  Eigen::MatrixXd covariance;             // scaled; empty when not computed
+  std::vector<Estimate> estimates;        // readable: rotations in deg, c_s in mm, r0, e, coefficients
+  Eigen::MatrixXd coefficient_covariance;  // model coefficients only (num_coefficients^2), mm^2
+  Observability observability;
+  std::vector<GroupResidual> residuals;   // per FitProblem::groups
+  double rms_vertical_mm = 0.0, max_abs_vertical_mm = 0.0;  // over active groups
+
+  // Predicted dz (mm) and its standard deviation at a model input vector
+  // (Model slots: z_r, x, theta, channels). NaN sigma without covariance.
+  double Dz(const double* in) const noexcept { return model.Evaluate(in); }
+  double DzSigma(const double* in) const;
+  double CoefficientStdError(int k) const;
+};
+
+// Fits problem with the model structure of spec (its coefficients are the
+// start when warm_start is null and fit_model is false). mask (may be null):
+// groups with mask[g] == 0 are left out (hold-out). warm_start: start values
+// (poses, r0, e, and coefficients of the blocks with the same name and size).
+// Never throws on data: a failed fit has summary.usable == false and a message.
+// Throws std::invalid_argument on invalid options, a model variable that no
+// channel provides, or a mask of the wrong size.
+FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOptions& options,
+              const FitResult* warm_start = nullptr, const std::vector<char>* mask = nullptr);
+
+// The model input vector of group g for model (z slot = z_mm of the group,
+// i.e. the motor position; use with model.Forward). Variables map to
+// FitProblem channels by name. Throws std::invalid_argument if one is missing.
+std::vector<int> ModelChannelMap(const FitProblem& problem, const model::Model& model);
+
+// Closed-form rigid registration (Kabsch, no scale): R, t minimising
+// sum |dst - (R src + t)|^2. Returns false for fewer than 3 or collinear points.
+bool Kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+            Eigen::Quaterniond* R, Eigen::Vector3d* t);
+
+}  // namespace libfit::fit

@@ -1,0 +1,97 @@
+// The data of a fit: dwell groups built from one or more logs (sessions).
+//
+// Fitting raw rows is wasteful: a robot dwells at each pose for many tracker
+// samples. Consecutive settled samples at the same pose (same station, z, x,
+// theta, T within tolerance) form one DwellGroup, reduced to a robust mean
+// (median / MAD trimmed) with its standard error. The fit works on groups, so
+// a 1M-row log costs little more than reading it, and the groups (not the
+// correlated samples) are the independent units of hold-out and diagnosis.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "libfit/io/log.hpp"
+
+namespace libfit::fit {
+
+struct GroupingOptions {
+  double pose_tol_mm = 0.01;     // z, x, T: a change larger than this starts a new group
+  double theta_tol_deg = 0.001;  // theta (wrapped difference)
+  int min_samples = 1;           // groups with fewer kept samples are dropped (counted)
+  double trim_k = 3.5;           // a sample deviating > trim_k robust sigmas (any axis) is trimmed
+  double sigma_min_mm = 1e-4;    // floor of a per-sample standard deviation (tracker resolution)
+  double pose_key_tol_mm = 0.5;  // pose identity for pass numbering (revisits of the same pose)
+  double pose_key_tol_deg = 0.05;
+  // Channels whose change also starts a new group (e.g. "payload_kg"); others are averaged.
+  std::vector<std::string> split_channels;
+
+  bool IsValid(std::string* error) const;
+};
+
+// A tracker station of one session (stations of different logs are different).
+struct Station {
+  int session = 0;     // index into FitProblem::sessions
+  int id = 0;          // the log's station number
+  std::string label;   // "<log file>#<id>"
+};
+
+struct DwellGroup {
+  int session = 0;
+  int station = 0;           // index into FitProblem::stations
+  int pass = 0;              // 0 for the first visit of this pose, 1 for the next, ...
+  int count = 0;             // samples kept
+  int trimmed = 0;           // samples trimmed as outliers
+  long first_row = 0, last_row = 0;  // 0-based rows of the log
+  long first_line = 0;       // source line of the first row (for messages)
+  Eigen::Vector3d mean_mm = Eigen::Vector3d::Zero();   // robust mean of X, Y, Z (tracker frame)
+  Eigen::Vector3d sigma_mm = Eigen::Vector3d::Ones();  // standard error of mean_mm per axis
+  double t_s = 0.0, t_begin_s = 0.0, t_end_s = 0.0;
+  double z_mm = 0.0, x_mm = 0.0, theta_deg = 0.0, T_mm = 0.0, comp_mm = 0.0;  // axis means
+};
+
+// Sample counts (REPORT.json "samples").
+struct SampleCounts {
+  std::size_t total = 0;
+  std::size_t used = 0;                       // samples in groups after trimming
+  std::size_t trimmed = 0;                    // settled samples trimmed as outliers
+  std::size_t small_groups = 0;               // samples of groups below min_samples
+  std::map<std::string, std::size_t> by_class;  // io::ToString(SampleClass) -> count
+};
+
+struct FitProblem {
+  std::vector<std::string> sessions;  // log paths (or names)
+  std::vector<Station> stations;
+  std::vector<DwellGroup> groups;
+  // Every channel per group (mean over the group's rows): the axes t_s, z_mm,
+  // x_mm, theta_deg, T_mm, comp_mm, station, then every extra and derived log
+  // channel (union over logs; NaN where a log lacks it). Row-major
+  // groups.size() x channel_names.size().
+  std::vector<std::string> channel_names;
+  std::vector<double> channels;
+  double x_max_mm = 0.0, z_max_mm = 0.0;  // strokes (metadata, flags, or data maxima)
+  SampleCounts counts;
+  // Channel ranges over the groups (for the compensation file's envelope).
+  std::map<std::string, std::pair<double, double>> ranges;
+
+  int num_groups() const noexcept { return static_cast<int>(groups.size()); }
+  int FindChannel(const std::string& name) const noexcept;  // -1 if absent
+  double channel(int group, int c) const noexcept {
+    return channels[static_cast<std::size_t>(group) * channel_names.size() + static_cast<std::size_t>(c)];
+  }
+};
+
+// Builds groups from logs. classes[i] (may be empty, or shorter than logs) is
+// the per-row SampleClass of logs[i] (libfit::io classify); without it a row
+// is settled when valid and X/Y/Z are finite. Only kSettled rows form groups.
+// x_max_mm / z_max_mm <= 0: taken from metadata "x_max_mm"/"z_max_mm", else
+// the data maxima. Throws io::InputError when nothing usable remains.
+FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
+                          const std::vector<std::vector<io::SampleClass>>& classes,
+                          const GroupingOptions& options, double x_max_mm = 0.0, double z_max_mm = 0.0);
+
+}  // namespace libfit::fit

@@ -1,0 +1,112 @@
+#include "libfit/fit/cost.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace libfit::fit {
+
+namespace {
+constexpr int kSagIterations = 5;   // fixed point z_r = z - dz(z_r): contraction |d dz/dz| << 1
+constexpr double kDzStepMm = 1e-2;  // central difference of dz in z_r (exact for quadratics)
+}  // namespace
+
+double SagOf(const model::Model& model, const double* in, const double* c, double* ds_dc,
+             std::vector<double>* scratch) {
+  const int n = model.num_coefficients();
+  const int nv = model.num_variables();
+  if (n == 0) {
+    if (ds_dc) return 0.0;
+    return 0.0;
+  }
+  scratch->resize(static_cast<std::size_t>(n + nv));
+  double* row = scratch->data();
+  double* v = row + n;
+  for (int k = 0; k < nv; ++k) v[k] = in[k];
+  const double z = in[model::kSlotZ];
+  auto dz_at = [&](double zr) {
+    v[model::kSlotZ] = zr;
+    model.DesignRow(v, row);
+    double s = 0.0;
+    for (int k = 0; k < n; ++k) s += row[k] * c[k];
+    return s;
+  };
+  double sag = dz_at(z);
+  for (int it = 0; it < kSagIterations; ++it) sag = dz_at(z - sag);
+  if (ds_dc) {
+    const double zr = z - sag;
+    const double dp = dz_at(zr + kDzStepMm), dm = dz_at(zr - kDzStepMm);
+    const double jz = (dp - dm) / (2.0 * kDzStepMm);
+    dz_at(zr);
+    const double f = 1.0 / (1.0 + jz);
+    for (int k = 0; k < n; ++k) ds_dc[k] = row[k] * f;
+  }
+  return sag;
+}
+
+GroupCost::GroupCost(const model::Model* model, std::vector<double> in, double T_mm, double x_mm,
+                     double theta_deg, const Eigen::Vector3d& measured_mm, const Eigen::Vector3d& inv_sigma)
+    : model_(model), in_(std::move(in)), T_(T_mm), x_(x_mm), m_(measured_mm), w_(inv_sigma) {
+  const double th = theta_deg * M_PI / 180.0;
+  cth_ = std::cos(th);
+  sth_ = std::sin(th);
+  nc_ = model_->num_coefficients();
+  set_num_residuals(3);
+  auto* sizes = mutable_parameter_block_sizes();
+  sizes->push_back(4);
+  sizes->push_back(3);
+  sizes->push_back(2);
+  if (nc_ > 0) sizes->push_back(nc_);
+}
+
+bool GroupCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Eigen::Map<const Eigen::Quaterniond> q(parameters[0]);
+  const Eigen::Map<const Eigen::Vector3d> t(parameters[1]);
+  const double r0 = parameters[2][0], e = parameters[2][1];
+  thread_local std::vector<double> scratch, ds_dc;
+  const bool want_dc = jacobians && nc_ > 0 && jacobians[3];
+  if (want_dc) ds_dc.resize(static_cast<std::size_t>(nc_));
+  const double sag = nc_ > 0 ? SagOf(*model_, in_.data(), parameters[3], want_dc ? ds_dc.data() : nullptr, &scratch)
+                             : 0.0;
+  const double rx = r0 + x_;
+  const Eigen::Vector3d P(T_ + rx * cth_ - e * sth_, rx * sth_ + e * cth_, in_[model::kSlotZ] - sag);
+  // Unit-quaternion rotation f(q) = p + 2w (v x p) + 2 v x (v x p); its
+  // derivative on R^4 agrees with the normalised one in the tangent space.
+  const Eigen::Vector3d v(q.x(), q.y(), q.z());
+  const double w = q.w();
+  const Eigen::Vector3d vxp = v.cross(P);
+  const Eigen::Vector3d RP = P + 2.0 * w * vxp + 2.0 * v.cross(vxp);
+  const Eigen::Vector3d r = (m_ - RP - t).cwiseProduct(w_);
+  residuals[0] = r[0];
+  residuals[1] = r[1];
+  residuals[2] = r[2];
+  if (!jacobians) return std::isfinite(r[0]) && std::isfinite(r[1]) && std::isfinite(r[2]);
+  const Eigen::Matrix3d R = q.toRotationMatrix();
+  const Eigen::Matrix3d W = w_.asDiagonal();
+  if (jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 4, Eigen::RowMajor>> J(jacobians[0]);
+    Eigen::Matrix3d px;
+    px << 0, -P.z(), P.y(), P.z(), 0, -P.x(), -P.y(), P.x(), 0;
+    const Eigen::Matrix3d dv =
+        -2.0 * w * px + 2.0 * (v * P.transpose() + v.dot(P) * Eigen::Matrix3d::Identity() - 2.0 * P * v.transpose());
+    J.leftCols<3>() = -W * dv;
+    J.col(3) = -W * (2.0 * vxp);
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> J(jacobians[1]);
+    J = -W;
+  }
+  if (jacobians[2]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 2, Eigen::RowMajor>> J(jacobians[2]);
+    J.col(0) = -W * (R * Eigen::Vector3d(cth_, sth_, 0.0));
+    J.col(1) = -W * (R * Eigen::Vector3d(-sth_, cth_, 0.0));
+  }
+  if (want_dc) {
+    // dP_z/dc = -ds/dc  ->  dr/dc = +W R e_z ds/dc^T
+    Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> J(jacobians[3], 3, nc_);
+    const Eigen::Vector3d col = W * R.col(2);
+    for (int k = 0; k < nc_; ++k) J.col(k) = col * ds_dc[static_cast<std::size_t>(k)];
+  }
+  return std::isfinite(r[0]) && std::isfinite(r[1]) && std::isfinite(r[2]);
+}
+
+}  // namespace libfit::fit

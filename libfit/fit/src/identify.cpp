@@ -1,0 +1,208 @@
+#include "libfit/fit/identify.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "libfit/fit/fit.hpp"
+#include "libfit/model/paper.hpp"
+
+namespace libfit::fit {
+namespace {
+
+bool Used(const std::vector<char>* mask, int g) { return !mask || (*mask)[static_cast<std::size_t>(g)] != 0; }
+
+// Lower-order version of a basis with at most n functions; false if none.
+bool Reduce(const model::Basis& b, int n, model::Basis* out) {
+  using model::BasisKind;
+  switch (b.kind()) {
+    case BasisKind::kPower: {
+      if (n < 1) return false;
+      std::vector<int> p;
+      for (double v : b.params()) p.push_back(static_cast<int>(v));
+      std::sort(p.begin(), p.end());
+      p.resize(static_cast<std::size_t>(n));
+      *out = model::Basis::Power(p, b.scale());
+      return true;
+    }
+    case BasisKind::kChebyshev:
+      if (n < 1) return false;
+      *out = model::Basis::Chebyshev(n, b.lo(), b.hi());
+      return true;
+    case BasisKind::kFourier:
+      if (n < 1) return false;
+      *out = model::Basis::Fourier((n - 1) / 2);
+      return true;
+    case BasisKind::kPeriodicSpline:
+      if (n < 3) return false;
+      *out = model::Basis::PeriodicSpline(n);
+      return true;
+    default: return false;
+  }
+}
+
+}  // namespace
+
+int DistinctLevels(const FitProblem& problem, int channel, double tol, const std::vector<char>* mask) {
+  const bool theta = problem.channel_names[static_cast<std::size_t>(channel)] == "theta_deg";
+  std::set<long> levels;
+  for (int g = 0; g < problem.num_groups(); ++g) {
+    if (!Used(mask, g)) continue;
+    double v = problem.channel(g, channel);
+    if (!std::isfinite(v)) continue;
+    if (theta) v = model::WrapDeg(v);
+    long key = std::lround(v / tol);
+    if (theta && key == std::lround(180.0 / tol)) key = std::lround(-180.0 / tol);
+    levels.insert(key);
+  }
+  return static_cast<int>(levels.size());
+}
+
+ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec, const std::vector<char>* mask,
+                             double rank_tol) {
+  ModelCheck out;
+  out.model = model::Model(spec.variables());
+  const std::vector<int> chmap = ModelChannelMap(problem, spec);
+  const int nv = spec.num_variables();
+  std::vector<int> rows;
+  for (int g = 0; g < problem.num_groups(); ++g) {
+    if (!Used(mask, g)) continue;
+    bool finite = true;
+    for (int k = 0; k < nv; ++k) finite = finite && std::isfinite(problem.channel(g, chmap[static_cast<std::size_t>(k)]));
+    if (finite) rows.push_back(g);
+  }
+  // Accepted design columns so far; the first is the constant (station offsets).
+  Eigen::MatrixXd accepted(static_cast<Eigen::Index>(rows.size()), 1);
+  accepted.setOnes();
+  accepted.col(0).normalize();
+  std::vector<double> in(static_cast<std::size_t>(nv));
+  for (const auto& block0 : spec.blocks()) {
+    model::Block block = block0;
+    bool refuse = false;
+    std::string reason;
+    for (auto& f : block.factors) {
+      const std::string& var = spec.variables()[static_cast<std::size_t>(f.variable)];
+      const double tol = var == "theta_deg" ? 0.05 : 0.5;
+      const int levels = DistinctLevels(problem, chmap[static_cast<std::size_t>(f.variable)], tol, mask);
+      if (f.basis.size() <= levels) continue;
+      model::Basis reduced;
+      std::ostringstream os;
+      os << "block '" << block.name << "': " << model::ToString(f.basis.kind()) << " basis in " << var << " has "
+         << f.basis.size() << " functions but the data have " << levels << " distinct " << var << " levels";
+      if (Reduce(f.basis, levels, &reduced)) {
+        os << "; reduced to " << reduced.size() << " functions";
+        f.basis = reduced;
+        out.notes.push_back(os.str());
+        out.changed = true;
+      } else {
+        refuse = true;
+        reason = os.str() + "; refused (this basis has no lower order)";
+        break;
+      }
+    }
+    if (!refuse) {
+      // Design columns of the block on the data.
+      model::Model one(spec.variables());
+      block.offset = 0;
+      one.AddBlock(block);
+      const int m = one.num_coefficients();
+      Eigen::MatrixXd D(static_cast<Eigen::Index>(rows.size()), m);
+      std::vector<double> row(static_cast<std::size_t>(m));
+      for (std::size_t r = 0; r < rows.size(); ++r) {
+        for (int k = 0; k < nv; ++k) in[static_cast<std::size_t>(k)] = problem.channel(rows[r], chmap[static_cast<std::size_t>(k)]);
+        one.DesignRow(in.data(), row.data());
+        for (int k = 0; k < m; ++k) D(static_cast<Eigen::Index>(r), k) = row[static_cast<std::size_t>(k)];
+      }
+      for (int k = 0; k < m; ++k) {
+        const double n = D.col(k).norm();
+        if (n > 0) D.col(k) /= n;
+      }
+      // Rank of the block alone with the constant, then with everything before.
+      Eigen::MatrixXd withc(D.rows(), m + 1);
+      withc << accepted.col(0), D;
+      Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qc(withc);
+      qc.setThreshold(rank_tol);
+      Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qb(D);
+      qb.setThreshold(rank_tol);
+      if (qb.rank() < m) {
+        std::ostringstream os;
+        os << "block '" << block.name << "': its " << m << " coefficients have design rank " << qb.rank()
+           << " on the measured poses (not enough independent poses); refused";
+        refuse = true;
+        reason = os.str();
+      } else if (qc.rank() < m + 1) {
+        refuse = true;
+        reason = "block '" + block.name +
+                 "': it can represent a constant sag, which is indistinguishable from the tracker stations' "
+                 "vertical offset (gauge); refused (multiply it by a factor that vanishes at x = 0, e.g. (x/x_m)^2)";
+      } else {
+        Eigen::MatrixXd all(D.rows(), accepted.cols() + m);
+        all << accepted, D;
+        Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qa(all);
+        qa.setThreshold(rank_tol);
+        if (qa.rank() < all.cols()) {
+          std::ostringstream os;
+          os << "block '" << block.name << "': " << (all.cols() - qa.rank())
+             << " of its directions are already spanned by earlier blocks on the measured poses; refused";
+          refuse = true;
+          reason = os.str();
+        } else {
+          accepted = all;
+        }
+      }
+    }
+    if (refuse) {
+      out.notes.push_back(reason);
+      out.refused.push_back(block.name);
+      out.changed = true;
+      continue;
+    }
+    const int idx = out.model.AddBlock(block);
+    // Keep the given start coefficients when the block was not reduced.
+    const auto& nb = out.model.blocks()[static_cast<std::size_t>(idx)];
+    if (nb.size == block0.size)
+      for (int k = 0; k < nb.size; ++k)
+        out.model.coefficients()[static_cast<std::size_t>(nb.offset + k)] =
+            spec.coefficients()[static_cast<std::size_t>(block0.offset + k)];
+  }
+  return out;
+}
+
+model::Model PaperSpec(const FitProblem& problem) {
+  model::Deltas zero{};
+  return model::PaperModel(problem.x_max_mm, problem.z_max_mm, zero);
+}
+
+std::vector<model::Model> CandidateSpecs(const FitProblem& problem) {
+  std::vector<model::Model> out;
+  const int ith = problem.FindChannel("theta_deg"), iz = problem.FindChannel("z_mm");
+  const int nth = DistinctLevels(problem, ith, 0.05);
+  const int nz = std::min(3, DistinctLevels(problem, iz, 0.5));
+  const std::vector<std::vector<int>> xpows = {{2}, {2, 3}, {2, 3, 4}};
+  std::vector<int> zp;
+  for (int k = 0; k < std::max(nz, 1); ++k) zp.push_back(k);
+  std::vector<std::pair<std::string, model::Basis>> thetas;
+  for (int h = 1; h <= 3 && 2 * h + 1 <= nth; ++h) thetas.emplace_back("fourier" + std::to_string(h), model::Basis::Fourier(h));
+  if (nth >= 3 && nth <= model::kMaxBasisSize) thetas.emplace_back("pspline" + std::to_string(nth), model::Basis::PeriodicSpline(nth));
+  if (thetas.empty()) thetas.emplace_back("fourier0", model::Basis::Fourier(0));
+  for (const auto& xp : xpows) {
+    for (const auto& [tname, tb] : thetas) {
+      model::Model m({"z_mm", "x_mm", "theta_deg"});
+      model::Block b;
+      std::ostringstream name;
+      name << "x^{";
+      for (std::size_t i = 0; i < xp.size(); ++i) name << (i ? "," : "") << xp[i];
+      name << "} z^0.." << (zp.size() - 1) << " " << tname;
+      b.name = name.str();
+      b.factors.push_back({model::kSlotX, model::Basis::Power(xp, problem.x_max_mm)});
+      b.factors.push_back({model::kSlotZ, model::Basis::Power(zp, problem.z_max_mm)});
+      b.factors.push_back({model::kSlotTheta, tb});
+      m.AddBlock(b);
+      out.push_back(std::move(m));
+    }
+  }
+  return out;
+}
+
+}  // namespace libfit::fit

@@ -1,0 +1,282 @@
+#include "libfit/fit/problem.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <tuple>
+
+#include "libfit/io/error.hpp"
+#include "libfit/model/basis.hpp"
+
+namespace libfit::fit {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double Median(std::vector<double>& v) {
+  if (v.empty()) return kNaN;
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(m), v.end());
+  double hi = v[m];
+  if (v.size() % 2 == 1) return hi;
+  const double lo = *std::max_element(v.begin(), v.begin() + static_cast<long>(m));
+  return 0.5 * (lo + hi);
+}
+
+double ParseMeta(const io::Log& log, const std::string& key) {
+  auto it = log.metadata.find(key);
+  if (it == log.metadata.end()) return 0.0;
+  try {
+    return std::stod(it->second);
+  } catch (...) {
+    throw io::InputError(log.path, 0, 0, "metadata '" + key + "' is not a number: '" + it->second + "'");
+  }
+}
+
+}  // namespace
+
+bool GroupingOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(pose_tol_mm > 0.0)) return fail("pose_tol_mm must be > 0");
+  if (!(theta_tol_deg > 0.0)) return fail("theta_tol_deg must be > 0");
+  if (min_samples < 1) return fail("min_samples must be >= 1");
+  if (!(trim_k > 1.0)) return fail("trim_k must be > 1");
+  if (!(sigma_min_mm > 0.0)) return fail("sigma_min_mm must be > 0");
+  if (!(pose_key_tol_mm > 0.0) || !(pose_key_tol_deg > 0.0)) return fail("pose key tolerances must be > 0");
+  return true;
+}
+
+int FitProblem::FindChannel(const std::string& name) const noexcept {
+  for (std::size_t i = 0; i < channel_names.size(); ++i)
+    if (channel_names[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
+                          const std::vector<std::vector<io::SampleClass>>& classes,
+                          const GroupingOptions& options, double x_max_mm, double z_max_mm) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("GroupingOptions: " + why);
+  if (logs.empty()) throw io::InputError("", 0, 0, "no log given");
+  FitProblem p;
+  p.channel_names = {"t_s", "z_mm", "x_mm", "theta_deg", "T_mm", "comp_mm", "station"};
+  constexpr int kFixed = 7;
+  for (const auto& log : logs) {
+    for (const auto* list : {&log.extra, &log.derived})
+      for (const auto& ch : *list)
+        if (p.FindChannel(ch.name) < 0) p.channel_names.push_back(ch.name);
+  }
+  const std::size_t nc = p.channel_names.size();
+
+  double data_x_max = 0.0, data_z_max = 0.0, meta_x = 0.0, meta_z = 0.0;
+  std::vector<double> pooled_std[3];  // per-sample std of groups with >= 3 samples
+  std::vector<std::vector<double>> group_ch;
+  std::vector<double> group_std[3];
+
+  for (std::size_t li = 0; li < logs.size(); ++li) {
+    const io::Log& log = logs[li];
+    const int session = static_cast<int>(p.sessions.size());
+    p.sessions.push_back(log.path.empty() ? ("log" + std::to_string(li + 1)) : log.path);
+    meta_x = std::max(meta_x, ParseMeta(log, "x_max_mm"));
+    meta_z = std::max(meta_z, ParseMeta(log, "z_max_mm"));
+    const std::size_t n = log.size();
+    p.counts.total += n;
+    const std::vector<io::SampleClass>* cls = li < classes.size() && !classes[li].empty() ? &classes[li] : nullptr;
+    if (cls && cls->size() != n)
+      throw std::invalid_argument("MakeFitProblem: classes of " + log.path + " do not match its rows");
+
+    // Channel column pointers for this log.
+    std::vector<const std::vector<double>*> cols(nc, nullptr);
+    for (std::size_t c = kFixed; c < nc; ++c) cols[c] = log.Find(p.channel_names[c]);
+    std::vector<int> split_cols;
+    for (const auto& name : options.split_channels) {
+      const int c = p.FindChannel(name);
+      if (c >= kFixed) split_cols.push_back(c);
+    }
+    auto settled = [&](std::size_t i) {
+      if (cls) return (*cls)[i] == io::SampleClass::kSettled;
+      const bool v = log.valid.empty() || log.valid[i] != 0;
+      return v && std::isfinite(log.X_mm[i]) && std::isfinite(log.Y_mm[i]) && std::isfinite(log.Z_mm[i]);
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      io::SampleClass c = io::SampleClass::kSettled;
+      if (cls) c = (*cls)[i];
+      else if (!settled(i)) c = io::SampleClass::kNoMeasurement;
+      p.counts.by_class[io::ToString(c)] += 1;
+    }
+    auto station_of = [&](std::size_t i) { return log.station.empty() ? 0 : log.station[i]; };
+    auto T_of = [&](std::size_t i) { return log.T_mm.empty() ? 0.0 : log.T_mm[i]; };
+    auto comp_of = [&](std::size_t i) { return log.comp_mm.empty() ? 0.0 : log.comp_mm[i]; };
+    auto same_pose = [&](std::size_t a, std::size_t b) {
+      if (station_of(a) != station_of(b)) return false;
+      if (std::abs(log.z_mm[a] - log.z_mm[b]) > options.pose_tol_mm) return false;
+      if (std::abs(log.x_mm[a] - log.x_mm[b]) > options.pose_tol_mm) return false;
+      if (std::abs(T_of(a) - T_of(b)) > options.pose_tol_mm) return false;
+      if (std::abs(model::WrapDeg(log.theta_deg[a] - log.theta_deg[b])) > options.theta_tol_deg) return false;
+      for (int c : split_cols) {
+        const double va = (*cols[static_cast<std::size_t>(c)])[a], vb = (*cols[static_cast<std::size_t>(c)])[b];
+        if (std::abs(va - vb) > 1e-9 * (1.0 + std::abs(va))) return false;
+      }
+      return true;
+    };
+
+    std::map<int, int> station_index;  // log station id -> problem station index
+    std::size_t i = 0;
+    std::vector<double> ax[3];
+    std::vector<std::size_t> rows;
+    while (i < n) {
+      if (!settled(i)) {
+        ++i;
+        continue;
+      }
+      std::size_t j = i + 1;
+      while (j < n && settled(j) && same_pose(i, j)) ++j;
+      // Rows [i, j) form one group.
+      rows.clear();
+      for (std::size_t r = i; r < j; ++r) rows.push_back(r);
+      const double* src[3] = {log.X_mm.data(), log.Y_mm.data(), log.Z_mm.data()};
+      double med[3], rs[3];
+      for (int a = 0; a < 3; ++a) {
+        ax[a].clear();
+        for (std::size_t r : rows) ax[a].push_back(src[a][r]);
+        std::vector<double> tmp = ax[a];
+        med[a] = Median(tmp);
+        for (double& v : tmp) v = std::abs(v - med[a]);
+        rs[a] = std::max(1.4826 * Median(tmp), options.sigma_min_mm);
+      }
+      std::vector<std::size_t> kept;
+      for (std::size_t k = 0; k < rows.size(); ++k) {
+        bool ok = true;
+        for (int a = 0; a < 3; ++a)
+          if (std::abs(ax[a][k] - med[a]) > options.trim_k * rs[a]) ok = false;
+        if (ok) kept.push_back(k);
+      }
+      const int trimmed = static_cast<int>(rows.size() - kept.size());
+      if (static_cast<int>(kept.size()) < options.min_samples) {
+        p.counts.small_groups += kept.size();
+        p.counts.trimmed += static_cast<std::size_t>(trimmed);
+        i = j;
+        continue;
+      }
+      DwellGroup g;
+      g.session = session;
+      const int sid = station_of(i);
+      auto it = station_index.find(sid);
+      if (it == station_index.end()) {
+        Station st{session, sid, p.sessions.back() + "#" + std::to_string(sid)};
+        it = station_index.emplace(sid, static_cast<int>(p.stations.size())).first;
+        p.stations.push_back(st);
+      }
+      g.station = it->second;
+      g.count = static_cast<int>(kept.size());
+      g.trimmed = trimmed;
+      g.first_row = static_cast<long>(i);
+      g.last_row = static_cast<long>(j - 1);
+      g.first_line = log.line.empty() ? 0 : log.line[i];
+      double sd[3];
+      for (int a = 0; a < 3; ++a) {
+        double s = 0.0;
+        for (std::size_t k : kept) s += ax[a][k];
+        const double mean = s / static_cast<double>(kept.size());
+        double ss = 0.0;
+        for (std::size_t k : kept) ss += (ax[a][k] - mean) * (ax[a][k] - mean);
+        g.mean_mm[a] = mean;
+        sd[a] = kept.size() > 1 ? std::sqrt(ss / static_cast<double>(kept.size() - 1)) : kNaN;
+        group_std[a].push_back(sd[a]);
+        if (kept.size() >= 3) pooled_std[a].push_back(sd[a]);
+      }
+      // Axis and channel means over all rows of the group.
+      std::vector<double> ch(nc, 0.0);
+      const double inv = 1.0 / static_cast<double>(rows.size());
+      double st = 0.0, sz = 0.0, sx = 0.0, sT = 0.0, sc = 0.0;
+      for (std::size_t r : rows) {
+        st += log.t_s[r];
+        sz += log.z_mm[r];
+        sx += log.x_mm[r];
+        sT += T_of(r);
+        sc += comp_of(r);
+      }
+      g.t_s = st * inv;
+      g.t_begin_s = log.t_s[i];
+      g.t_end_s = log.t_s[j - 1];
+      g.z_mm = sz * inv;
+      g.x_mm = sx * inv;
+      g.theta_deg = log.theta_deg[i];  // constant within tolerance; keep unwrapped value of the first row
+      g.T_mm = sT * inv;
+      g.comp_mm = sc * inv;
+      ch[0] = g.t_s;
+      ch[1] = g.z_mm;
+      ch[2] = g.x_mm;
+      ch[3] = g.theta_deg;
+      ch[4] = g.T_mm;
+      ch[5] = g.comp_mm;
+      ch[6] = sid;
+      for (std::size_t c = kFixed; c < nc; ++c) {
+        if (!cols[c]) {
+          ch[c] = kNaN;
+          continue;
+        }
+        double s = 0.0;
+        for (std::size_t r : rows) s += (*cols[c])[r];
+        ch[c] = s * inv;
+      }
+      data_x_max = std::max(data_x_max, std::abs(g.x_mm));
+      data_z_max = std::max(data_z_max, std::abs(g.z_mm));
+      p.counts.used += kept.size();
+      p.counts.trimmed += static_cast<std::size_t>(trimmed);
+      p.groups.push_back(g);
+      group_ch.push_back(std::move(ch));
+      i = j;
+    }
+  }
+  if (p.groups.empty()) throw io::InputError(p.sessions.front(), 0, 0, "no settled samples with a measurement");
+
+  // Standard errors: per-group std shrunk towards the pooled std (few
+  // samples give noisy stds, and 1/sigma^2 weights from them would bias).
+  constexpr double kPrior = 5.0;  // pseudo-samples of the pooled std
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> tmp = pooled_std[a];
+    double pooled = tmp.empty() ? options.sigma_min_mm : Median(tmp);
+    pooled = std::max(pooled, options.sigma_min_mm);
+    for (std::size_t gi = 0; gi < p.groups.size(); ++gi) {
+      auto& g = p.groups[gi];
+      const double n = g.count;
+      const double s = group_std[a][gi];
+      double var = pooled * pooled;
+      if (n > 1 && std::isfinite(s)) var = ((n - 1.0) * s * s + kPrior * pooled * pooled) / (n - 1.0 + kPrior);
+      g.sigma_mm[a] = std::max(std::sqrt(var / n), options.sigma_min_mm / std::sqrt(n));
+    }
+  }
+  // Pass numbering: k-th visit of the same pose (session, station, z, x, theta, T).
+  std::map<std::tuple<int, long, long, long, long>, int> visits;
+  for (auto& g : p.groups) {
+    const auto key = std::make_tuple(g.station, std::lround(g.z_mm / options.pose_key_tol_mm),
+                                     std::lround(g.x_mm / options.pose_key_tol_mm),
+                                     std::lround(model::WrapDeg(g.theta_deg) / options.pose_key_tol_deg),
+                                     std::lround(g.T_mm / options.pose_key_tol_mm));
+    g.pass = visits[key]++;
+  }
+  p.channels.reserve(p.groups.size() * nc);
+  for (auto& ch : group_ch) p.channels.insert(p.channels.end(), ch.begin(), ch.end());
+  for (std::size_t c = 0; c < nc; ++c) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::size_t gi = 0; gi < p.groups.size(); ++gi) {
+      const double v = p.channels[gi * nc + c];
+      if (std::isfinite(v)) {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+    }
+    if (lo <= hi) p.ranges[p.channel_names[c]] = {lo, hi};
+  }
+  p.x_max_mm = x_max_mm > 0.0 ? x_max_mm : (meta_x > 0.0 ? meta_x : data_x_max);
+  p.z_max_mm = z_max_mm > 0.0 ? z_max_mm : (meta_z > 0.0 ? meta_z : data_z_max);
+  if (!(p.x_max_mm > 0.0)) throw io::InputError(p.sessions.front(), 0, 0, "x stroke is zero: no settled sample with x != 0");
+  if (!(p.z_max_mm > 0.0)) p.z_max_mm = 1.0;  // only z = 0 measured; z bases are then refused
+  return p;
+}
+
+}  // namespace libfit::fit

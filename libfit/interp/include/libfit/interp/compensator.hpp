@@ -1,0 +1,17 @@
+// Compensation in the loop (paper Eq. 9): z' = z_r + dz(z_r, x, theta) every
+// tick. interp does not depend on libfit::runtime at build time: a controller
+// adapts its runtime compensation object to this interface.
+#pragma once
+
+namespace libfit::interp {
+
+class ZCompensator {
+ public:
+  virtual ~ZCompensator() = default;
+  // Commanded z' for the reference z_r at arm stroke x and rotation theta.
+  // Real-time: noexcept, no allocation; false when it cannot (non-finite,
+  // out of envelope): the interpolator then reports kCompensationFailed.
+  virtual bool Inverse(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) noexcept = 0;
+};
+
+}  // namespace libfit::interp

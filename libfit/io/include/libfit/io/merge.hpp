@@ -1,0 +1,82 @@
+// Merging a separate tracker log and controller log (contract section 1)
+// whose clocks differ by an unknown constant offset:
+//
+//   t_controller = t_tracker + offset_s
+//
+// The offset is estimated from the motion both logs see: the tracker's
+// reflector speed |dP/dt| against the controller's Cartesian speed (contract
+// section 2 kinematics with nominal r0, e). Coarse: masked normalised
+// cross-correlation on a uniform grid (FFT). Fine: Pearson correlation of
+// per-tracker-interval speeds at continuous offsets (controller positions
+// interpolated), coarse-to-fine grids, parabolic peak. Uncertainty: block
+// bootstrap over contiguous stretches of the log (re-estimating the peak).
+//
+// The tracker is then interpolated linearly onto the controller rows, only
+// inside continuous measurement: both bracketing tracker samples measured,
+// same station, step <= gap_factor x the tracker's median period. Other rows
+// become missing measurements (valid = 0, X/Y/Z NaN), counted.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include "libfit/io/log.hpp"
+
+namespace libfit::io {
+
+struct MergeOptions {
+  // Known offset (s): skips the estimate. NaN = estimate it.
+  double offset_s = std::numeric_limits<double>::quiet_NaN();
+  // Search range of the estimate (s); default: any offset with enough overlap.
+  double offset_min_s = -std::numeric_limits<double>::infinity();
+  double offset_max_s = std::numeric_limits<double>::infinity();
+  // The two motion signals must overlap over this fraction of the shorter one.
+  double min_overlap = 0.25;
+  // Below this peak correlation the estimate is refused (InputError).
+  double min_correlation = 0.5;
+  // Coarse correlation grid step (s); 0 = the tracker's median period.
+  double grid_dt_s = 0.0;
+  // Tracker step > gap_factor x median period = gap (no interpolation across).
+  double gap_factor = 1.5;
+  // Nominal reflector offsets (mm) for the controller's Cartesian speed.
+  double r0_mm = 0.0, e_mm = 0.0;
+  // Block bootstrap of the offset uncertainty.
+  int bootstrap_blocks = 20;
+  int bootstrap_samples = 200;
+  std::uint64_t seed = 1;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct MergeSummary {
+  bool estimated = false;          // false: MergeOptions::offset_s was given
+  double offset_s = 0.0;           // t_controller = t_tracker + offset_s
+  double offset_sigma_s = 0.0;     // 1-sigma (bootstrap); 0 when given
+  double correlation = 0.0;        // Pearson at the estimate
+  double tracker_period_s = 0.0;   // median steps
+  double controller_period_s = 0.0;
+  std::size_t tracker_rows = 0, controller_rows = 0;
+  std::size_t tracker_gaps = 0;    // gaps in continuous measurement
+  std::size_t rows = 0;            // merged rows (= controller rows)
+  std::size_t interpolated = 0;    // rows with a measurement
+  std::size_t missing_gap = 0;     // inside the tracker's time span, in a gap
+  std::size_t missing_outside = 0; // outside the tracker's time span
+  std::string message;
+};
+
+// Estimates the clock offset only (fills the offset/correlation fields).
+// Throws InputError when the logs share no usable motion.
+double EstimateClockOffset(const Log& tracker, const Log& controller, const MergeOptions& options,
+                           MergeSummary* summary = nullptr);
+
+// One Log on the controller's rows and clock: controller columns, extras and
+// line numbers, plus X/Y/Z, valid, station and the tracker's extra channels
+// interpolated. Metadata of both (a conflict is an InputError) plus
+// tracker_file, tracker_sha256, clock_offset_s, clock_offset_sigma_s.
+// `tracker` is read with LogKind::kTracker, `controller` with kController.
+Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& options,
+              MergeSummary* summary = nullptr);
+
+}  // namespace libfit::io

@@ -1,0 +1,474 @@
+#include "libfit/io/merge.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "libfit/io/derived.hpp"
+#include "libfit/io/error.hpp"
+
+namespace libfit::io {
+
+bool MergeOptions::IsValid(std::string* error) const {
+  auto bad = [error](const char* m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (std::isinf(offset_s)) return bad("MergeOptions::offset_s must be finite or NaN");
+  if (std::isnan(offset_min_s) || std::isnan(offset_max_s) || !(offset_min_s < offset_max_s))
+    return bad("MergeOptions: need offset_min_s < offset_max_s");
+  if (!(min_overlap > 0 && min_overlap <= 1)) return bad("MergeOptions::min_overlap must be in (0, 1]");
+  if (!(min_correlation >= -1 && min_correlation < 1)) return bad("MergeOptions::min_correlation must be in [-1, 1)");
+  if (!(grid_dt_s >= 0) || !std::isfinite(grid_dt_s)) return bad("MergeOptions::grid_dt_s must be finite and >= 0");
+  if (!(gap_factor > 1) || !std::isfinite(gap_factor)) return bad("MergeOptions::gap_factor must be finite and > 1");
+  if (!std::isfinite(r0_mm) || !std::isfinite(e_mm)) return bad("MergeOptions: r0_mm, e_mm must be finite");
+  if (bootstrap_blocks < 2) return bad("MergeOptions::bootstrap_blocks must be >= 2");
+  if (bootstrap_samples < 10) return bad("MergeOptions::bootstrap_samples must be >= 10");
+  return true;
+}
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+void CheckInputs(const Log& tr, const Log& ct, const MergeOptions& o) {
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument(err);
+  if (tr.size() < 2 || tr.X_mm.size() != tr.size() || tr.Y_mm.size() != tr.size() || tr.Z_mm.size() != tr.size() ||
+      tr.valid.size() != tr.size() || tr.station.size() != tr.size())
+    throw InputError(tr.path, 0, 0, "not a tracker log (needs t_s, X_mm, Y_mm, Z_mm and at least 2 rows)");
+  if (ct.size() < 2 || ct.Find("z_mm") == nullptr || ct.Find("theta_deg") == nullptr || ct.Find("x_mm") == nullptr ||
+      ct.Find("T_mm") == nullptr)
+    throw InputError(ct.path, 0, 0, "not a controller log (needs t_s, z_mm, theta_deg, x_mm and at least 2 rows)");
+}
+
+// Iterative radix-2 FFT (size a power of two).
+void Fft(std::vector<std::complex<double>>& a, bool inverse) {
+  const std::size_t n = a.size();
+  for (std::size_t i = 1, j = 0; i < n; ++i) {
+    std::size_t bit = n >> 1;
+    for (; j & bit; bit >>= 1) j ^= bit;
+    j ^= bit;
+    if (i < j) std::swap(a[i], a[j]);
+  }
+  for (std::size_t len = 2; len <= n; len <<= 1) {
+    const double ang = 2 * M_PI / static_cast<double>(len) * (inverse ? 1 : -1);
+    const std::complex<double> wl(std::cos(ang), std::sin(ang));
+    for (std::size_t i = 0; i < n; i += len) {
+      std::complex<double> w(1);
+      for (std::size_t k = 0; k < len / 2; ++k) {
+        const auto u = a[i + k], v = a[i + k + len / 2] * w;
+        a[i + k] = u + v;
+        a[i + k + len / 2] = u - v;
+        w *= wl;
+      }
+    }
+  }
+  if (inverse)
+    for (auto& x : a) x /= static_cast<double>(n);
+}
+
+// Controller reflector positions (contract section 2, sag ignored), mm.
+struct Path {
+  std::vector<double> t, x, y, z;
+};
+
+Path ControllerPath(const Log& c, const MergeOptions& o) {
+  Path p;
+  p.t = c.t_s;
+  const std::vector<double> th = UnwrapDeg(c.theta_deg);
+  const std::size_t n = c.size();
+  p.x.resize(n), p.y.resize(n), p.z.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = th[i] * M_PI / 180.0, r = o.r0_mm + c.x_mm[i];
+    p.x[i] = c.T_mm[i] + r * std::cos(a) - o.e_mm * std::sin(a);
+    p.y[i] = r * std::sin(a) + o.e_mm * std::cos(a);
+    p.z[i] = c.z_mm[i];
+  }
+  return p;
+}
+
+// Linear interpolation of the controller path at non-decreasing query times.
+class PathCursor {
+ public:
+  explicit PathCursor(const Path& p) : p_(p) {}
+  bool At(double q, double* out) {
+    const std::size_t n = p_.t.size();
+    if (!(q >= p_.t.front() && q <= p_.t.back())) return false;
+    while (j_ + 1 < n - 1 && p_.t[j_ + 1] <= q) ++j_;
+    while (j_ > 0 && p_.t[j_] > q) --j_;
+    const double t0 = p_.t[j_], t1 = p_.t[j_ + 1];
+    const double w = t1 > t0 ? (q - t0) / (t1 - t0) : 0.0;
+    out[0] = p_.x[j_] + w * (p_.x[j_ + 1] - p_.x[j_]);
+    out[1] = p_.y[j_] + w * (p_.y[j_ + 1] - p_.y[j_]);
+    out[2] = p_.z[j_] + w * (p_.z[j_ + 1] - p_.z[j_]);
+    return true;
+  }
+
+ private:
+  const Path& p_;
+  std::size_t j_ = 0;
+};
+
+// A tracker interval [t0, t1] inside continuous measurement, with its mean
+// reflector speed (mm/s), median-filtered over 5 neighbours against outliers.
+struct Interval {
+  double t0, t1, speed;
+};
+
+std::vector<Interval> TrackerIntervals(const Log& tr, double gap, std::size_t* gaps) {
+  std::vector<Interval> iv;
+  std::vector<std::size_t> run_start{0};
+  *gaps = 0;
+  bool in_run = false;
+  for (std::size_t i = 1; i < tr.size(); ++i) {
+    const double dt = tr.t_s[i] - tr.t_s[i - 1];
+    const bool ok = tr.measured(i - 1) && tr.measured(i) && tr.station[i] == tr.station[i - 1] && dt <= gap;
+    if (!ok) {
+      if (in_run) ++*gaps;
+      in_run = false;
+      continue;
+    }
+    if (dt <= 0) continue;  // repeated time: no speed, run continues
+    if (!in_run) run_start.push_back(iv.size());
+    in_run = true;
+    const double dx = tr.X_mm[i] - tr.X_mm[i - 1], dy = tr.Y_mm[i] - tr.Y_mm[i - 1],
+                 dz = tr.Z_mm[i] - tr.Z_mm[i - 1];
+    iv.push_back({tr.t_s[i - 1], tr.t_s[i], std::sqrt(dx * dx + dy * dy + dz * dz) / dt});
+  }
+  run_start.push_back(iv.size());
+  // 5-point median inside each run (runs shorter than 5 are left as they are).
+  std::vector<double> filtered(iv.size());
+  for (std::size_t r = 0; r + 1 < run_start.size(); ++r) {
+    const std::size_t a = run_start[r], b = run_start[r + 1];
+    for (std::size_t k = a; k < b; ++k) {
+      if (b - a < 5) {
+        filtered[k] = iv[k].speed;
+        continue;
+      }
+      std::size_t lo = k < a + 2 ? a : k - 2;
+      if (lo + 5 > b) lo = b - 5;
+      double w[5];
+      for (int m = 0; m < 5; ++m) w[m] = iv[lo + static_cast<std::size_t>(m)].speed;
+      std::nth_element(w, w + 2, w + 5);
+      filtered[k] = w[2];
+    }
+  }
+  for (std::size_t k = 0; k < iv.size(); ++k) iv[k].speed = filtered[k];
+  return iv;
+}
+
+struct Sums {
+  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  void Add(double x, double y) {
+    n += 1, sx += x, sy += y, sxx += x * x, syy += y * y, sxy += x * y;
+  }
+  void Add(const Sums& o, double w) {
+    n += w * o.n, sx += w * o.sx, sy += w * o.sy, sxx += w * o.sxx, syy += w * o.syy, sxy += w * o.sxy;
+  }
+  double Pearson() const {
+    if (n < 3) return -2;
+    const double vx = sxx - sx * sx / n, vy = syy - sy * sy / n, cxy = sxy - sx * sy / n;
+    if (!(vx > 0) || !(vy > 0)) return -2;
+    return cxy / std::sqrt(vx * vy);
+  }
+};
+
+// Per-block correlation sums of tracker interval speed vs controller speed
+// over the same interval shifted by `offset`.
+std::vector<Sums> BlockSums(const std::vector<Interval>& iv, const Path& path, double offset,
+                            const std::vector<std::size_t>& block_start) {
+  std::vector<Sums> s(block_start.size() - 1);
+  PathCursor c(path);
+  double p0[3], p1[3];
+  for (std::size_t b = 0; b + 1 < block_start.size(); ++b)
+    for (std::size_t k = block_start[b]; k < block_start[b + 1]; ++k) {
+      const Interval& v = iv[k];
+      if (!c.At(v.t0 + offset, p0) || !c.At(v.t1 + offset, p1)) continue;
+      const double dx = p1[0] - p0[0], dy = p1[1] - p0[1], dz = p1[2] - p0[2];
+      s[b].Add(v.speed, std::sqrt(dx * dx + dy * dy + dz * dz) / (v.t1 - v.t0));
+    }
+  return s;
+}
+
+// Peak of samples y[j] at x0 + j*h: argmax refined by a parabola through 3 points.
+double ParabolicPeak(const std::vector<double>& y, double x0, double h, std::size_t* argmax) {
+  std::size_t k = 0;
+  for (std::size_t j = 1; j < y.size(); ++j)
+    if (y[j] > y[k]) k = j;
+  *argmax = k;
+  double d = 0;
+  if (k > 0 && k + 1 < y.size()) {
+    const double a = y[k - 1], b = y[k], c = y[k + 1];
+    const double den = a - 2 * b + c;
+    if (den < 0) d = std::clamp(0.5 * (a - c) / den, -0.5, 0.5);
+  }
+  return x0 + (static_cast<double>(k) + d) * h;
+}
+
+// Coarse offset: masked normalised cross-correlation of the two speed
+// signals on a uniform grid, by FFT.
+double CoarseOffset(const std::vector<Interval>& iv, const Path& path, double dt, const MergeOptions& o,
+                    const std::string& ct_name) {
+  const double tau0 = iv.front().t0, t0 = path.t.front();
+  const auto na = static_cast<std::size_t>(std::floor((iv.back().t1 - tau0) / dt)) + 1;
+  const auto nb = static_cast<std::size_t>(std::floor((path.t.back() - t0) / dt)) + 1;
+  std::vector<double> a(na, 0.0), ma(na, 0.0), b(nb, 0.0), mb(nb, 0.0);
+  for (std::size_t g = 0, k = 0; g < na; ++g) {
+    const double tg = tau0 + static_cast<double>(g) * dt;
+    while (k < iv.size() && iv[k].t1 < tg) ++k;
+    if (k < iv.size() && iv[k].t0 <= tg) a[g] = iv[k].speed, ma[g] = 1;
+  }
+  PathCursor cur(path);
+  double p0[3], p1[3];
+  for (std::size_t h = 0; h < nb; ++h) {
+    const double th = t0 + static_cast<double>(h) * dt;
+    if (cur.At(th - 0.5 * dt, p0) && cur.At(th + 0.5 * dt, p1)) {
+      const double dx = p1[0] - p0[0], dy = p1[1] - p0[1], dz = p1[2] - p0[2];
+      b[h] = std::sqrt(dx * dx + dy * dy + dz * dz) / dt, mb[h] = 1;
+    }
+  }
+  auto demean = [](std::vector<double>& v, const std::vector<double>& m) {
+    double s = 0, n = 0;
+    for (std::size_t i = 0; i < v.size(); ++i) s += v[i] * m[i], n += m[i];
+    const double mean = n > 0 ? s / n : 0;
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = (v[i] - mean) * m[i];
+    return n;
+  };
+  const double count_a = demean(a, ma), count_b = demean(b, mb);
+  std::size_t m = 1;
+  while (m < na + nb) m <<= 1;
+  using C = std::vector<std::complex<double>>;
+  auto fwd = [m](const std::vector<double>& v) {
+    C f(m);
+    for (std::size_t i = 0; i < v.size(); ++i) f[i] = v[i];
+    Fft(f, false);
+    return f;
+  };
+  // corr[k] = sum_g u[g] w[g + k]  via conj(U) W.
+  auto corr = [m](const C& u, const C& w) {
+    C f(m);
+    for (std::size_t i = 0; i < m; ++i) f[i] = std::conj(u[i]) * w[i];
+    Fft(f, true);
+    return f;
+  };
+  std::vector<double> a2(na), b2(nb);
+  for (std::size_t i = 0; i < na; ++i) a2[i] = a[i] * a[i];
+  for (std::size_t i = 0; i < nb; ++i) b2[i] = b[i] * b[i];
+  const C A = fwd(a), MA = fwd(ma), A2 = fwd(a2), B = fwd(b), MB = fwd(mb), B2 = fwd(b2);
+  const C num = corr(A, B), ea = corr(A2, MB), eb = corr(MA, B2), ov = corr(MA, MB);
+  const double need = o.min_overlap * std::min(count_a, count_b);
+  double best = -2, best_off = kNaN;
+  for (long k = -static_cast<long>(na) + 1; k < static_cast<long>(nb); ++k) {
+    const std::size_t idx = k >= 0 ? static_cast<std::size_t>(k) : m - static_cast<std::size_t>(-k);
+    const double off = t0 - tau0 + static_cast<double>(k) * dt;
+    if (off < o.offset_min_s || off > o.offset_max_s) continue;
+    if (ov[idx].real() < need) continue;
+    const double den = ea[idx].real() * eb[idx].real();
+    if (!(den > 0)) continue;
+    const double r = num[idx].real() / std::sqrt(den);
+    if (r > best) best = r, best_off = off;
+  }
+  if (std::isnan(best_off))
+    throw InputError(ct_name, 0, 0, "cannot estimate the clock offset: the logs' motion does not overlap enough");
+  return best_off;
+}
+
+}  // namespace
+
+double EstimateClockOffset(const Log& tracker, const Log& controller, const MergeOptions& o, MergeSummary* summary) {
+  CheckInputs(tracker, controller, o);
+  MergeSummary s;
+  s.tracker_rows = tracker.size();
+  s.controller_rows = controller.size();
+  s.tracker_period_s = MedianTimeStep(tracker.t_s);
+  s.controller_period_s = MedianTimeStep(controller.t_s);
+  if (!(s.tracker_period_s > 0) || !(s.controller_period_s > 0))
+    throw InputError(tracker.path, 0, 0, "cannot estimate the clock offset: a log has no time steps");
+  std::vector<Interval> iv = TrackerIntervals(tracker, o.gap_factor * s.tracker_period_s, &s.tracker_gaps);
+  if (iv.size() < 10)
+    throw InputError(tracker.path, 0, 0, "cannot estimate the clock offset: fewer than 10 continuous tracker steps");
+  const Path path = ControllerPath(controller, o);
+
+  const double dt = o.grid_dt_s > 0 ? o.grid_dt_s : s.tracker_period_s;
+  // Keep the FFT grids at most 2^19 points (memory): coarser grid, refined below.
+  const double span = std::max(iv.back().t1 - iv.front().t0, path.t.back() - path.t.front());
+  const double dt_c = std::max(dt, span / double(1 << 19));
+  double center = CoarseOffset(iv, path, dt_c, o, controller.path);
+
+  // Blocks for the bootstrap: contiguous stretches of equal interval count.
+  const std::size_t nb = std::min<std::size_t>(static_cast<std::size_t>(o.bootstrap_blocks), iv.size() / 5);
+  std::vector<std::size_t> block_start;
+  for (std::size_t b = 0; b <= nb; ++b) block_start.push_back(b * iv.size() / nb);
+
+  // Coarse-to-fine over continuous offsets: 31 points over +-1.5 steps,
+  // ending at a step of dt/10.
+  const int half = 15;
+  double width = 1.5 * dt_c, step = 0;
+  std::vector<std::vector<Sums>> grid;  // [offset][block]
+  double x0 = 0;
+  for (int level = 0; level < 12; ++level) {
+    step = std::max(width / half, dt / 10);
+    grid.clear();
+    std::vector<double> r;
+    x0 = center - half * step;
+    for (int j = 0; j <= 2 * half; ++j) {
+      grid.push_back(BlockSums(iv, path, x0 + j * step, block_start));
+      Sums tot;
+      for (const Sums& b : grid.back()) tot.Add(b, 1.0);
+      r.push_back(tot.Pearson());
+    }
+    std::size_t k = 0;
+    const double peak = ParabolicPeak(r, x0, step, &k);
+    const bool edge = k == 0 || k == r.size() - 1;
+    center = std::clamp(peak, o.offset_min_s, o.offset_max_s);
+    if (edge) continue;  // the peak is beyond this window: recentre, same step
+    if (step <= dt / 10 * (1 + 1e-9)) break;
+    width = 1.5 * step;
+  }
+  s.estimated = true;
+  s.offset_s = center;
+  {
+    Sums tot;
+    for (const Sums& b : BlockSums(iv, path, center, block_start)) tot.Add(b, 1.0);
+    s.correlation = tot.Pearson();
+  }
+  // Block bootstrap: resample the blocks, re-find the peak on the final grid.
+  std::mt19937_64 rng(o.seed);
+  std::uniform_int_distribution<std::size_t> pick(0, nb - 1);
+  std::vector<double> w(nb), r(grid.size()), peaks;
+  for (int rep = 0; rep < o.bootstrap_samples; ++rep) {
+    std::fill(w.begin(), w.end(), 0.0);
+    for (std::size_t b = 0; b < nb; ++b) w[pick(rng)] += 1;
+    for (std::size_t j = 0; j < grid.size(); ++j) {
+      Sums tot;
+      for (std::size_t b = 0; b < nb; ++b) tot.Add(grid[j][b], w[b]);
+      r[j] = tot.Pearson();
+    }
+    std::size_t k = 0;
+    peaks.push_back(ParabolicPeak(r, x0, step, &k));
+  }
+  double mean = 0, var = 0;
+  for (double p : peaks) mean += p;
+  mean /= static_cast<double>(peaks.size());
+  for (double p : peaks) var += (p - mean) * (p - mean);
+  s.offset_sigma_s = std::sqrt(var / static_cast<double>(peaks.size() - 1));
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "clock offset %.6f s +- %.6f s (correlation %.3f, %zu tracker steps)", s.offset_s,
+                s.offset_sigma_s, s.correlation, iv.size());
+  s.message = buf;
+  if (!(s.correlation >= o.min_correlation)) {
+    std::snprintf(buf, sizeof buf,
+                  "cannot estimate the clock offset reliably: peak correlation %.3f < %.3f (no common motion?)",
+                  s.correlation, o.min_correlation);
+    throw InputError(controller.path, 0, 0, buf);
+  }
+  if (summary) *summary = s;
+  return s.offset_s;
+}
+
+Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, MergeSummary* summary) {
+  CheckInputs(tracker, controller, o);
+  MergeSummary s;
+  if (std::isnan(o.offset_s)) {
+    EstimateClockOffset(tracker, controller, o, &s);
+  } else {
+    s.offset_s = o.offset_s;
+    s.tracker_rows = tracker.size();
+    s.controller_rows = controller.size();
+    s.tracker_period_s = MedianTimeStep(tracker.t_s);
+    s.controller_period_s = MedianTimeStep(controller.t_s);
+    s.message = "clock offset given";
+    TrackerIntervals(tracker, o.gap_factor * s.tracker_period_s, &s.tracker_gaps);
+  }
+  const double gap = o.gap_factor * s.tracker_period_s;
+
+  Log out = controller;
+  out.derived.clear();
+  for (const Channel& c : tracker.extra)
+    if (controller.Find(c.name) != nullptr)
+      throw InputError(tracker.path, 0, 0, "channel '" + c.name + "' is in both the tracker and the controller log");
+  for (const auto& [k, v] : tracker.metadata) {
+    auto it = out.metadata.find(k);
+    if (it != out.metadata.end() && it->second != v)
+      throw InputError(tracker.path, 0, 0,
+                       "metadata '" + k + "' is '" + v + "' here but '" + it->second + "' in " + controller.path);
+    out.metadata[k] = v;
+  }
+  const std::size_t n = controller.size();
+  out.X_mm.assign(n, kNaN), out.Y_mm.assign(n, kNaN), out.Z_mm.assign(n, kNaN);
+  out.valid.assign(n, 0);
+  out.station.assign(n, 0);
+  out.has_valid = true;
+  out.has_station = tracker.has_station;
+  for (const char* h : {"X_mm", "Y_mm", "Z_mm", "valid"}) out.header.emplace_back(h);
+  if (tracker.has_station) out.header.emplace_back("station");
+  const std::size_t first_extra = out.extra.size();
+  for (const Channel& c : tracker.extra) {
+    out.extra.push_back(Channel{c.name, std::vector<double>(n, kNaN)});
+    out.header.push_back(c.name);
+  }
+
+  // Both sorted: one forward pass. i = last tracker row with t <= tau.
+  const std::vector<double>& tt = tracker.t_s;
+  const std::size_t m = tracker.size();
+  std::size_t i = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double tau = controller.t_s[j] - s.offset_s;
+    while (i + 1 < m && tt[i + 1] <= tau) ++i;
+    // Tracker extras: linear between the bracketing rows, held at the ends.
+    for (std::size_t e = 0; e < tracker.extra.size(); ++e) {
+      const std::vector<double>& v = tracker.extra[e].values;
+      double val;
+      if (tau <= tt[0]) val = v[0];
+      else if (i + 1 >= m) val = v[m - 1];
+      else {
+        const double w = tt[i + 1] > tt[i] ? (tau - tt[i]) / (tt[i + 1] - tt[i]) : 0.0;
+        val = v[i] + w * (v[i + 1] - v[i]);
+      }
+      out.extra[first_extra + e].values[j] = val;
+    }
+    if (tau < tt[0] || tau > tt[m - 1]) {
+      ++s.missing_outside;
+      continue;
+    }
+    std::size_t a = i, b = i;
+    double w = 0;
+    if (tt[i] == tau) {
+      if (!tracker.measured(i)) {
+        ++s.missing_gap;
+        continue;
+      }
+    } else {
+      b = i + 1;  // tt[i] < tau < tt[i + 1]
+      if (b >= m || !tracker.measured(a) || !tracker.measured(b) || tracker.station[a] != tracker.station[b] ||
+          tt[b] - tt[a] > gap) {
+        ++s.missing_gap;
+        continue;
+      }
+      w = (tau - tt[a]) / (tt[b] - tt[a]);
+    }
+    out.X_mm[j] = tracker.X_mm[a] + w * (tracker.X_mm[b] - tracker.X_mm[a]);
+    out.Y_mm[j] = tracker.Y_mm[a] + w * (tracker.Y_mm[b] - tracker.Y_mm[a]);
+    out.Z_mm[j] = tracker.Z_mm[a] + w * (tracker.Z_mm[b] - tracker.Z_mm[a]);
+    out.valid[j] = 1;
+    out.station[j] = tracker.station[a];
+    ++s.interpolated;
+  }
+  s.rows = n;
+  char buf[64];
+  out.metadata["tracker_file"] = tracker.path;
+  if (!tracker.sha256.empty()) out.metadata["tracker_sha256"] = tracker.sha256;
+  std::snprintf(buf, sizeof buf, "%.9g", s.offset_s);
+  out.metadata["clock_offset_s"] = buf;
+  std::snprintf(buf, sizeof buf, "%.3g", s.offset_sigma_s);
+  out.metadata["clock_offset_sigma_s"] = buf;
+  if (summary) *summary = s;
+  return out;
+}
+
+}  // namespace libfit::io

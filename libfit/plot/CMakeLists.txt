@@ -1,0 +1,10 @@
+# Plots (PNG via OpenCV) and the self-contained HTML report (issue 8).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(nlohmann_json REQUIRED)
+file(GLOB LIBFIT_PLOT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(libfit_plot ${LIBFIT_PLOT_SOURCES})
+add_library(libfit::plot ALIAS libfit_plot)
+target_include_directories(libfit_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(libfit_plot SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(libfit_plot PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json PRIVATE libfit::io)
+libfit_warnings(libfit_plot)

@@ -1,0 +1,134 @@
+// The real-time compensator a robot controller runs every control cycle
+// (paper Section 3): load a compensation file once, then per cycle
+//   Inverse: (z_r, x, theta, channels) -> z' = z_r + dz, dz, d(dz)/d(z, x, theta)  (paper Eq. 9)
+//   Forward: (z', x, theta, channels)  -> z_r                                     (paper Section 3.2)
+//
+// Load() does all allocation, parsing and validation. Inverse()/Forward()
+// are noexcept, allocate nothing, take no locks and are deterministic (the
+// only state is the rate limiter's last dz, cleared by Reset()). Inputs are
+// in the units of the log columns: z and x in mm, theta in deg (wraps),
+// extra channels in their own units (T_mm, payload_kg, ...).
+//
+// Policies (CompensatorOptions):
+//  - envelope: outside the fit's envelope, kClamp evaluates dz at the nearest
+//    envelope point (flag kFlagClamped; z_r itself is never moved, and the
+//    Jacobian w.r.t. a clamped input is 0), kRefuse returns Status::kRefused.
+//  - |dz| is capped at max_abs_dz_mm (kFlagDzCapped) and, in Inverse, its
+//    change per call at max_step_dz_mm (kFlagRateLimited). A capped or
+//    rate-limited dz has zero Jacobian.
+// Forward() inverts exactly the map Inverse() applies without rate limiting
+// (clamping and |dz| cap included): Forward(Inverse(z_r).z_cmd_mm).z_mm == z_r.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "libfit/model/model.hpp"
+#include "libfit/runtime/comp_file.hpp"
+
+namespace libfit::runtime {
+
+enum class EnvelopePolicy : int {
+  kClamp = 0,   // evaluate at the nearest envelope point and flag
+  kRefuse = 1,  // return Status::kRefused
+};
+
+// >= 0: the outputs are valid; < 0: they hold the fallback (see results).
+enum class Status : int {
+  kOk = 0,
+  kLimited = 1,          // valid, but flags say what was clamped/capped/rate limited
+  kRefused = -1,         // input outside the envelope under EnvelopePolicy::kRefuse
+  kNonFinite = -2,       // an input the model uses is NaN or infinite
+  kNotInvertible = -3,   // Forward: no z_r with z_r + dz(z_r) = z'
+  kNotLoaded = -4,
+};
+const char* ToString(Status status) noexcept;
+
+// Bits of the results' flags.
+inline constexpr std::uint32_t kFlagClamped = 1u << 0;      // an input was outside the envelope
+inline constexpr std::uint32_t kFlagDzCapped = 1u << 1;     // |dz| > max_abs_dz_mm
+inline constexpr std::uint32_t kFlagRateLimited = 1u << 2;  // |dz - previous dz| > max_step_dz_mm
+
+struct CompensatorOptions {
+  EnvelopePolicy envelope_policy = EnvelopePolicy::kClamp;
+  double max_abs_dz_mm = 50.0;  // safety cap on |dz| (paper-size robots sag ~20 mm)
+  // Rate limit on dz per Inverse() call, i.e. per control cycle; inf = off.
+  double max_step_dz_mm = std::numeric_limits<double>::infinity();
+  bool IsValid(std::string* error) const;
+};
+
+struct InverseResult {
+  Status status = Status::kNotLoaded;
+  std::uint32_t flags = 0;
+  // Status >= 0: z' = z_r + dz. Status < 0: dz is held at the last applied
+  // value (0 after Reset) and z_cmd_mm = z_r_mm + dz_mm (NaN if z_r is).
+  double z_cmd_mm = 0.0;
+  double dz_mm = 0.0;
+  // d(dz)/d(z_r) [mm/mm], d(dz)/dx [mm/mm], d(dz)/dtheta [mm/deg] of the
+  // applied dz (0 when clamped/capped/limited or on error).
+  std::array<double, 3> J_dz_in{};
+};
+
+struct ForwardOutput {
+  Status status = Status::kNotLoaded;
+  std::uint32_t flags = 0;
+  // Status >= 0: z_r with z_r + dz(z_r) = z'. Status < 0: z_mm = z_cmd_mm, dz_mm = 0.
+  double z_mm = 0.0;
+  double dz_mm = 0.0;  // = z_cmd_mm - z_mm
+  int iterations = 0;
+};
+
+class Compensator {
+ public:
+  static constexpr int kMaxChannels = model::kMaxVariables - 3;
+
+  Compensator() = default;
+
+  // Configuration time: validates options and file, binds channels. On
+  // failure the compensator is unloaded and *error (if given) says why.
+  LoadStatus Load(std::string_view file_text, const CompensatorOptions& options, LoadError* error);
+  LoadStatus LoadPath(const std::string& path, const CompensatorOptions& options, LoadError* error);
+  LoadStatus Load(const CompFile& file, const CompensatorOptions& options, LoadError* error);
+
+  bool loaded() const noexcept { return loaded_; }
+  const CompFile& file() const noexcept { return file_; }
+  const CompensatorOptions& options() const noexcept { return options_; }
+
+  // Extra channels the model needs, in the order of the channels array the
+  // caller passes (model variables after z_mm, x_mm, theta_deg).
+  int num_channels() const noexcept { return static_cast<int>(channel_names_.size()); }
+  const std::vector<std::string>& channel_names() const noexcept { return channel_names_; }
+  int FindChannel(std::string_view name) const noexcept;  // -1 if not needed
+
+  // channels: num_channels() values (may be null when num_channels() == 0).
+  InverseResult Inverse(double z_r_mm, double x_mm, double theta_deg, const double* channels) noexcept;
+  ForwardOutput Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept;
+
+  // Forgets the rate limiter's previous dz (the next Inverse is not limited).
+  void Reset() noexcept;
+
+ private:
+  enum class AxisKind : std::uint8_t { kInterval, kAngleFull, kAngleArc };
+  // Fills in[] from the arguments and applies the envelope policy; returns
+  // the status so far and sets clamped[k] for clamped slots (z excluded when
+  // skip_z).
+  Status Prepare(double z, double x, double theta, const double* channels, bool skip_z, double* in,
+                 bool* clamped) const noexcept;
+  double CappedDz(double* in, double* J, bool* capped) const noexcept;
+
+  bool loaded_ = false;
+  CompFile file_;
+  CompensatorOptions options_;
+  std::vector<std::string> channel_names_;
+  int nv_ = 0;
+  std::array<double, model::kMaxVariables> lo_{}, hi_{};
+  std::array<AxisKind, model::kMaxVariables> kind_{};
+  bool has_prev_ = false;
+  double prev_dz_mm_ = 0.0;
+};
+
+}  // namespace libfit::runtime

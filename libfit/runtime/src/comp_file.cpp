@@ -1,0 +1,820 @@
+#include "libfit/runtime/comp_file.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <new>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+
+#include "comp_file_internal.hpp"
+#include "envelope_grid.hpp"
+#include "libfit/runtime/legacy.hpp"
+#include "libfit/runtime/sha256.hpp"
+
+namespace libfit::runtime {
+
+using model::Basis;
+using model::BasisKind;
+using model::Block;
+using model::Factor;
+using model::Model;
+
+const char* ToString(LoadStatus status) noexcept {
+  switch (status) {
+    case LoadStatus::kOk: return "ok";
+    case LoadStatus::kIoError: return "io-error";
+    case LoadStatus::kParseError: return "parse-error";
+    case LoadStatus::kUnknownFormat: return "unknown-format";
+    case LoadStatus::kNotCanonical: return "not-canonical";
+    case LoadStatus::kChecksumMismatch: return "checksum-mismatch";
+    case LoadStatus::kMissingKey: return "missing-key";
+    case LoadStatus::kWrongType: return "wrong-type";
+    case LoadStatus::kInvalidValue: return "invalid-value";
+    case LoadStatus::kNonMonotonic: return "non-monotonic";
+  }
+  return "unknown";
+}
+
+std::string LoadError::Format() const {
+  std::string s = file.empty() ? std::string() : file + ":";
+  if (line > 0) {
+    s = std::to_string(line);
+    if (column > 0) s += ":" + std::to_string(column);
+    s += ":";
+  }
+  return s.empty() ? message : s + " " + message;
+}
+
+namespace {
+
+constexpr const char* kChecksumKey = "checksum_sha256";
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+}  // namespace
+
+Model internal::PruneModel(const Model& in) {
+  const auto& vars = in.variables();
+  std::vector<bool> used(vars.size(), false);
+  for (std::size_t k = 0; k < 3 && k < vars.size(); ++k) used[k] = true;
+  for (const auto& b : in.blocks()) {
+    if (!b.compensable) continue;
+    for (const auto& f : b.factors) used.at(static_cast<std::size_t>(f.variable)) = true;
+  }
+  std::vector<std::string> names;
+  std::vector<int> remap(vars.size(), -1);
+  for (std::size_t k = 0; k < vars.size(); ++k) {
+    if (!used[k]) continue;
+    remap[k] = static_cast<int>(names.size());
+    names.push_back(vars[k]);
+  }
+  Model out(names);
+  for (const auto& b : in.blocks()) {
+    if (!b.compensable) continue;
+    Block nb;
+    nb.name = b.name;
+    nb.compensable = true;
+    for (const auto& f : b.factors) nb.factors.push_back(Factor{remap[static_cast<std::size_t>(f.variable)], f.basis});
+    const int idx = out.AddBlock(std::move(nb));
+    const Block& added = out.blocks()[static_cast<std::size_t>(idx)];
+    for (int k = 0; k < b.size; ++k)
+      out.coefficients()[static_cast<std::size_t>(added.offset + k)] = in.coefficients()[static_cast<std::size_t>(b.offset + k)];
+  }
+  return out;
+}
+
+namespace {
+using internal::PruneModel;
+
+// ------------------------------------------------------------ validation
+
+bool Finite(double v) noexcept { return std::isfinite(v); }
+
+LoadStatus Invalid(LoadError* e, LoadStatus st, std::string msg) {
+  e->status = st;
+  e->line = e->column = 0;
+  e->message = std::move(msg);
+  return st;
+}
+
+LoadStatus CheckMonotone(const Model& m, const std::vector<ChannelRange>& env, LoadError* e) {
+  internal::GridSizes sizes;
+  sizes.z = 1;  // z is swept per line below
+  sizes.x = 9;
+  sizes.theta_full = 36;
+  sizes.channel = 3;
+  std::vector<internal::GridAxis> axes;
+  std::string msg;
+  if (!internal::BuildGrid(m, env, sizes, &axes, &msg)) return Invalid(e, LoadStatus::kInvalidValue, msg);
+  if (internal::GridPoints(axes) > 20000) {
+    sizes.channel = 2;
+    internal::BuildGrid(m, env, sizes, &axes, &msg);
+  }
+  const ChannelRange* zr = internal::FindRange(env, "z_mm");
+  const int nz = zr->max > zr->min ? kMonotoneGridZ : 1;
+  const double h = nz > 1 ? (zr->max - zr->min) / (nz - 1) : 0.0;
+  std::vector<double> in(static_cast<std::size_t>(m.num_variables()));
+  std::vector<double> J(in.size());
+  std::vector<double> slope(static_cast<std::size_t>(nz));
+  double worst = std::numeric_limits<double>::infinity();
+  std::vector<double> worst_in(in.size());
+  internal::ForEachGridPoint(axes, [&](const double* p) {
+    for (std::size_t k = 0; k < in.size(); ++k) in[k] = p[k];
+    for (int i = 0; i < nz; ++i) {
+      in[0] = nz > 1 ? zr->min + (zr->max - zr->min) * i / (nz - 1) : zr->min;
+      m.Evaluate(in.data(), J.data());
+      slope[static_cast<std::size_t>(i)] = 1.0 + J[0];
+    }
+    double lip = 0.0;  // max |second difference| / h: estimated bound on |d slope / dz|
+    for (int i = 0; i + 1 < nz; ++i)
+      lip = std::max(lip, std::abs(slope[static_cast<std::size_t>(i + 1)] - slope[static_cast<std::size_t>(i)]) / h);
+    for (int i = 0; i < nz; ++i) {
+      double b = slope[static_cast<std::size_t>(i)];
+      if (i + 1 < nz) {
+        // Lowest value between z_i and z_i+1 of a function with |s'| <= lip is
+        // >= mean - lip h / 2; twice the margin for the estimated lip.
+        b = std::min(b, 0.5 * (slope[static_cast<std::size_t>(i)] + slope[static_cast<std::size_t>(i + 1)]) - lip * h);
+      }
+      if (!(b >= worst)) {
+        worst = b;
+        for (std::size_t k = 0; k < in.size(); ++k) worst_in[k] = p[k];
+        worst_in[0] = nz > 1 ? zr->min + (zr->max - zr->min) * i / (nz - 1) : zr->min;
+      }
+    }
+  });
+  if (!(worst >= kMinZSlope)) {
+    std::string at;
+    for (std::size_t k = 0; k < worst_in.size(); ++k) {
+      at += (k ? ", " : "") + m.variables()[k] + "=" + Num(worst_in[k]);
+    }
+    return Invalid(e, LoadStatus::kNonMonotonic,
+                   "coefficients make z' non-monotonic in z_r inside the envelope: dz'/dz_r bound " + Num(worst) +
+                       " < " + Num(kMinZSlope) + " near " + at);
+  }
+  return LoadStatus::kOk;
+}
+
+}  // namespace
+
+LoadStatus internal::ValidateContent(const Model& m, const CompFile& f, LoadError* e) {
+  if (!Finite(f.x_max_mm) || !(f.x_max_mm > 0.0))
+    return Invalid(e, LoadStatus::kInvalidValue, "x_max_mm must be a finite number > 0, got " + Num(f.x_max_mm));
+  if (!Finite(f.z_max_mm) || !(f.z_max_mm > 0.0))
+    return Invalid(e, LoadStatus::kInvalidValue, "z_max_mm must be a finite number > 0, got " + Num(f.z_max_mm));
+  const auto& vars = m.variables();
+  if (vars.size() < 3 || vars[0] != "z_mm" || vars[1] != "x_mm" || vars[2] != "theta_deg")
+    return Invalid(e, LoadStatus::kInvalidValue, "model variables must start with z_mm, x_mm, theta_deg");
+  if (m.num_variables() > model::kMaxVariables)
+    return Invalid(e, LoadStatus::kInvalidValue,
+                   "model has " + std::to_string(m.num_variables()) + " variables, at most " +
+                       std::to_string(model::kMaxVariables) + " supported");
+  std::set<std::string> seen;
+  for (const auto& v : vars)
+    if (!seen.insert(v).second) return Invalid(e, LoadStatus::kInvalidValue, "duplicate model variable \"" + v + "\"");
+  for (int k = 0; k < m.num_coefficients(); ++k)
+    if (!Finite(m.coefficients()[static_cast<std::size_t>(k)]))
+      return Invalid(e, LoadStatus::kInvalidValue, "coefficient " + std::to_string(k) + " is not finite");
+  seen.clear();
+  for (const auto& r : f.envelope) {
+    if (r.name.empty()) return Invalid(e, LoadStatus::kInvalidValue, "envelope channel with an empty name");
+    if (!seen.insert(r.name).second)
+      return Invalid(e, LoadStatus::kInvalidValue, "duplicate envelope channel \"" + r.name + "\"");
+    if (!Finite(r.min) || !Finite(r.max) || !(r.min <= r.max))
+      return Invalid(e, LoadStatus::kInvalidValue,
+                     "envelope \"" + r.name + "\": need finite min <= max, got [" + Num(r.min) + ", " + Num(r.max) + "]");
+  }
+  for (const auto& v : vars)
+    if (internal::FindRange(f.envelope, v) == nullptr)
+      return Invalid(e, LoadStatus::kInvalidValue, "envelope lacks model variable \"" + v + "\"");
+  return CheckMonotone(m, f.envelope, e);
+}
+
+namespace {
+using internal::ValidateContent;
+
+// ------------------------------------------------------------ writer
+
+Json BasisToJson(const Basis& b) {
+  Json j = Json::Object();
+  j.Set("basis", std::string(model::ToString(b.kind())));
+  switch (b.kind()) {
+    case BasisKind::kPower:
+      j.Set("powers", Json::NumberArray(b.params().begin(), b.params().end()));
+      j.Set("scale", b.scale());
+      break;
+    case BasisKind::kChebyshev:
+      j.Set("order", b.order());
+      j.Set("lo", b.lo());
+      j.Set("hi", b.hi());
+      break;
+    case BasisKind::kLagrange:
+    case BasisKind::kCubicSpline:
+      j.Set("nodes", Json::NumberArray(b.params().begin(), b.params().end()));
+      break;
+    case BasisKind::kPaperSextic: break;
+    case BasisKind::kPeriodicSpline:
+    case BasisKind::kFourier: j.Set("order", b.order()); break;
+    case BasisKind::kIndicator:
+      j.Set("levels", Json::NumberArray(b.params().begin(), b.params().end()));
+      break;
+  }
+  return j;
+}
+
+Json ModelToJson(const Model& m) {
+  Json blocks = Json::Array();
+  for (const auto& b : m.blocks()) {
+    Json jb = Json::Object();
+    jb.Set("name", b.name);
+    Json factors = Json::Array();
+    for (const auto& f : b.factors) {
+      Json jf = Json::Object();
+      jf.Set("variable", m.variables()[static_cast<std::size_t>(f.variable)]);
+      Json jbasis = BasisToJson(f.basis);
+      for (auto& kv : jbasis.members()) jf.Set(kv.first, std::move(kv.second));
+      factors.Push(std::move(jf));
+    }
+    jb.Set("factors", std::move(factors));
+    const auto first = m.coefficients().begin() + b.offset;
+    jb.Set("coefficients_mm", Json::NumberArray(first, first + b.size));
+    blocks.Push(std::move(jb));
+  }
+  Json j = Json::Object();
+  j.Set("blocks", std::move(blocks));
+  return j;
+}
+
+Json LegacyToJson(const LegacyTable& t, double x_max_mm, double z_max_mm) {
+  Json j = Json::Object();
+  j.Set("model", "paper");
+  j.Set("x_max_mm", x_max_mm);
+  j.Set("z_max_mm", z_max_mm);
+  j.Set("theta_nodes_deg", Json::NumberArray(model::kPaperThetaNodesDeg.begin(), model::kPaperThetaNodesDeg.end()));
+  const double zn[3] = {0.0, z_max_mm / 2.0, z_max_mm};
+  j.Set("z_nodes_mm", Json::NumberArray(zn, zn + 3));
+  Json rows = Json::Array();
+  for (const auto& row : t.delta_mm) rows.Push(Json::NumberArray(row.begin(), row.end()));
+  j.Set("delta_mm", std::move(rows));
+  j.Set("projection_rms_mm", t.projection_rms_mm);
+  j.Set("projection_max_abs_mm", t.projection_max_abs_mm);
+  j.Set("projection_grid_points", t.grid_points);
+  return j;
+}
+
+Json ProvenanceToJson(const Provenance& p) {
+  Json j = Json::Object();
+  j.Set("robot_id", p.robot_id);
+  j.Set("created_utc", p.created_utc);
+  j.Set("toolkit_version", p.toolkit_version);
+  Json inputs = Json::Array();
+  for (const auto& f : p.inputs) {
+    Json jf = Json::Object();
+    jf.Set("path", f.path);
+    jf.Set("sha256", f.sha256);
+    jf.Set("rows", f.rows);
+    inputs.Push(std::move(jf));
+  }
+  j.Set("inputs", std::move(inputs));
+  Json meta = Json::Object();
+  for (const auto& kv : p.metadata) meta.Set(kv.first, kv.second);
+  j.Set("log_metadata", std::move(meta));
+  j.Set("fit_summary", p.fit_summary.is_null() ? Json::Object() : p.fit_summary);
+  return j;
+}
+
+std::string Checksum(const Json& root_without_checksum) {
+  return Sha256Hex(WriteJson(root_without_checksum, JsonStyle::kCompact));
+}
+
+}  // namespace
+
+bool ValidateCompFile(const CompFile& file, std::string* error) {
+  LoadError e;
+  Model pruned;
+  try {
+    pruned = PruneModel(file.model);
+  } catch (const std::exception& ex) {
+    if (error != nullptr) *error = std::string("invalid model: ") + ex.what();
+    return false;
+  }
+  if (ValidateContent(pruned, file, &e) != LoadStatus::kOk) {
+    if (error != nullptr) *error = e.message;
+    return false;
+  }
+  return true;
+}
+
+std::string SerializeCompFile(const CompFile& file) {
+  const Model m = PruneModel(file.model);
+  LoadError e;
+  if (ValidateContent(m, file, &e) != LoadStatus::kOk)
+    throw std::invalid_argument("invalid compensation file content: " + e.message);
+  const LegacyTable legacy = ProjectToPaper(m, file.envelope, file.x_max_mm, file.z_max_mm);
+
+  Json root = Json::Object();
+  root.Set("format", std::string(kCompFormat));
+  Json inputs = Json::Array();
+  for (const auto& v : m.variables()) inputs.Push(v);
+  root.Set("inputs", std::move(inputs));
+  root.Set("x_max_mm", file.x_max_mm);
+  root.Set("z_max_mm", file.z_max_mm);
+  Json env = Json::Object();
+  for (const auto& r : file.envelope) {
+    Json jr = Json::Object();
+    jr.Set("min", r.min);
+    jr.Set("max", r.max);
+    env.Set(r.name, std::move(jr));
+  }
+  root.Set("envelope", std::move(env));
+  root.Set("model", ModelToJson(m));
+  root.Set("legacy", LegacyToJson(legacy, file.x_max_mm, file.z_max_mm));
+  root.Set("provenance", ProvenanceToJson(file.provenance));
+  const std::string sum = Checksum(root);
+  root.Set(kChecksumKey, sum);
+  return WriteJson(root, JsonStyle::kPretty);
+}
+
+void WriteCompFile(const CompFile& file, const std::string& path) {
+  const std::string text = SerializeCompFile(file);
+  const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
+  const std::string tmp = path + ".tmp." + std::to_string(stamp);
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot create temporary file " + tmp);
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.flush();
+    if (!out) {
+      out.close();
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw std::runtime_error(path + ": write failed");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ec2;
+    std::filesystem::remove(tmp, ec2);
+    throw std::runtime_error(path + ": cannot rename temporary file: " + ec.message());
+  }
+}
+
+// ------------------------------------------------------------ loader
+
+namespace {
+
+const char* TypeName(Json::Type t) noexcept {
+  switch (t) {
+    case Json::Type::kNull: return "null";
+    case Json::Type::kBool: return "a boolean";
+    case Json::Type::kNumber: return "a number";
+    case Json::Type::kString: return "a string";
+    case Json::Type::kArray: return "an array";
+    case Json::Type::kObject: return "an object";
+  }
+  return "?";
+}
+
+class Reader {
+ public:
+  Reader(std::string_view text, LoadError* e) : text_(text), e_(e) {}
+
+  bool Fail(LoadStatus st, const Json* at, std::string msg) {
+    e_->status = st;
+    if (at != nullptr) {
+      LineColumn(text_, at->offset(), &e_->line, &e_->column);
+    } else {
+      e_->line = e_->column = 0;
+    }
+    e_->message = std::move(msg);
+    return false;
+  }
+
+  // Member of obj (at path) with the given type; null + error when missing/wrong.
+  const Json* Get(const Json& obj, const std::string& path, const char* key, Json::Type type) {
+    const Json* v = obj.Find(key);
+    const std::string full = path.empty() ? std::string(key) : path + "." + key;
+    if (v == nullptr) {
+      Fail(LoadStatus::kMissingKey, &obj, "missing key \"" + full + "\"");
+      return nullptr;
+    }
+    if (v->type() != type) {
+      Fail(LoadStatus::kWrongType, v,
+           "\"" + full + "\" must be " + TypeName(type) + ", found " + TypeName(v->type()));
+      return nullptr;
+    }
+    return v;
+  }
+
+  bool Number(const Json& obj, const std::string& path, const char* key, double* out) {
+    const Json* v = Get(obj, path, key, Json::Type::kNumber);
+    if (v == nullptr) return false;
+    *out = v->number();
+    return true;
+  }
+  bool Integer(const Json& obj, const std::string& path, const char* key, long* out) {
+    const Json* v = Get(obj, path, key, Json::Type::kNumber);
+    if (v == nullptr) return false;
+    const double d = v->number();
+    if (!(std::abs(d) <= 9.0e15) || d != std::floor(d)) {
+      const std::string full = path.empty() ? std::string(key) : path + "." + key;
+      return Fail(LoadStatus::kInvalidValue, v, "\"" + full + "\" must be an integer, found " + Num(d));
+    }
+    *out = static_cast<long>(d);
+    return true;
+  }
+  bool String(const Json& obj, const std::string& path, const char* key, std::string* out) {
+    const Json* v = Get(obj, path, key, Json::Type::kString);
+    if (v == nullptr) return false;
+    *out = v->string();
+    return true;
+  }
+  bool NumberArray(const Json& obj, const std::string& path, const char* key, std::vector<double>* out) {
+    const Json* v = Get(obj, path, key, Json::Type::kArray);
+    if (v == nullptr) return false;
+    out->clear();
+    const std::string full = path.empty() ? std::string(key) : path + "." + key;
+    for (std::size_t i = 0; i < v->array().size(); ++i) {
+      const Json& el = v->array()[i];
+      if (!el.is_number())
+        return Fail(LoadStatus::kWrongType, &el,
+                    "\"" + full + "[" + std::to_string(i) + "]\" must be a number, found " + TypeName(el.type()));
+      out->push_back(el.number());
+    }
+    return true;
+  }
+  // Rejects members not in allowed.
+  bool OnlyKeys(const Json& obj, const std::string& path, std::initializer_list<const char*> allowed) {
+    for (const auto& m : obj.members()) {
+      bool ok = false;
+      for (const char* a : allowed) ok |= (m.first == a);
+      if (!ok)
+        return Fail(LoadStatus::kInvalidValue, &m.second,
+                    "unknown key \"" + (path.empty() ? m.first : path + "." + m.first) + "\"");
+    }
+    return true;
+  }
+
+  bool ReadBasis(const Json& jf, const std::string& path, Basis* out) {
+    std::string kind_name;
+    if (!String(jf, path, "basis", &kind_name)) return false;
+    BasisKind kind;
+    if (!model::BasisKindFromString(kind_name, &kind))
+      return Fail(LoadStatus::kInvalidValue, jf.Find("basis"), "\"" + path + ".basis\": unknown basis \"" + kind_name + "\"");
+    std::vector<double> v;
+    long n = 0;
+    double a = 0.0, b = 0.0;
+    try {
+      switch (kind) {
+        case BasisKind::kPower: {
+          if (!OnlyKeys(jf, path, {"variable", "basis", "powers", "scale"})) return false;
+          if (!NumberArray(jf, path, "powers", &v) || !Number(jf, path, "scale", &a)) return false;
+          std::vector<int> powers;
+          for (double p : v) {
+            if (p != std::floor(p) || p < 0.0 || p > 64.0)
+              return Fail(LoadStatus::kInvalidValue, jf.Find("powers"),
+                          "\"" + path + ".powers\" must hold integers in [0, 64], found " + Num(p));
+            powers.push_back(static_cast<int>(p));
+          }
+          *out = Basis::Power(powers, a);
+          break;
+        }
+        case BasisKind::kChebyshev:
+          if (!OnlyKeys(jf, path, {"variable", "basis", "order", "lo", "hi"})) return false;
+          if (!Integer(jf, path, "order", &n) || !Number(jf, path, "lo", &a) || !Number(jf, path, "hi", &b)) return false;
+          *out = Basis::Chebyshev(static_cast<int>(n), a, b);
+          break;
+        case BasisKind::kLagrange:
+        case BasisKind::kCubicSpline:
+          if (!OnlyKeys(jf, path, {"variable", "basis", "nodes"})) return false;
+          if (!NumberArray(jf, path, "nodes", &v)) return false;
+          *out = kind == BasisKind::kLagrange ? Basis::Lagrange(v) : Basis::CubicSpline(v);
+          break;
+        case BasisKind::kPaperSextic:
+          if (!OnlyKeys(jf, path, {"variable", "basis"})) return false;
+          *out = Basis::PaperSextic();
+          break;
+        case BasisKind::kPeriodicSpline:
+        case BasisKind::kFourier:
+          if (!OnlyKeys(jf, path, {"variable", "basis", "order"})) return false;
+          if (!Integer(jf, path, "order", &n)) return false;
+          if (n < 0 || n > 1000)
+            return Fail(LoadStatus::kInvalidValue, jf.Find("order"), "\"" + path + ".order\" out of range: " + Num(static_cast<double>(n)));
+          *out = kind == BasisKind::kFourier ? Basis::Fourier(static_cast<int>(n)) : Basis::PeriodicSpline(static_cast<int>(n));
+          break;
+        case BasisKind::kIndicator:
+          if (!OnlyKeys(jf, path, {"variable", "basis", "levels"})) return false;
+          if (!NumberArray(jf, path, "levels", &v)) return false;
+          *out = Basis::Indicator(v);
+          break;
+      }
+    } catch (const std::bad_alloc&) {
+      throw;
+    } catch (const std::exception& ex) {
+      return Fail(LoadStatus::kInvalidValue, &jf, "\"" + path + "\": invalid basis: " + ex.what());
+    }
+    if (out->size() > model::kMaxBasisSize)
+      return Fail(LoadStatus::kInvalidValue, &jf,
+                  "\"" + path + "\": basis has " + std::to_string(out->size()) + " functions, at most " +
+                      std::to_string(model::kMaxBasisSize) + " supported");
+    return true;
+  }
+
+  bool ReadModel(const Json& root, CompFile* f) {
+    const Json* jin = Get(root, "", "inputs", Json::Type::kArray);
+    if (jin == nullptr) return false;
+    std::vector<std::string> vars;
+    for (std::size_t i = 0; i < jin->array().size(); ++i) {
+      const Json& el = jin->array()[i];
+      if (!el.is_string())
+        return Fail(LoadStatus::kWrongType, &el, "\"inputs[" + std::to_string(i) + "]\" must be a string, found " + TypeName(el.type()));
+      for (const auto& v : vars)
+        if (v == el.string()) return Fail(LoadStatus::kInvalidValue, &el, "duplicate input \"" + v + "\"");
+      vars.push_back(el.string());
+    }
+    if (vars.size() < 3 || vars[0] != "z_mm" || vars[1] != "x_mm" || vars[2] != "theta_deg")
+      return Fail(LoadStatus::kInvalidValue, jin, "\"inputs\" must start with \"z_mm\", \"x_mm\", \"theta_deg\"");
+    if (vars.size() > static_cast<std::size_t>(model::kMaxVariables))
+      return Fail(LoadStatus::kInvalidValue, jin, "\"inputs\" has more than " + std::to_string(model::kMaxVariables) + " channels");
+    const Json* jm = Get(root, "", "model", Json::Type::kObject);
+    if (jm == nullptr) return false;
+    if (!OnlyKeys(*jm, "model", {"blocks"})) return false;
+    const Json* jblocks = Get(*jm, "model", "blocks", Json::Type::kArray);
+    if (jblocks == nullptr) return false;
+    Model m(vars);
+    std::vector<bool> used(vars.size(), false);
+    used[0] = used[1] = used[2] = true;
+    for (std::size_t bi = 0; bi < jblocks->array().size(); ++bi) {
+      const Json& jb = jblocks->array()[bi];
+      const std::string bpath = "model.blocks[" + std::to_string(bi) + "]";
+      if (!jb.is_object())
+        return Fail(LoadStatus::kWrongType, &jb, "\"" + bpath + "\" must be an object, found " + TypeName(jb.type()));
+      if (!OnlyKeys(jb, bpath, {"name", "factors", "coefficients_mm"})) return false;
+      Block block;
+      if (!String(jb, bpath, "name", &block.name)) return false;
+      const Json* jf = Get(jb, bpath, "factors", Json::Type::kArray);
+      if (jf == nullptr) return false;
+      if (jf->array().empty() || jf->array().size() > static_cast<std::size_t>(model::kMaxFactors))
+        return Fail(LoadStatus::kInvalidValue, jf,
+                    "\"" + bpath + ".factors\" must hold 1.." + std::to_string(model::kMaxFactors) + " factors");
+      for (std::size_t fi = 0; fi < jf->array().size(); ++fi) {
+        const Json& jfa = jf->array()[fi];
+        const std::string fpath = bpath + ".factors[" + std::to_string(fi) + "]";
+        if (!jfa.is_object())
+          return Fail(LoadStatus::kWrongType, &jfa, "\"" + fpath + "\" must be an object, found " + TypeName(jfa.type()));
+        std::string var;
+        if (!String(jfa, fpath, "variable", &var)) return false;
+        const int slot = m.FindVariable(var);
+        if (slot < 0)
+          return Fail(LoadStatus::kInvalidValue, jfa.Find("variable"),
+                      "\"" + fpath + ".variable\": \"" + var + "\" is not in \"inputs\"");
+        used[static_cast<std::size_t>(slot)] = true;
+        Factor factor;
+        factor.variable = slot;
+        if (!ReadBasis(jfa, fpath, &factor.basis)) return false;
+        block.factors.push_back(std::move(factor));
+      }
+      std::vector<double> c;
+      if (!NumberArray(jb, bpath, "coefficients_mm", &c)) return false;
+      int idx;
+      try {
+        idx = m.AddBlock(std::move(block));
+      } catch (const std::bad_alloc&) {
+        throw;
+      } catch (const std::exception& ex) {
+        return Fail(LoadStatus::kInvalidValue, &jb, "\"" + bpath + "\": invalid block: " + ex.what());
+      }
+      const Block& added = m.blocks()[static_cast<std::size_t>(idx)];
+      if (c.size() != static_cast<std::size_t>(added.size))
+        return Fail(LoadStatus::kInvalidValue, jb.Find("coefficients_mm"),
+                    "\"" + bpath + ".coefficients_mm\" has " + std::to_string(c.size()) + " values, the factors need " +
+                        std::to_string(added.size));
+      for (int k = 0; k < added.size; ++k)
+        m.coefficients()[static_cast<std::size_t>(added.offset + k)] = c[static_cast<std::size_t>(k)];
+    }
+    for (std::size_t k = 3; k < vars.size(); ++k)
+      if (!used[k]) return Fail(LoadStatus::kInvalidValue, jin, "input \"" + vars[k] + "\" is used by no model block");
+    f->model = std::move(m);
+    return true;
+  }
+
+  bool ReadEnvelope(const Json& root, CompFile* f) {
+    const Json* je = Get(root, "", "envelope", Json::Type::kObject);
+    if (je == nullptr) return false;
+    f->envelope.clear();
+    for (const auto& mem : je->members()) {
+      const std::string path = "envelope." + mem.first;
+      if (!mem.second.is_object())
+        return Fail(LoadStatus::kWrongType, &mem.second, "\"" + path + "\" must be an object, found " + TypeName(mem.second.type()));
+      if (!OnlyKeys(mem.second, path, {"min", "max"})) return false;
+      ChannelRange r;
+      r.name = mem.first;
+      if (!Number(mem.second, path, "min", &r.min) || !Number(mem.second, path, "max", &r.max)) return false;
+      if (!(r.min <= r.max))
+        return Fail(LoadStatus::kInvalidValue, &mem.second, "\"" + path + "\": min " + Num(r.min) + " > max " + Num(r.max));
+      f->envelope.push_back(std::move(r));
+    }
+    for (const char* v : {"z_mm", "x_mm", "theta_deg"})
+      if (je->Find(v) == nullptr) return Fail(LoadStatus::kMissingKey, je, std::string("missing key \"envelope.") + v + "\"");
+    return true;
+  }
+
+  bool ReadLegacy(const Json& root, CompFile* f) {
+    const Json* jl = Get(root, "", "legacy", Json::Type::kObject);
+    if (jl == nullptr) return false;
+    std::string name;
+    if (!String(*jl, "legacy", "model", &name)) return false;
+    if (name != "paper") return Fail(LoadStatus::kInvalidValue, jl->Find("model"), "\"legacy.model\" must be \"paper\"");
+    double xm, zm;
+    if (!Number(*jl, "legacy", "x_max_mm", &xm) || !Number(*jl, "legacy", "z_max_mm", &zm)) return false;
+    if (xm != f->x_max_mm || zm != f->z_max_mm)
+      return Fail(LoadStatus::kInvalidValue, jl, "\"legacy\" strokes differ from x_max_mm/z_max_mm");
+    std::vector<double> v;
+    if (!NumberArray(*jl, "legacy", "theta_nodes_deg", &v)) return false;
+    if (v.size() != 4 || !std::equal(v.begin(), v.end(), model::kPaperThetaNodesDeg.begin()))
+      return Fail(LoadStatus::kInvalidValue, jl->Find("theta_nodes_deg"), "\"legacy.theta_nodes_deg\" must be [-90, 0, 90, 180]");
+    if (!NumberArray(*jl, "legacy", "z_nodes_mm", &v)) return false;
+    if (v.size() != 3 || v[0] != 0.0 || v[1] != zm / 2.0 || v[2] != zm)
+      return Fail(LoadStatus::kInvalidValue, jl->Find("z_nodes_mm"), "\"legacy.z_nodes_mm\" must be [0, z_max_mm/2, z_max_mm]");
+    const Json* jd = Get(*jl, "legacy", "delta_mm", Json::Type::kArray);
+    if (jd == nullptr) return false;
+    if (jd->array().size() != 3) return Fail(LoadStatus::kInvalidValue, jd, "\"legacy.delta_mm\" must hold 3 rows of 4 numbers");
+    for (std::size_t i = 0; i < 3; ++i) {
+      const Json& row = jd->array()[i];
+      if (!row.is_array() || row.array().size() != 4)
+        return Fail(LoadStatus::kInvalidValue, &row, "\"legacy.delta_mm\" must hold 3 rows of 4 numbers");
+      for (std::size_t j = 0; j < 4; ++j) {
+        if (!row.array()[j].is_number())
+          return Fail(LoadStatus::kWrongType, &row.array()[j],
+                      "\"legacy.delta_mm[" + std::to_string(i) + "][" + std::to_string(j) + "]\" must be a number, found " +
+                          TypeName(row.array()[j].type()));
+        f->legacy.delta_mm[i][j] = row.array()[j].number();
+      }
+    }
+    if (!Number(*jl, "legacy", "projection_rms_mm", &f->legacy.projection_rms_mm) ||
+        !Number(*jl, "legacy", "projection_max_abs_mm", &f->legacy.projection_max_abs_mm) ||
+        !Integer(*jl, "legacy", "projection_grid_points", &f->legacy.grid_points))
+      return false;
+    return true;
+  }
+
+  bool ReadProvenance(const Json& root, CompFile* f) {
+    const Json* jp = Get(root, "", "provenance", Json::Type::kObject);
+    if (jp == nullptr) return false;
+    Provenance& p = f->provenance;
+    if (!String(*jp, "provenance", "robot_id", &p.robot_id) || !String(*jp, "provenance", "created_utc", &p.created_utc) ||
+        !String(*jp, "provenance", "toolkit_version", &p.toolkit_version))
+      return false;
+    const Json* ji = Get(*jp, "provenance", "inputs", Json::Type::kArray);
+    if (ji == nullptr) return false;
+    p.inputs.clear();
+    for (std::size_t i = 0; i < ji->array().size(); ++i) {
+      const Json& e = ji->array()[i];
+      const std::string path = "provenance.inputs[" + std::to_string(i) + "]";
+      if (!e.is_object())
+        return Fail(LoadStatus::kWrongType, &e, "\"" + path + "\" must be an object, found " + TypeName(e.type()));
+      InputFile in;
+      if (!String(e, path, "path", &in.path) || !String(e, path, "sha256", &in.sha256) || !Integer(e, path, "rows", &in.rows))
+        return false;
+      p.inputs.push_back(std::move(in));
+    }
+    const Json* jmeta = Get(*jp, "provenance", "log_metadata", Json::Type::kObject);
+    if (jmeta == nullptr) return false;
+    p.metadata.clear();
+    for (const auto& m : jmeta->members()) {
+      if (!m.second.is_string())
+        return Fail(LoadStatus::kWrongType, &m.second,
+                    "\"provenance.log_metadata." + m.first + "\" must be a string, found " + TypeName(m.second.type()));
+      p.metadata[m.first] = m.second.string();
+    }
+    const Json* js = Get(*jp, "provenance", "fit_summary", Json::Type::kObject);
+    if (js == nullptr) return false;
+    p.fit_summary = *js;
+    return true;
+  }
+
+ private:
+  std::string_view text_;
+  LoadError* e_;
+};
+
+LoadStatus LoadImpl(std::string_view text, CompFile* out, LoadError* e) {
+  *e = LoadError{};
+  Json root;
+  JsonError je;
+  if (!ParseJson(text, &root, &je)) {
+    e->status = LoadStatus::kParseError;
+    e->line = je.line;
+    e->column = je.column;
+    e->message = (je.offset >= text.size() ? "truncated file: " : "invalid JSON: ") + je.message;
+    return e->status;
+  }
+  Reader r(text, e);
+  if (!root.is_object()) {
+    r.Fail(LoadStatus::kUnknownFormat, &root, "not a deflect compensation file: the top level is not an object");
+    return e->status;
+  }
+  const Json* fmt = root.Find("format");
+  if (fmt == nullptr) {
+    r.Fail(LoadStatus::kUnknownFormat, &root, "not a deflect compensation file: no \"format\" key");
+    return e->status;
+  }
+  if (!fmt->is_string() || fmt->string() != kCompFormat) {
+    r.Fail(LoadStatus::kUnknownFormat, fmt,
+           "unknown format " + (fmt->is_string() ? "\"" + fmt->string() + "\"" : std::string(TypeName(fmt->type()))) +
+               ", this build reads \"" + std::string(kCompFormat) + "\"");
+    return e->status;
+  }
+  // Canonical layout: the file must be exactly what the writer produces.
+  const std::string canon = WriteJson(root, JsonStyle::kPretty);
+  if (canon != text) {
+    std::size_t i = 0;
+    while (i < canon.size() && i < text.size() && canon[i] == text[i]) ++i;
+    e->status = LoadStatus::kNotCanonical;
+    LineColumn(text, i, &e->line, &e->column);
+    e->message = "file is not in canonical form (edited after export?); re-export it with deflect";
+    return e->status;
+  }
+  const Json* sum = r.Get(root, "", kChecksumKey, Json::Type::kString);
+  if (sum == nullptr) return e->status;
+  {
+    Json content = root;
+    content.Erase(kChecksumKey);
+    const std::string actual = Checksum(content);
+    if (actual != sum->string()) {
+      r.Fail(LoadStatus::kChecksumMismatch, sum,
+             "checksum mismatch: the file says " + sum->string() + ", its content hashes to " + actual);
+      return e->status;
+    }
+  }
+  CompFile f;
+  if (!r.Number(root, "", "x_max_mm", &f.x_max_mm) || !r.Number(root, "", "z_max_mm", &f.z_max_mm)) return e->status;
+  if (!r.ReadModel(root, &f) || !r.ReadEnvelope(root, &f) || !r.ReadLegacy(root, &f) || !r.ReadProvenance(root, &f))
+    return e->status;
+  if (ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
+  *out = std::move(f);
+  return LoadStatus::kOk;
+}
+
+}  // namespace
+
+LoadStatus LoadCompFile(std::string_view text, CompFile* out, LoadError* error) {
+  LoadError local;
+  LoadError* e = error != nullptr ? error : &local;
+  try {
+    return LoadImpl(text, out, e);
+  } catch (const std::bad_alloc&) {
+    e->status = LoadStatus::kInvalidValue;
+    e->line = e->column = 0;
+    e->message = "out of memory while loading";
+    return e->status;
+  } catch (const std::exception& ex) {
+    e->status = LoadStatus::kInvalidValue;
+    e->line = e->column = 0;
+    e->message = std::string("invalid content: ") + ex.what();
+    return e->status;
+  }
+}
+
+LoadStatus LoadCompFile(std::string_view text, CompFile* out, std::string* error) {
+  LoadError e;
+  const LoadStatus st = LoadCompFile(text, out, &e);
+  if (st != LoadStatus::kOk && error != nullptr) *error = e.Format();
+  return st;
+}
+
+LoadStatus LoadCompFilePath(const std::string& path, CompFile* out, LoadError* error) {
+  LoadError local;
+  LoadError* e = error != nullptr ? error : &local;
+  try {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+      *e = LoadError{LoadStatus::kIoError, 0, 0, "cannot open file", path};
+      return e->status;
+    }
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    if (in.bad()) {
+      *e = LoadError{LoadStatus::kIoError, 0, 0, "read error", path};
+      return e->status;
+    }
+    const LoadStatus st = LoadCompFile(ss.str(), out, e);
+    e->file = path;
+    return st;
+  } catch (...) {
+    *e = LoadError{LoadStatus::kIoError, 0, 0, "read error", path};
+    return e->status;
+  }
+}
+
+}  // namespace libfit::runtime

@@ -1,0 +1,302 @@
+#include "libfit/runtime/compensator.hpp"
+
+#include <cmath>
+#include <new>
+
+#include "comp_file_internal.hpp"
+#include "envelope_grid.hpp"
+
+namespace libfit::runtime {
+
+const char* ToString(Status status) noexcept {
+  switch (status) {
+    case Status::kOk: return "ok";
+    case Status::kLimited: return "limited";
+    case Status::kRefused: return "refused";
+    case Status::kNonFinite: return "non_finite";
+    case Status::kNotInvertible: return "not_invertible";
+    case Status::kNotLoaded: return "not_loaded";
+  }
+  return "unknown";
+}
+
+bool CompensatorOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* m) {
+    if (error != nullptr) *error = m;
+    return false;
+  };
+  if (envelope_policy != EnvelopePolicy::kClamp && envelope_policy != EnvelopePolicy::kRefuse)
+    return fail("envelope_policy must be kClamp or kRefuse");
+  if (!(max_abs_dz_mm > 0.0)) return fail("max_abs_dz_mm must be > 0 (inf = no cap)");
+  if (!(max_step_dz_mm > 0.0)) return fail("max_step_dz_mm must be > 0 (inf = no rate limit)");
+  return true;
+}
+
+LoadStatus Compensator::Load(std::string_view file_text, const CompensatorOptions& options, LoadError* error) {
+  loaded_ = false;
+  CompFile f;
+  const LoadStatus st = LoadCompFile(file_text, &f, error);
+  if (st != LoadStatus::kOk) return st;
+  return Load(f, options, error);
+}
+
+LoadStatus Compensator::LoadPath(const std::string& path, const CompensatorOptions& options, LoadError* error) {
+  loaded_ = false;
+  CompFile f;
+  const LoadStatus st = LoadCompFilePath(path, &f, error);
+  if (st != LoadStatus::kOk) return st;
+  const LoadStatus st2 = Load(f, options, error);
+  if (st2 != LoadStatus::kOk && error != nullptr) error->file = path;
+  return st2;
+}
+
+LoadStatus Compensator::Load(const CompFile& file, const CompensatorOptions& options, LoadError* error) {
+  loaded_ = false;
+  LoadError local;
+  LoadError* e = error != nullptr ? error : &local;
+  *e = LoadError{};
+  std::string msg;
+  if (!options.IsValid(&msg)) {
+    *e = LoadError{LoadStatus::kInvalidValue, 0, 0, "invalid compensator options: " + msg, ""};
+    return e->status;
+  }
+  try {
+    CompFile f = file;
+    f.model = internal::PruneModel(file.model);
+    if (internal::ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
+    nv_ = f.model.num_variables();
+    channel_names_.assign(f.model.variables().begin() + 3, f.model.variables().end());
+    const bool periodic = internal::ThetaPeriodic(f.model);
+    for (int k = 0; k < nv_; ++k) {
+      const ChannelRange* r = internal::FindRange(f.envelope, f.model.variables()[static_cast<std::size_t>(k)]);
+      lo_[static_cast<std::size_t>(k)] = r->min;
+      hi_[static_cast<std::size_t>(k)] = r->max;
+      AxisKind kind = AxisKind::kInterval;
+      if (k == model::kSlotTheta && periodic) kind = r->max - r->min >= 360.0 ? AxisKind::kAngleFull : AxisKind::kAngleArc;
+      kind_[static_cast<std::size_t>(k)] = kind;
+    }
+    file_ = std::move(f);
+    options_ = options;
+  } catch (const std::bad_alloc&) {
+    *e = LoadError{LoadStatus::kInvalidValue, 0, 0, "out of memory while loading", ""};
+    return e->status;
+  } catch (const std::exception& ex) {
+    *e = LoadError{LoadStatus::kInvalidValue, 0, 0, std::string("invalid content: ") + ex.what(), ""};
+    return e->status;
+  }
+  Reset();
+  loaded_ = true;
+  return LoadStatus::kOk;
+}
+
+int Compensator::FindChannel(std::string_view name) const noexcept {
+  for (std::size_t i = 0; i < channel_names_.size(); ++i)
+    if (channel_names_[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+void Compensator::Reset() noexcept {
+  has_prev_ = false;
+  prev_dz_mm_ = 0.0;
+}
+
+Status Compensator::Prepare(double z, double x, double theta, const double* channels, bool skip_z, double* in,
+                            bool* clamped) const noexcept {
+  in[0] = z;
+  in[1] = x;
+  in[2] = theta;
+  for (int k = 3; k < nv_; ++k) in[k] = channels[k - 3];
+  for (int k = 0; k < nv_; ++k) {
+    clamped[k] = false;
+    if (!std::isfinite(in[k])) return Status::kNonFinite;
+  }
+  const bool refuse = options_.envelope_policy == EnvelopePolicy::kRefuse;
+  for (int k = skip_z ? 1 : 0; k < nv_; ++k) {
+    const double lo = lo_[static_cast<std::size_t>(k)], hi = hi_[static_cast<std::size_t>(k)];
+    double v = in[k];
+    switch (kind_[static_cast<std::size_t>(k)]) {
+      case AxisKind::kAngleFull: continue;
+      case AxisKind::kInterval:
+        if (v >= lo && v <= hi) continue;
+        v = v < lo ? lo : hi;
+        break;
+      case AxisKind::kAngleArc: {
+        double t = std::fmod(v - lo, 360.0);  // (-360, 360)
+        if (t < 0.0) t += 360.0;
+        if (lo + t <= hi) continue;
+        // nearer arc end, going around the circle
+        v = (lo + t - hi) <= (360.0 - t) ? hi : lo;
+        break;
+      }
+    }
+    if (refuse) return Status::kRefused;
+    in[k] = v;
+    clamped[k] = true;
+  }
+  return Status::kOk;
+}
+
+InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg, const double* channels) noexcept {
+  InverseResult out;
+  if (!loaded_) {
+    out.status = Status::kNotLoaded;
+    out.z_cmd_mm = z_r_mm;
+    return out;
+  }
+  double in[model::kMaxVariables];
+  bool clamped[model::kMaxVariables];
+  double J[model::kMaxVariables];
+  Status st = Prepare(z_r_mm, x_mm, theta_deg, channels, false, in, clamped);
+  double dz = 0.0;
+  if (st == Status::kOk) {
+    dz = file_.model.Evaluate(in, J);
+    if (!std::isfinite(dz)) st = Status::kNonFinite;
+  }
+  if (st != Status::kOk) {
+    out.status = st;
+    out.dz_mm = prev_dz_mm_;  // hold the last applied value
+    out.z_cmd_mm = z_r_mm + prev_dz_mm_;
+    return out;
+  }
+  std::uint32_t flags = 0;
+  for (int k = 0; k < 3; ++k) out.J_dz_in[static_cast<std::size_t>(k)] = clamped[k] ? 0.0 : J[k];
+  for (int k = 0; k < nv_; ++k)
+    if (clamped[k]) flags |= kFlagClamped;
+  const double cap = options_.max_abs_dz_mm;
+  if (std::abs(dz) > cap) {
+    dz = dz > 0.0 ? cap : -cap;
+    flags |= kFlagDzCapped;
+    out.J_dz_in = {0.0, 0.0, 0.0};
+  }
+  if (has_prev_) {
+    const double step = options_.max_step_dz_mm;
+    if (dz > prev_dz_mm_ + step || dz < prev_dz_mm_ - step) {
+      dz = dz > prev_dz_mm_ ? prev_dz_mm_ + step : prev_dz_mm_ - step;
+      flags |= kFlagRateLimited;
+      out.J_dz_in = {0.0, 0.0, 0.0};
+    }
+  }
+  has_prev_ = true;
+  prev_dz_mm_ = dz;
+  out.status = flags != 0 ? Status::kLimited : Status::kOk;
+  out.flags = flags;
+  out.dz_mm = dz;
+  out.z_cmd_mm = z_r_mm + dz;
+  return out;
+}
+
+ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept {
+  ForwardOutput out;
+  auto fail = [&](Status st) {
+    out.status = st;
+    out.flags = 0;
+    out.z_mm = z_cmd_mm;
+    out.dz_mm = 0.0;
+    return out;
+  };
+  if (!loaded_) return fail(Status::kNotLoaded);
+  double in[model::kMaxVariables];
+  bool clamped[model::kMaxVariables];
+  const Status st = Prepare(z_cmd_mm, x_mm, theta_deg, channels, true, in, clamped);
+  if (st != Status::kOk) return fail(st);
+  std::uint32_t flags = 0;
+  for (int k = 1; k < nv_; ++k)
+    if (clamped[k]) flags |= kFlagClamped;
+  const double cap = options_.max_abs_dz_mm;
+  const double z_lo = lo_[0], z_hi = hi_[0];
+  const model::Model& m = file_.model;
+
+  // Fast path: the model's own forward kinematics, root inside the envelope
+  // and |dz| within the cap.
+  const model::ForwardResult r = m.Forward(in);
+  if (r.status == model::ForwardStatus::kOk && r.z_r_mm >= z_lo && r.z_r_mm <= z_hi &&
+      std::abs(z_cmd_mm - r.z_r_mm) <= cap) {
+    out.status = flags != 0 ? Status::kLimited : Status::kOk;
+    out.flags = flags;
+    out.z_mm = r.z_r_mm;
+    out.dz_mm = z_cmd_mm - r.z_r_mm;
+    out.iterations = r.iterations;
+    return out;
+  }
+  if (r.status == model::ForwardStatus::kNonFinite) return fail(Status::kNonFinite);
+
+  // Slow path: g(z) = z + cap(dz(clamp(z))) - z' is strictly increasing (load
+  // check inside the envelope; slope 1 where capped or outside).
+  bool capped = false;
+  auto dzc = [&](double z, bool* was_capped) noexcept {
+    in[0] = z;
+    double d = m.Evaluate(in);
+    *was_capped = std::abs(d) > cap;
+    if (*was_capped) d = d > 0.0 ? cap : -cap;
+    return d;
+  };
+  bool cap_lo = false, cap_hi = false;
+  const double d_lo = dzc(z_lo, &cap_lo);
+  const double d_hi = dzc(z_hi, &cap_hi);
+  if (!std::isfinite(d_lo) || !std::isfinite(d_hi)) return fail(Status::kNonFinite);
+  double z;
+  int it = 0;
+  if (z_cmd_mm <= z_lo + d_lo || z_cmd_mm >= z_hi + d_hi) {
+    const bool below = z_cmd_mm <= z_lo + d_lo;
+    z = z_cmd_mm - (below ? d_lo : d_hi);
+    capped = below ? cap_lo : cap_hi;
+    if (below ? z < z_lo : z > z_hi) {
+      if (options_.envelope_policy == EnvelopePolicy::kRefuse) return fail(Status::kRefused);
+      flags |= kFlagClamped;
+    }
+  } else {
+    // Safeguarded Newton/bisection on [lo, hi] with g(lo) < 0 < g(hi).
+    double lo = z_lo, hi = z_hi;
+    z = 0.5 * (lo + hi);
+    double width_before = hi - lo;
+    bool converged = false;
+    double J[model::kMaxVariables];
+    while (it < model::Model::kMaxForwardIterations) {
+      ++it;
+      in[0] = z;
+      double d = m.Evaluate(in, J);
+      double dg = 1.0 + J[0];
+      if (std::abs(d) > cap) {
+        d = d > 0.0 ? cap : -cap;
+        dg = 1.0;
+      }
+      const double g = z + d - z_cmd_mm;
+      if (!std::isfinite(g) || !std::isfinite(dg)) return fail(Status::kNonFinite);
+      if (g == 0.0) {
+        converged = true;
+        break;
+      }
+      if (g < 0.0) lo = z; else hi = z;
+      const double width = hi - lo;
+      const bool halved = width <= 0.5 * width_before;
+      width_before = width;
+      if (width <= model::Model::kForwardTolMm) {
+        z = 0.5 * (lo + hi);
+        converged = true;
+        break;
+      }
+      const double zn = z - g / dg;
+      if (dg > 0.0 && zn > lo && zn < hi && halved) {
+        const bool tiny = std::abs(zn - z) <= 0.5 * model::Model::kForwardTolMm;
+        z = zn;
+        if (tiny) {
+          converged = true;
+          break;
+        }
+      } else {
+        z = 0.5 * (lo + hi);
+      }
+    }
+    if (!converged) return fail(Status::kNotInvertible);
+    dzc(z, &capped);
+  }
+  if (capped) flags |= kFlagDzCapped;
+  out.status = flags != 0 ? Status::kLimited : Status::kOk;
+  out.flags = flags;
+  out.z_mm = z;
+  out.dz_mm = z_cmd_mm - z;
+  out.iterations = r.iterations + it;
+  return out;
+}
+
+}  // namespace libfit::runtime

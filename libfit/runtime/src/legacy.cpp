@@ -1,0 +1,175 @@
+#include "libfit/runtime/legacy.hpp"
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "envelope_grid.hpp"
+
+namespace libfit::runtime {
+namespace {
+
+constexpr int kN = 12;
+using Mat = std::array<std::array<double, kN>, kN>;
+
+// Cyclic Jacobi eigen-decomposition of a symmetric matrix: a = V diag(w) V^T.
+void SymmetricEigen(Mat a, std::array<double, kN>* w, Mat* v) {
+  for (int i = 0; i < kN; ++i)
+    for (int j = 0; j < kN; ++j) (*v)[i][j] = i == j ? 1.0 : 0.0;
+  for (int sweep = 0; sweep < 100; ++sweep) {
+    double off = 0.0, diag = 0.0;
+    for (int i = 0; i < kN; ++i) {
+      diag += a[i][i] * a[i][i];
+      for (int j = i + 1; j < kN; ++j) off += a[i][j] * a[i][j];
+    }
+    if (off <= 1e-30 * diag || off == 0.0) break;
+    for (int p = 0; p < kN; ++p) {
+      for (int q = p + 1; q < kN; ++q) {
+        if (a[p][q] == 0.0) continue;
+        const double theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
+        const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
+        for (int k = 0; k < kN; ++k) {  // columns p, q
+          const double akp = a[k][p], akq = a[k][q];
+          a[k][p] = c * akp - s * akq;
+          a[k][q] = s * akp + c * akq;
+        }
+        for (int k = 0; k < kN; ++k) {  // rows p, q
+          const double apk = a[p][k], aqk = a[q][k];
+          a[p][k] = c * apk - s * aqk;
+          a[q][k] = s * apk + c * aqk;
+        }
+        for (int k = 0; k < kN; ++k) {
+          const double vkp = (*v)[k][p], vkq = (*v)[k][q];
+          (*v)[k][p] = c * vkp - s * vkq;
+          (*v)[k][q] = s * vkp + c * vkq;
+        }
+      }
+    }
+  }
+  for (int i = 0; i < kN; ++i) (*w)[i] = a[i][i];
+}
+
+std::string Fmt(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string Comments(const CompFile& f, const char* prefix) {
+  std::string s;
+  s += std::string(prefix) + "deflect legacy table: paper Eq. 5-8 (12 delta_ij, mm), projected from the fitted model\n";
+  s += std::string(prefix) + "x_max_mm: " + Fmt(f.x_max_mm) + "\n";
+  s += std::string(prefix) + "z_max_mm: " + Fmt(f.z_max_mm) + "\n";
+  s += std::string(prefix) + "projection_rms_mm: " + Fmt(f.legacy.projection_rms_mm) + "\n";
+  s += std::string(prefix) + "projection_max_abs_mm: " + Fmt(f.legacy.projection_max_abs_mm) + "\n";
+  s += std::string(prefix) + "projection_grid_points: " + std::to_string(f.legacy.grid_points) + "\n";
+  if (!f.provenance.robot_id.empty()) s += std::string(prefix) + "robot_id: " + f.provenance.robot_id + "\n";
+  return s;
+}
+
+// A C double literal (always with '.' or an exponent).
+std::string FmtC(double v) {
+  std::string s = Fmt(v);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+}  // namespace
+
+LegacyTable ProjectToPaper(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm,
+                           double z_max_mm) {
+  const model::Model paper = model::PaperModel(x_max_mm, z_max_mm, model::Deltas{});
+  if (paper.num_coefficients() != kN) throw std::logic_error("PaperModel does not have 12 coefficients");
+  internal::GridSizes sizes;
+  sizes.z = kLegacyGridZ;
+  sizes.x = kLegacyGridX;
+  sizes.theta_full = kLegacyGridThetaFull;
+  sizes.channel = kLegacyGridChannel;
+  std::vector<internal::GridAxis> axes;
+  std::string err;
+  for (;;) {
+    if (!internal::BuildGrid(m, envelope, sizes, &axes, &err)) throw std::invalid_argument(err);
+    if (internal::GridPoints(axes) <= kLegacyMaxGridPoints || sizes.channel <= 2) break;
+    --sizes.channel;
+  }
+  // The paper model sees only z, x, theta (slots 0..2 of both models).
+  Mat ata{};
+  std::array<double, kN> atb{};
+  std::array<double, kN> row{};
+  long n = 0;
+  internal::ForEachGridPoint(axes, [&](const double* in) {
+    const double y = m.Evaluate(in);
+    paper.DesignRow(in, row.data());
+    for (int i = 0; i < kN; ++i) {
+      atb[i] += row[i] * y;
+      for (int j = i; j < kN; ++j) ata[i][j] += row[i] * row[j];
+    }
+    ++n;
+  });
+  for (int i = 0; i < kN; ++i)
+    for (int j = 0; j < i; ++j) ata[i][j] = ata[j][i];
+  std::array<double, kN> w{};
+  Mat v{};
+  SymmetricEigen(ata, &w, &v);
+  double wmax = 0.0;
+  for (double e : w) wmax = std::max(wmax, std::abs(e));
+  std::array<double, kN> c{};
+  for (int k = 0; k < kN; ++k) {
+    if (!(w[k] > 1e-12 * wmax)) continue;  // direction the envelope does not determine: minimum norm
+    double proj = 0.0;
+    for (int i = 0; i < kN; ++i) proj += v[i][k] * atb[i];
+    for (int i = 0; i < kN; ++i) c[i] += v[i][k] * proj / w[k];
+  }
+  LegacyTable t;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) t.delta_mm[i][j] = c[4 * i + j];
+  double ss = 0.0, mx = 0.0;
+  internal::ForEachGridPoint(axes, [&](const double* in) {
+    paper.DesignRow(in, row.data());
+    double yp = 0.0;
+    for (int i = 0; i < kN; ++i) yp += row[i] * c[i];
+    const double r = m.Evaluate(in) - yp;
+    ss += r * r;
+    mx = std::max(mx, std::abs(r));
+  });
+  t.projection_rms_mm = n > 0 ? std::sqrt(ss / n) : 0.0;
+  t.projection_max_abs_mm = mx;
+  t.grid_points = n;
+  return t;
+}
+
+std::string LegacyCsv(const CompFile& f) {
+  std::string s = Comments(f, "# ");
+  s += "i,j,z_mm,theta_deg,delta_mm\n";
+  const double zn[3] = {0.0, f.z_max_mm / 2.0, f.z_max_mm};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j)
+      s += std::to_string(i + 1) + "," + std::to_string(j + 1) + "," + Fmt(zn[i]) + "," +
+           Fmt(model::kPaperThetaNodesDeg[static_cast<std::size_t>(j)]) + "," + Fmt(f.legacy.delta_mm[i][j]) + "\n";
+  return s;
+}
+
+std::string LegacyCHeader(const CompFile& f) {
+  std::string s = "/* Generated by deflect export. Do not edit.\n";
+  s += Comments(f, " * ");
+  s += " * deflect_delta_mm[i][j]: sag in mm at z = z_i (0, z_max/2, z_max), x = x_max,\n";
+  s += " * theta = theta_j (-90, 0, 90, 180 deg), i.e. delta_(i+1)(j+1) of paper Eq. 5-8.\n */\n";
+  s += "#ifndef DEFLECT_LEGACY_TABLE_H\n#define DEFLECT_LEGACY_TABLE_H\n\n";
+  s += "#define DEFLECT_X_MAX_MM " + FmtC(f.x_max_mm) + "\n";
+  s += "#define DEFLECT_Z_MAX_MM " + FmtC(f.z_max_mm) + "\n";
+  s += "#define DEFLECT_PROJECTION_RMS_MM " + FmtC(f.legacy.projection_rms_mm) + "\n";
+  s += "#define DEFLECT_PROJECTION_MAX_ABS_MM " + FmtC(f.legacy.projection_max_abs_mm) + "\n\n";
+  s += "static const double deflect_theta_nodes_deg[4] = {-90.0, 0.0, 90.0, 180.0};\n\n";
+  s += "static const double deflect_delta_mm[3][4] = {\n";
+  for (int i = 0; i < 3; ++i) {
+    s += "    {";
+    for (int j = 0; j < 4; ++j) s += (j ? ", " : "") + FmtC(f.legacy.delta_mm[i][j]);
+    s += i < 2 ? "},\n" : "}\n";
+  }
+  s += "};\n\n#endif /* DEFLECT_LEGACY_TABLE_H */\n";
+  return s;
+}
+
+}  // namespace libfit::runtime

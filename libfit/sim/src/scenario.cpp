@@ -1,0 +1,502 @@
+#include "libfit/sim/scenario.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "libfit/io/error.hpp"
+#include "libfit/model/basis.hpp"
+
+namespace libfit::sim {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// Strict reader of one JSON object: typed fields with ranges, unknown keys rejected.
+class Obj {
+ public:
+  Obj(const json& j, std::string ptr, const std::string& file) : j_(j), ptr_(std::move(ptr)), file_(file) {
+    if (!j_.is_object()) Fail(ptr_, "must be an object");
+  }
+  [[noreturn]] void Fail(const std::string& ptr, const std::string& msg) const {
+    throw io::InputError(file_, 0, 0, (ptr.empty() ? std::string("/") : ptr) + ": " + msg);
+  }
+  std::string Key(const std::string& k) const { return ptr_ + "/" + k; }
+  const json* Get(const std::string& k) {
+    used_.insert(k);
+    auto it = j_.find(k);
+    return it == j_.end() ? nullptr : &*it;
+  }
+  double NumOf(const json& v, const std::string& ptr, double lo, double hi) const {
+    if (!v.is_number()) Fail(ptr, "must be a number");
+    const double d = v.get<double>();
+    if (!std::isfinite(d) || d < lo || d > hi)
+      Fail(ptr, "must be in [" + Fmt(lo) + ", " + Fmt(hi) + "], got " + Fmt(d));
+    return d;
+  }
+  void Num(const std::string& k, double* out, double lo, double hi) {
+    if (const json* v = Get(k)) *out = NumOf(*v, Key(k), lo, hi);
+  }
+  void Int(const std::string& k, int* out, int lo, int hi) {
+    if (const json* v = Get(k)) {
+      if (!v->is_number_integer()) Fail(Key(k), "must be an integer");
+      const long long i = v->get<long long>();
+      if (i < lo || i > hi) Fail(Key(k), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      *out = static_cast<int>(i);
+    }
+  }
+  void Bool(const std::string& k, bool* out) {
+    if (const json* v = Get(k)) {
+      if (!v->is_boolean()) Fail(Key(k), "must be true or false");
+      *out = v->get<bool>();
+    }
+  }
+  void Str(const std::string& k, std::string* out) {
+    if (const json* v = Get(k)) {
+      if (!v->is_string()) Fail(Key(k), "must be a string");
+      *out = v->get<std::string>();
+    }
+  }
+  void Nums(const std::string& k, std::vector<double>* out, double lo, double hi, std::size_t min_n,
+            std::size_t max_n = 100000) {
+    if (const json* v = Get(k)) {
+      if (!v->is_array()) Fail(Key(k), "must be an array of numbers");
+      if (v->size() < min_n || v->size() > max_n)
+        Fail(Key(k), "must have " + std::to_string(min_n) + ".." + std::to_string(max_n) + " entries");
+      out->clear();
+      for (std::size_t i = 0; i < v->size(); ++i) out->push_back(NumOf((*v)[i], Key(k) + "/" + std::to_string(i), lo, hi));
+    }
+  }
+  // Sub-object: calls f(Obj&) if present.
+  template <class F>
+  void Sub(const std::string& k, F f) {
+    if (const json* v = Get(k)) {
+      Obj o(*v, Key(k), file_);
+      f(o);
+      o.Done();
+    }
+  }
+  template <class F>
+  void Array(const std::string& k, F f, std::size_t min_n) {
+    if (const json* v = Get(k)) {
+      if (!v->is_array()) Fail(Key(k), "must be an array");
+      if (v->size() < min_n) Fail(Key(k), "must have at least " + std::to_string(min_n) + " entries");
+      for (std::size_t i = 0; i < v->size(); ++i) {
+        Obj o((*v)[i], Key(k) + "/" + std::to_string(i), file_);
+        f(o, i);
+        o.Done();
+      }
+    }
+  }
+  void Done() const {
+    for (auto it = j_.begin(); it != j_.end(); ++it)
+      if (!used_.count(it.key())) Fail(Key(it.key()), "unknown key");
+  }
+  const std::string& ptr() const { return ptr_; }
+
+ private:
+  static std::string Fmt(double d) {
+    std::ostringstream s;
+    s << d;
+    return s.str();
+  }
+  const json& j_;
+  std::string ptr_;
+  const std::string& file_;
+  std::set<std::string> used_;
+};
+
+constexpr double kBig = 1e9;
+
+void ParseAxis(Obj& o, const std::string& k, AxisLimits* a) {
+  o.Sub(k, [&](Obj& s) {
+    s.Num("v_max", &a->v_max, 1e-6, kBig);
+    s.Num("a_max", &a->a_max, 1e-6, kBig);
+  });
+}
+
+void ParseTerms(Obj& o, std::vector<SineTerm>* terms) {
+  if (o.Get("terms") != nullptr) terms->clear();
+  o.Array(
+      "terms",
+      [&](Obj& t, std::size_t) {
+        SineTerm s;
+        t.Num("amplitude_mm", &s.amplitude_mm, -1e3, 1e3);
+        t.Num("period_mm", &s.period_mm, 1.0, kBig);
+        t.Num("phase_deg", &s.phase_deg, -1e4, 1e4);
+        terms->push_back(s);
+      },
+      0);
+}
+
+json TermsJson(const std::vector<SineTerm>& t) {
+  json a = json::array();
+  for (const auto& s : t) a.push_back({{"amplitude_mm", s.amplitude_mm}, {"period_mm", s.period_mm}, {"phase_deg", s.phase_deg}});
+  return a;
+}
+
+}  // namespace
+
+std::array<std::array<double, 3>, 3> Station::Rotation() const {
+  const double cy = std::cos(yaw_deg * kDeg), sy = std::sin(yaw_deg * kDeg);
+  const double cp = std::cos(pitch_deg * kDeg), sp = std::sin(pitch_deg * kDeg);
+  const double cr = std::cos(roll_deg * kDeg), sr = std::sin(roll_deg * kDeg);
+  const double Rz[3][3] = {{cy, -sy, 0}, {sy, cy, 0}, {0, 0, 1}};
+  const double Ry[3][3] = {{cp, 0, sp}, {0, 1, 0}, {-sp, 0, cp}};
+  const double Rx[3][3] = {{1, 0, 0}, {0, cr, -sr}, {0, sr, cr}};
+  double A[3][3] = {};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) A[i][j] += Ry[i][k] * Rz[k][j];
+  std::array<std::array<double, 3>, 3> R{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) R[i][j] += Rx[i][k] * A[k][j];
+  return R;
+}
+
+bool Station::Sees(double theta_deg) const {
+  return std::abs(model::WrapDeg(theta_deg - sector_center_deg)) <= sector_half_width_deg;
+}
+
+std::vector<Station> DefaultStations() {
+  Station a;  // in front (+X), sees theta -90, 0, 90
+  a.position_mm = {9000.0, -1200.0, 1400.0};
+  a.yaw_deg = 172.0;
+  a.pitch_deg = 0.35;
+  a.roll_deg = -0.25;
+  a.sector_center_deg = 0.0;
+  a.sector_half_width_deg = 100.0;
+  Station b;  // behind (-X), sees theta 90, 180, 270
+  b.position_mm = {-5500.0, 1500.0, 900.0};
+  b.yaw_deg = -8.0;
+  b.pitch_deg = -0.2;
+  b.roll_deg = 0.4;
+  b.sector_center_deg = 180.0;
+  b.sector_half_width_deg = 100.0;
+  return {a, b};
+}
+
+bool Scenario::WritesPayload() const {
+  if (effects.payload.enabled) return true;
+  for (const auto& c : write_channels)
+    if (c == "payload_kg") return true;
+  for (const Pass& p : program.passes)
+    if (p.payload_kg != 0.0) return true;
+  return false;
+}
+bool Scenario::WritesArm() const {
+  if (effects.arm.enabled) return true;
+  for (const auto& c : write_channels)
+    if (c == "arm_id") return true;
+  for (const Pass& p : program.passes)
+    if (p.arm_id != 0) return true;
+  return false;
+}
+bool Scenario::WritesTemperature() const {
+  if (effects.drift.enabled) return true;
+  for (const auto& c : write_channels)
+    if (c == "temp_C") return true;
+  return false;
+}
+
+Scenario ParseScenario(const json& j, const std::string& file) {
+  Scenario s;
+  s.stations = DefaultStations();
+  Obj root(j, "", file);
+  std::string format = "deflect-scenario/1";
+  root.Str("format", &format);
+  if (format != "deflect-scenario/1") root.Fail("/format", "expected \"deflect-scenario/1\", got \"" + format + "\"");
+  std::string description;
+  root.Str("description", &description);  // free text, echoed nowhere
+
+  root.Sub("robot", [&](Obj& o) {
+    Robot& r = s.robot;
+    o.Str("id", &r.id);
+    o.Num("x_max_mm", &r.x_max_mm, 1.0, 1e5);
+    o.Num("z_max_mm", &r.z_max_mm, 1.0, 1e5);
+    o.Num("T_max_mm", &r.T_max_mm, 0.0, 1e6);
+    o.Num("theta_min_deg", &r.theta_min_deg, -720.0, 720.0);
+    o.Num("theta_max_deg", &r.theta_max_deg, -720.0, 720.0);
+    o.Num("r0_mm", &r.r0_mm, -1e5, 1e5);
+    o.Num("e_mm", &r.e_mm, -1e5, 1e5);
+    if (const json* d = o.Get("deltas_mm")) {
+      const std::string p = o.Key("deltas_mm");
+      if (!d->is_array() || d->size() != 3) o.Fail(p, "must be 3 rows (z = 0, z_m/2, z_m) of 4 values (theta = -90, 0, 90, 180)");
+      for (int i = 0; i < 3; ++i) {
+        const json& row = (*d)[i];
+        if (!row.is_array() || row.size() != 4) o.Fail(p + "/" + std::to_string(i), "must have 4 values (theta = -90, 0, 90, 180)");
+        for (int k = 0; k < 4; ++k)
+          r.deltas_mm[i][k] = o.NumOf(row[k], p + "/" + std::to_string(i) + "/" + std::to_string(k), -1e3, 1e3);
+      }
+    }
+    o.Sub("axes", [&](Obj& a) {
+      ParseAxis(a, "z", &r.z);
+      ParseAxis(a, "theta", &r.theta);
+      ParseAxis(a, "x", &r.x);
+      ParseAxis(a, "T", &r.T);
+    });
+    o.Sub("vibration", [&](Obj& v) {
+      v.Bool("enabled", &r.vibration.enabled);
+      v.Num("freq_hz", &r.vibration.freq_hz, 0.1, 100.0);
+      v.Num("damping", &r.vibration.damping, 0.001, 2.0);
+      v.Num("accel_coupling_mm_per_m_s2", &r.vibration.accel_coupling_mm_per_m_s2, -100.0, 100.0);
+    });
+    if (r.theta_min_deg >= r.theta_max_deg) o.Fail(o.Key("theta_max_deg"), "must exceed theta_min_deg");
+  });
+
+  root.Sub("program", [&](Obj& o) {
+    Program& p = s.program;
+    o.Num("sample_rate_hz", &p.sample_rate_hz, 1.0, 10000.0);
+    o.Num("start_time_s", &p.start_time_s, -1e9, 1e9);
+    o.Nums("theta_deg", &p.theta_deg, -720.0, 720.0, 1);
+    o.Nums("z_mm", &p.z_mm, -1e5, 1e5, 1);
+    o.Nums("T_mm", &p.T_mm, -1e6, 1e6, 1);
+    o.Int("x_steps", &p.x_steps, 2, 1000);
+    o.Num("dwell_s", &p.dwell_s, 0.0, 1e5);
+    o.Num("speed_fraction", &p.speed_fraction, 1e-3, 1.0);
+    o.Num("station_change_s", &p.station_change_s, 0.0, 1e6);
+    if (o.Get("passes") != nullptr) p.passes.clear();
+    o.Array(
+        "passes",
+        [&](Obj& q, std::size_t) {
+          Pass ps;
+          q.Num("payload_kg", &ps.payload_kg, -1e4, 1e4);
+          q.Int("arm_id", &ps.arm_id, 0, 15);
+          p.passes.push_back(ps);
+        },
+        1);
+    o.Array(
+        "sweeps",
+        [&](Obj& q, std::size_t) {
+          Sweep w;
+          q.Num("z_mm", &w.z_mm, -1e5, 1e5);
+          q.Num("theta_deg", &w.theta_deg, -720.0, 720.0);
+          q.Num("T_mm", &w.T_mm, -1e6, 1e6);
+          q.Num("x_from_mm", &w.x_from_mm, -1e5, 1e5);
+          q.Num("x_to_mm", &w.x_to_mm, -1e5, 1e5);
+          q.Num("speed_mm_s", &w.speed_mm_s, 1e-3, 1e6);
+          q.Num("accel_mm_s2", &w.accel_mm_s2, 1e-3, 1e7);
+          q.Int("cycles", &w.cycles, 1, 1000);
+          q.Num("dwell_s", &w.dwell_s, 0.0, 1e5);
+          p.sweeps.push_back(w);
+        },
+        0);
+  });
+
+  if (root.Get("stations") != nullptr) s.stations.clear();
+  root.Array(
+      "stations",
+      [&](Obj& o, std::size_t) {
+        Station st;
+        std::vector<double> pos(st.position_mm.begin(), st.position_mm.end());
+        o.Nums("position_mm", &pos, -1e6, 1e6, 3, 3);
+        for (int k = 0; k < 3; ++k) st.position_mm[k] = pos[k];
+        o.Num("yaw_deg", &st.yaw_deg, -720.0, 720.0);
+        o.Num("pitch_deg", &st.pitch_deg, -90.0, 90.0);
+        o.Num("roll_deg", &st.roll_deg, -180.0, 180.0);
+        o.Num("sector_center_deg", &st.sector_center_deg, -720.0, 720.0);
+        o.Num("sector_half_width_deg", &st.sector_half_width_deg, 0.0, 180.0);
+        s.stations.push_back(st);
+      },
+      1);
+
+  root.Sub("tracker", [&](Obj& o) {
+    Tracker& t = s.tracker;
+    o.Num("noise_um", &t.noise_um, 0.0, 1e5);
+    o.Num("noise_um_per_m", &t.noise_um_per_m, 0.0, 1e5);
+    o.Num("beam_breaks_per_min", &t.beam_breaks_per_min, 0.0, 600.0);
+    o.Num("beam_break_min_s", &t.beam_break_min_s, 0.0, 1e4);
+    o.Num("beam_break_max_s", &t.beam_break_max_s, 0.0, 1e4);
+    o.Int("relock_samples", &t.relock_samples, 0, 1000);
+    o.Num("relock_error_min_mm", &t.relock_error_min_mm, 0.0, 1e3);
+    o.Num("relock_error_max_mm", &t.relock_error_max_mm, 0.0, 1e3);
+    o.Num("outlier_rate", &t.outlier_rate, 0.0, 1.0);
+    o.Num("outlier_min_mm", &t.outlier_min_mm, 0.0, 1e4);
+    o.Num("outlier_max_mm", &t.outlier_max_mm, 0.0, 1e4);
+    if (t.beam_break_max_s < t.beam_break_min_s) o.Fail(o.Key("beam_break_max_s"), "must be >= beam_break_min_s");
+    if (t.relock_error_max_mm < t.relock_error_min_mm) o.Fail(o.Key("relock_error_max_mm"), "must be >= relock_error_min_mm");
+    if (t.outlier_max_mm < t.outlier_min_mm) o.Fail(o.Key("outlier_max_mm"), "must be >= outlier_min_mm");
+  });
+
+  root.Sub("effects", [&](Obj& o) {
+    Effects& e = s.effects;
+    o.Sub("bending", [&](Obj& q) {
+      q.Bool("enabled", &e.bending.enabled);
+      q.Num("c3_mm", &e.bending.c3_mm, -1e3, 1e3);
+      q.Num("c4_mm", &e.bending.c4_mm, -1e3, 1e3);
+    });
+    o.Sub("payload", [&](Obj& q) {
+      q.Bool("enabled", &e.payload.enabled);
+      q.Num("k_per_kg", &e.payload.k_per_kg, -1.0, 1.0);
+    });
+    o.Sub("rail_T", [&](Obj& q) {
+      q.Bool("enabled", &e.rail_T.enabled);
+      ParseTerms(q, &e.rail_T.terms);
+    });
+    o.Sub("drift", [&](Obj& q) {
+      q.Bool("enabled", &e.drift.enabled);
+      q.Num("mm_per_C", &e.drift.mm_per_C, -100.0, 100.0);
+      q.Num("rise_C", &e.drift.rise_C, -100.0, 100.0);
+      q.Num("tau_s", &e.drift.tau_s, 1e-3, 1e7);
+      q.Num("sensor_lag_s", &e.drift.sensor_lag_s, 0.0, 1e7);
+      q.Num("ambient_C", &e.drift.ambient_C, -100.0, 200.0);
+      q.Num("sensor_noise_C", &e.drift.sensor_noise_C, 0.0, 100.0);
+    });
+    o.Sub("backlash", [&](Obj& q) {
+      q.Bool("enabled", &e.backlash.enabled);
+      q.Num("delta_mm", &e.backlash.delta_mm, -1e3, 1e3);
+    });
+    o.Sub("arm", [&](Obj& q) {
+      q.Bool("enabled", &e.arm.enabled);
+      q.Nums("scale", &e.arm.scale, 0.01, 100.0, 1, 16);
+    });
+    o.Sub("z_error", [&](Obj& q) {
+      q.Bool("enabled", &e.z_error.enabled);
+      ParseTerms(q, &e.z_error.terms);
+    });
+  });
+
+  root.Sub("classes", [&](Obj& o) { o.Num("settle_s", &s.classes.settle_s, 0.0, 1e4); });
+  root.Sub("split", [&](Obj& o) {
+    o.Num("clock_offset_s", &s.split.clock_offset_s, -1e9, 1e9);
+    o.Num("controller_rate_hz", &s.split.controller_rate_hz, 0.0, 10000.0);
+    o.Num("controller_phase_s", &s.split.controller_phase_s, 0.0, 1e3);
+  });
+  if (const json* w = root.Get("write_channels")) {
+    if (!w->is_array()) root.Fail("/write_channels", "must be an array of channel names");
+    for (std::size_t i = 0; i < w->size(); ++i) {
+      const json& c = (*w)[i];
+      const std::string p = "/write_channels/" + std::to_string(i);
+      if (!c.is_string()) root.Fail(p, "must be a string");
+      const std::string n = c.get<std::string>();
+      if (n != "payload_kg" && n != "arm_id" && n != "temp_C") root.Fail(p, "unknown channel \"" + n + "\" (payload_kg, arm_id, temp_C)");
+      s.write_channels.push_back(n);
+    }
+  }
+  root.Done();
+
+  // Cross-field checks.
+  const Program& p = s.program;
+  for (std::size_t i = 0; i < p.theta_deg.size(); ++i)
+    if (p.theta_deg[i] < s.robot.theta_min_deg || p.theta_deg[i] > s.robot.theta_max_deg)
+      root.Fail("/program/theta_deg/" + std::to_string(i), "outside robot theta range");
+  for (std::size_t i = 0; i < p.z_mm.size(); ++i)
+    if (p.z_mm[i] < 0.0 || p.z_mm[i] > s.robot.z_max_mm) root.Fail("/program/z_mm/" + std::to_string(i), "outside [0, z_max_mm]");
+  for (std::size_t i = 0; i < p.T_mm.size(); ++i)
+    if (p.T_mm[i] < 0.0 || p.T_mm[i] > s.robot.T_max_mm) root.Fail("/program/T_mm/" + std::to_string(i), "outside [0, T_max_mm]");
+  for (std::size_t i = 0; i < p.sweeps.size(); ++i) {
+    const Sweep& w = p.sweeps[i];
+    const std::string q = "/program/sweeps/" + std::to_string(i);
+    if (w.x_from_mm < 0 || w.x_from_mm > s.robot.x_max_mm || w.x_to_mm < 0 || w.x_to_mm > s.robot.x_max_mm)
+      root.Fail(q, "x_from_mm and x_to_mm must be in [0, x_max_mm]");
+    if (w.z_mm < 0 || w.z_mm > s.robot.z_max_mm) root.Fail(q + "/z_mm", "outside [0, z_max_mm]");
+    if (w.T_mm < 0 || w.T_mm > s.robot.T_max_mm) root.Fail(q + "/T_mm", "outside [0, T_max_mm]");
+    if (w.theta_deg < s.robot.theta_min_deg || w.theta_deg > s.robot.theta_max_deg) root.Fail(q + "/theta_deg", "outside robot theta range");
+  }
+  for (std::size_t i = 0; i < p.passes.size(); ++i)
+    if (s.effects.arm.enabled && p.passes[i].arm_id >= static_cast<int>(s.effects.arm.scale.size()))
+      root.Fail("/program/passes/" + std::to_string(i) + "/arm_id", "no scale for this arm in /effects/arm/scale");
+  return s;
+}
+
+Scenario ReadScenarioFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw io::InputError(path, 0, 0, "cannot open scenario file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    // Byte position -> line and column (1-based).
+    const std::size_t pos = e.byte == 0 ? 0 : std::min<std::size_t>(e.byte - 1, text.size());
+    long line = 1, col = 1;
+    for (std::size_t i = 0; i < pos; ++i) {
+      if (text[i] == '\n') {
+        ++line;
+        col = 1;
+      } else {
+        ++col;
+      }
+    }
+    std::string msg = e.what();
+    const auto k = msg.find("parse error");
+    throw io::InputError(path, line, col, "invalid JSON: " + (k == std::string::npos ? msg : msg.substr(k)));
+  }
+  return ParseScenario(j, path);
+}
+
+json ToJson(const Scenario& s) {
+  const Robot& r = s.robot;
+  auto axis = [](const AxisLimits& a) { return json{{"v_max", a.v_max}, {"a_max", a.a_max}}; };
+  json deltas = json::array();
+  for (const auto& row : r.deltas_mm) deltas.push_back(json(std::vector<double>(row.begin(), row.end())));
+  json j;
+  j["format"] = "deflect-scenario/1";
+  j["robot"] = {{"id", r.id},
+                {"x_max_mm", r.x_max_mm},
+                {"z_max_mm", r.z_max_mm},
+                {"T_max_mm", r.T_max_mm},
+                {"theta_min_deg", r.theta_min_deg},
+                {"theta_max_deg", r.theta_max_deg},
+                {"r0_mm", r.r0_mm},
+                {"e_mm", r.e_mm},
+                {"deltas_mm", deltas},
+                {"axes", {{"z", axis(r.z)}, {"theta", axis(r.theta)}, {"x", axis(r.x)}, {"T", axis(r.T)}}},
+                {"vibration",
+                 {{"enabled", r.vibration.enabled},
+                  {"freq_hz", r.vibration.freq_hz},
+                  {"damping", r.vibration.damping},
+                  {"accel_coupling_mm_per_m_s2", r.vibration.accel_coupling_mm_per_m_s2}}}};
+  const Program& p = s.program;
+  json passes = json::array();
+  for (const Pass& q : p.passes) passes.push_back({{"payload_kg", q.payload_kg}, {"arm_id", q.arm_id}});
+  json sweeps = json::array();
+  for (const Sweep& w : p.sweeps)
+    sweeps.push_back({{"z_mm", w.z_mm}, {"theta_deg", w.theta_deg}, {"T_mm", w.T_mm}, {"x_from_mm", w.x_from_mm},
+                      {"x_to_mm", w.x_to_mm}, {"speed_mm_s", w.speed_mm_s}, {"accel_mm_s2", w.accel_mm_s2},
+                      {"cycles", w.cycles}, {"dwell_s", w.dwell_s}});
+  j["program"] = {{"sample_rate_hz", p.sample_rate_hz}, {"start_time_s", p.start_time_s}, {"theta_deg", p.theta_deg},
+                  {"z_mm", p.z_mm}, {"T_mm", p.T_mm}, {"x_steps", p.x_steps}, {"dwell_s", p.dwell_s},
+                  {"speed_fraction", p.speed_fraction}, {"station_change_s", p.station_change_s},
+                  {"passes", passes}, {"sweeps", sweeps}};
+  json st = json::array();
+  for (const Station& q : s.stations)
+    st.push_back({{"position_mm", std::vector<double>(q.position_mm.begin(), q.position_mm.end())},
+                  {"yaw_deg", q.yaw_deg}, {"pitch_deg", q.pitch_deg}, {"roll_deg", q.roll_deg},
+                  {"sector_center_deg", q.sector_center_deg}, {"sector_half_width_deg", q.sector_half_width_deg}});
+  j["stations"] = st;
+  const Tracker& t = s.tracker;
+  j["tracker"] = {{"noise_um", t.noise_um}, {"noise_um_per_m", t.noise_um_per_m},
+                  {"beam_breaks_per_min", t.beam_breaks_per_min}, {"beam_break_min_s", t.beam_break_min_s},
+                  {"beam_break_max_s", t.beam_break_max_s}, {"relock_samples", t.relock_samples},
+                  {"relock_error_min_mm", t.relock_error_min_mm}, {"relock_error_max_mm", t.relock_error_max_mm},
+                  {"outlier_rate", t.outlier_rate}, {"outlier_min_mm", t.outlier_min_mm},
+                  {"outlier_max_mm", t.outlier_max_mm}};
+  const Effects& e = s.effects;
+  j["effects"] = {
+      {"bending", {{"enabled", e.bending.enabled}, {"c3_mm", e.bending.c3_mm}, {"c4_mm", e.bending.c4_mm}}},
+      {"payload", {{"enabled", e.payload.enabled}, {"k_per_kg", e.payload.k_per_kg}}},
+      {"rail_T", {{"enabled", e.rail_T.enabled}, {"terms", TermsJson(e.rail_T.terms)}}},
+      {"drift",
+       {{"enabled", e.drift.enabled}, {"mm_per_C", e.drift.mm_per_C}, {"rise_C", e.drift.rise_C},
+        {"tau_s", e.drift.tau_s}, {"sensor_lag_s", e.drift.sensor_lag_s}, {"ambient_C", e.drift.ambient_C},
+        {"sensor_noise_C", e.drift.sensor_noise_C}}},
+      {"backlash", {{"enabled", e.backlash.enabled}, {"delta_mm", e.backlash.delta_mm}}},
+      {"arm", {{"enabled", e.arm.enabled}, {"scale", e.arm.scale}}},
+      {"z_error", {{"enabled", e.z_error.enabled}, {"terms", TermsJson(e.z_error.terms)}}}};
+  j["classes"] = {{"settle_s", s.classes.settle_s}};
+  j["split"] = {{"clock_offset_s", s.split.clock_offset_s}, {"controller_rate_hz", s.split.controller_rate_hz},
+                {"controller_phase_s", s.split.controller_phase_s}};
+  j["write_channels"] = s.write_channels;
+  return j;
+}
+
+}  // namespace libfit::sim

@@ -1,0 +1,456 @@
+// Reader (contract section 1): every bad input is an InputError with the
+// exact message and line:column; accepted variations parse to the same data.
+#include "libfit/io/reader.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+#include <random>
+#include <string>
+#include <thread>
+
+#include "libfit/io/error.hpp"
+#include "sweep.hpp"
+
+namespace libfit::io {
+namespace {
+
+const std::string kHeader = "t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm\n";
+
+std::optional<InputError> ErrorOf(const std::string& text, ReadOptions o = {}) {
+  try {
+    ParseLog(text, "log.csv", o);
+  } catch (const InputError& e) {
+    return e;
+  }
+  return std::nullopt;
+}
+
+// Asserts the exact "log.csv:line:col: message".
+#define EXPECT_INPUT_ERROR(TEXT, LINE, COL, MSG)                                                  \
+  do {                                                                                            \
+    auto err_ = ErrorOf(TEXT);                                                                    \
+    ASSERT_TRUE(err_.has_value()) << "no error for:\n" << (TEXT);                                 \
+    EXPECT_EQ(err_->line(), (LINE));                                                              \
+    EXPECT_EQ(err_->column(), (COL));                                                             \
+    EXPECT_EQ(err_->detail(), (MSG));                                                             \
+    EXPECT_EQ(std::string(err_->what()),                                                          \
+              "log.csv:" + std::to_string(LINE) + ":" + std::to_string(COL) + ": " + (MSG));      \
+  } while (0)
+
+TEST(ReaderErrors, NonNumericCell) {
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,6\n0.1,1,abc,3,4,5,6\n", 3, 7,
+                     "non-numeric value 'abc' in column 'theta_deg'");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3.5mm,4,5,6\n", 2, 7, "non-numeric value '3.5mm' in column 'x_mm'");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,foo,6\n", 2, 11, "non-numeric value 'foo' in column 'Y_mm'");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,1 2\n", 2, 13, "non-numeric value '1 2' in column 'Z_mm'");
+  // Extra channels must be numeric too.
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm,payload_kg\n0,1,2,3,4,5,6,heavy\n", 2, 15,
+                     "non-numeric value 'heavy' in column 'payload_kg'");
+  EXPECT_INPUT_ERROR(kHeader + "0,,2,3,4,5,6\n", 2, 3, "empty value in column 'z_mm'");
+}
+
+TEST(ReaderErrors, MissingRequiredColumn) {
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,X_mm,Y_mm,Z_mm\n0,1,2,4,5,6\n", 1, 1, "missing required column 'x_mm'");
+  EXPECT_INPUT_ERROR("# comment\n\nz_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm\n1,2,3,4,5,6\n", 3, 1,
+                     "missing required column 't_s'");
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm\n0,1,2,3,4,5\n", 1, 1, "missing required column 'Z_mm'");
+}
+
+TEST(ReaderErrors, DuplicateColumn) {
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm,z_mm\n0,1,2,3,4,5,6,7\n", 1, 40,
+                     "duplicate column 'z_mm' (first at column 5)");
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm,temp,temp\n0,1,2,3,4,5,6,7,8\n", 1, 45,
+                     "duplicate column 'temp' (first at column 40)");
+  EXPECT_INPUT_ERROR("t_s,z_mm,,x_mm\n", 1, 10, "empty column name");
+}
+
+TEST(ReaderErrors, WrongNumberOfFields) {
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,6\n0.1,1,2,3,4,5\n", 3, 14, "row has 6 fields, header has 7");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,6,7,8\n", 2, 15, "row has 9 fields, header has 7");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,6,\n", 2, 15, "row has 8 fields, header has 7");
+  EXPECT_INPUT_ERROR(kHeader + "0\n", 2, 2, "row has 1 fields, header has 7");
+}
+
+TEST(ReaderErrors, TimeGoingBackwards) {
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,6\n1.5,1,2,3,4,5,6\n1.25,1,2,3,4,5,6\n", 4, 1,
+                     "t_s goes backwards: 1.25 < 1.5 (line 3)");
+  // Column order is free: t_s last.
+  EXPECT_INPUT_ERROR("z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm,t_s\n1,2,3,4,5,6,2\n1,2,3,4,5,6,1\n", 3, 13,
+                     "t_s goes backwards: 1 < 2 (line 2)");
+}
+
+TEST(ReaderErrors, NonFiniteAxisValues) {
+  EXPECT_INPUT_ERROR(kHeader + "0,inf,2,3,4,5,6\n", 2, 3, "non-finite value 'inf' in column 'z_mm'");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,nan,3,4,5,6\n", 2, 5, "non-finite value 'nan' in column 'theta_deg'");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,-inf,4,5,6\n", 2, 7, "non-finite value '-inf' in column 'x_mm'");
+  EXPECT_INPUT_ERROR(kHeader + "NaN,1,2,3,4,5,6\n", 2, 1, "non-finite value 'NaN' in column 't_s'");
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,x_mm,T_mm,X_mm,Y_mm,Z_mm\n0,1,2,3,Infinity,4,5,6\n", 2, 9,
+                     "non-finite value 'Infinity' in column 'T_mm'");
+  // inf is not "no measurement" (that is empty or nan).
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,inf,5,6\n", 2, 9, "non-finite value 'inf' in column 'X_mm'");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,1e999\n", 2, 13, "value out of range '1e999' in column 'Z_mm'");
+}
+
+TEST(ReaderErrors, EmptyFileOrHeaderOnly) {
+  EXPECT_INPUT_ERROR(std::string(), 1, 1, "empty log: no header line");
+  EXPECT_INPUT_ERROR("# only a comment\n\n# x_max_mm: 3697\n", 1, 1, "empty log: no header line");
+  EXPECT_INPUT_ERROR("\xEF\xBB\xBF", 1, 1, "empty log: no header line");
+  EXPECT_INPUT_ERROR(kHeader, 1, 1, "header only: no data rows");
+  EXPECT_INPUT_ERROR("# c\n" + kHeader + "\n# trailing comment\n", 2, 1, "header only: no data rows");
+}
+
+TEST(ReaderErrors, StationNotAnInteger) {
+  const std::string h = "t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm,station\n";
+  EXPECT_INPUT_ERROR(h + "0,1,2,3,4,5,6,1.5\n", 2, 15, "station must be a non-negative integer, got '1.5'");
+  EXPECT_INPUT_ERROR(h + "0,1,2,3,4,5,6,A\n", 2, 15, "station must be a non-negative integer, got 'A'");
+  EXPECT_INPUT_ERROR(h + "0,1,2,3,4,5,6,-1\n", 2, 15, "station must be a non-negative integer, got '-1'");
+  EXPECT_INPUT_ERROR(h + "0,1,2,3,4,5,6,\n", 2, 15, "station must be a non-negative integer, got ''");
+}
+
+TEST(ReaderErrors, ValidNotZeroOne) {
+  const std::string h = "t_s,valid,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm\n";
+  EXPECT_INPUT_ERROR(h + "0,2,1,2,3,4,5,6\n", 2, 3, "valid must be 0 or 1, got '2'");
+  EXPECT_INPUT_ERROR(h + "0,yes,1,2,3,4,5,6\n", 2, 3, "valid must be 0 or 1, got 'yes'");
+  EXPECT_INPUT_ERROR(h + "0,10,1,2,3,4,5,6\n", 2, 3, "valid must be 0 or 1, got '10'");
+  EXPECT_INPUT_ERROR(h + "0,,1,2,3,4,5,6\n", 2, 3, "valid must be 0 or 1, got ''");
+}
+
+TEST(ReaderErrors, Metadata) {
+  EXPECT_INPUT_ERROR("# x_max_mm: lots\n" + kHeader + "0,1,2,3,4,5,6\n", 1, 13,
+                     "metadata x_max_mm must be a positive number, got 'lots'");
+  EXPECT_INPUT_ERROR("# z_max_mm: -5\n" + kHeader + "0,1,2,3,4,5,6\n", 1, 13,
+                     "metadata z_max_mm must be a positive number, got '-5'");
+  EXPECT_INPUT_ERROR("# robot_id: A\n" + kHeader + "0,1,2,3,4,5,6\n# robot_id: B\n", 4, 3,
+                     "metadata key 'robot_id' repeated with a different value (first at line 1)");
+}
+
+TEST(ReaderErrors, ColumnsCountCharactersAfterBomAndUtf8) {
+  // BOM not counted; a two-byte character counts once.
+  EXPECT_INPUT_ERROR("\xEF\xBB\xBFt_s,z_mm,z_mm\n", 1, 10, "duplicate column 'z_mm' (first at column 5)");
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm,temp_\xC2\xB0" "C,b\n0,1,2,3,4,5,6,1,x\n", 2, 17,
+                     "non-numeric value 'x' in column 'b'");
+  EXPECT_INPUT_ERROR("\xC2\xB0,t_s,\xC2\xB0\n", 1, 7, "duplicate column '\xC2\xB0' (first at column 1)");
+}
+
+TEST(ReaderErrors, KindsRequireTheirColumns) {
+  ReadOptions tr;
+  tr.kind = LogKind::kTracker;
+  auto e = ErrorOf("t_s,X_mm,Y_mm\n0,1,2\n", tr);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(std::string(e->what()), "log.csv:1:1: missing required column 'Z_mm'");
+  ReadOptions ct;
+  ct.kind = LogKind::kController;
+  e = ErrorOf("t_s,z_mm,x_mm\n0,1,2\n", ct);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(std::string(e->what()), "log.csv:1:1: missing required column 'theta_deg'");
+}
+
+TEST(ReaderErrors, MissingFile) {
+  try {
+    ReadLog("/nonexistent/dir/log.csv", {});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "/nonexistent/dir/log.csv: cannot open: No such file or directory");
+  }
+}
+
+// --- accepted input ----------------------------------------------------------
+
+TEST(Reader, CrlfBomMetadataCommentsBlankLinesAnyOrder) {
+  const std::string text =
+      "\xEF\xBB\xBF# deflect log\r\n"
+      "# x_max_mm: 3697\r\n"
+      "#z_max_mm:2400\r\n"
+      "# robot_id:  LTR-AD7FL1  \r\n"
+      "\r\n"
+      " Z_mm , X_mm,Y_mm,x_mm,theta_deg,z_mm,t_s,T_mm,station,valid,comp_mm,payload_kg\r\n"
+      "3,1,2,100,45,1200,0.0,7000,0,1,0.25,12.5\r\n"
+      "# mid comment: with colon\r\n"
+      "   \r\n"
+      " 3.5 ,1.5,+2.5,101,46,1201,0.01,7001,1,1,0.5,12.75\r\n"
+      ",,,102,47,1202,0.02,7002,1,1,0,13\r\n"
+      "9,9,9,103,48,1203,0.02,7003,2,0,0,13.25";  // no final newline
+  ReadSummary s;
+  Log log = ParseLog(text, "mem.csv", {}, &s);
+  ASSERT_EQ(log.size(), 4u);
+  EXPECT_EQ(log.metadata.size(), 3u);
+  EXPECT_EQ(log.metadata.at("x_max_mm"), "3697");
+  EXPECT_EQ(log.metadata.at("z_max_mm"), "2400");
+  EXPECT_EQ(log.metadata.at("robot_id"), "LTR-AD7FL1");
+  EXPECT_EQ(log.metadata.count("mid comment"), 0u);  // a key has no spaces: a plain comment
+  const std::vector<std::string> header = {"Z_mm", "X_mm",  "Y_mm",  "x_mm",    "theta_deg", "z_mm",
+                                           "t_s",  "T_mm",  "station", "valid", "comp_mm",   "payload_kg"};
+  EXPECT_EQ(log.header, header);
+  EXPECT_EQ(log.t_s, (std::vector<double>{0.0, 0.01, 0.02, 0.02}));
+  EXPECT_EQ(log.z_mm, (std::vector<double>{1200, 1201, 1202, 1203}));
+  EXPECT_EQ(log.theta_deg, (std::vector<double>{45, 46, 47, 48}));
+  EXPECT_EQ(log.x_mm, (std::vector<double>{100, 101, 102, 103}));
+  EXPECT_EQ(log.T_mm, (std::vector<double>{7000, 7001, 7002, 7003}));
+  EXPECT_EQ(log.comp_mm, (std::vector<double>{0.25, 0.5, 0, 0}));
+  EXPECT_EQ(log.station, (std::vector<int>{0, 1, 1, 2}));
+  EXPECT_EQ(log.valid, (std::vector<std::uint8_t>{1, 1, 1, 0}));
+  EXPECT_EQ(log.line, (std::vector<long>{7, 10, 11, 12}));
+  EXPECT_TRUE(log.has_T && log.has_station && log.has_valid && log.has_comp);
+  EXPECT_EQ(log.X_mm[0], 1.0);
+  EXPECT_EQ(log.Y_mm[1], 2.5);
+  EXPECT_EQ(log.Z_mm[1], 3.5);
+  EXPECT_TRUE(log.measured(0) && log.measured(1));
+  EXPECT_FALSE(log.measured(2));  // empty cells
+  EXPECT_FALSE(log.measured(3));  // valid == 0
+  EXPECT_TRUE(std::isnan(log.X_mm[2]) && std::isnan(log.Y_mm[2]) && std::isnan(log.Z_mm[2]));
+  EXPECT_TRUE(std::isnan(log.X_mm[3]) && std::isnan(log.Y_mm[3]) && std::isnan(log.Z_mm[3]));
+  ASSERT_EQ(log.extra.size(), 1u);
+  EXPECT_EQ(log.extra[0].name, "payload_kg");
+  EXPECT_EQ(log.extra[0].values, (std::vector<double>{12.5, 12.75, 13, 13.25}));
+  ASSERT_NE(log.Find("payload_kg"), nullptr);
+  EXPECT_EQ(log.Find("payload_kg"), &log.extra[0].values);
+  EXPECT_EQ(log.Find("T_mm"), &log.T_mm);
+  EXPECT_EQ(log.Find("nope"), nullptr);
+  // Counts: nothing dropped silently.
+  EXPECT_EQ(s.rows, 4u);
+  EXPECT_EQ(s.lines, 12u);
+  EXPECT_EQ(s.comment_lines, 5u);
+  EXPECT_EQ(s.metadata_lines, 3u);
+  EXPECT_EQ(s.blank_lines, 2u);
+  EXPECT_EQ(s.missing_measurements, 2u);
+  EXPECT_EQ(s.invalid_rows, 1u);
+  EXPECT_EQ(s.empty_xyz_rows, 1u);
+  EXPECT_EQ(s.bytes, text.size());
+  EXPECT_TRUE(s.bom);
+  EXPECT_TRUE(s.crlf);
+  EXPECT_EQ(s.rows + s.comment_lines + s.blank_lines + 1 /*header*/, s.lines);
+}
+
+TEST(Reader, NanCellsAreMissingMeasurements) {
+  const std::string text = kHeader +
+                           "0,1,2,3,nan,5,6\n"
+                           "1,1,2,3,4,NaN,6\n"
+                           "2,1,2,3,4,5,NAN\n"
+                           "3,1,2,3, ,5,6\n"
+                           "4,1,2,3,4,5,6\n"
+                           "5,1,2,3,-nan,5,6\n";
+  ReadSummary s;
+  Log log = ParseLog(text, "n.csv", {}, &s);
+  ASSERT_EQ(log.size(), 6u);
+  for (std::size_t i = 0; i < 6; ++i) {
+    EXPECT_EQ(log.measured(i), i == 4) << i;
+    if (i != 4) {
+      EXPECT_TRUE(std::isnan(log.X_mm[i]) && std::isnan(log.Y_mm[i]) && std::isnan(log.Z_mm[i])) << i;
+    }
+  }
+  EXPECT_EQ(s.missing_measurements, 5u);
+  EXPECT_EQ(s.empty_xyz_rows, 5u);
+  EXPECT_EQ(s.invalid_rows, 0u);
+  // Defaults of absent optional columns.
+  EXPECT_FALSE(log.has_T || log.has_station || log.has_valid || log.has_comp);
+  EXPECT_EQ(log.T_mm, std::vector<double>(6, 0.0));
+  EXPECT_EQ(log.comp_mm, std::vector<double>(6, 0.0));
+  EXPECT_EQ(log.station, std::vector<int>(6, 0));
+  EXPECT_EQ(log.valid, std::vector<std::uint8_t>(6, 1));
+}
+
+TEST(Reader, RepeatedTimeIsAllowed) {
+  Log log = ParseLog(kHeader + "1,1,2,3,4,5,6\n1,1,2,3,4,5,6\n", "r.csv", {});
+  EXPECT_EQ(log.size(), 2u);
+}
+
+TEST(Reader, TrackerAndControllerKinds) {
+  ReadOptions tr;
+  tr.kind = LogKind::kTracker;
+  Log t = ParseLog("t_s,X_mm,Y_mm,Z_mm,valid,station,temp_C\n0,1,2,3,1,2,20.5\n0.01,,,,0,2,20.6\n", "t.csv", tr);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_TRUE(t.z_mm.empty() && t.theta_deg.empty() && t.x_mm.empty() && t.T_mm.empty());
+  EXPECT_EQ(t.Find("z_mm"), nullptr);
+  EXPECT_EQ(t.station, (std::vector<int>{2, 2}));
+  EXPECT_TRUE(t.measured(0));
+  EXPECT_FALSE(t.measured(1));
+  ASSERT_EQ(t.extra.size(), 1u);
+  EXPECT_EQ(t.extra[0].name, "temp_C");
+  ReadOptions ct;
+  ct.kind = LogKind::kController;
+  Log c = ParseLog("t_s,z_mm,theta_deg,x_mm,arm_id\n0,1,2,3,1\n", "c.csv", ct);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_TRUE(c.X_mm.empty() && c.valid.empty() && c.station.empty());
+  EXPECT_FALSE(c.measured(0));
+  EXPECT_EQ(c.T_mm, std::vector<double>{0.0});
+  ASSERT_EQ(c.extra.size(), 1u);
+  EXPECT_EQ(c.extra[0].name, "arm_id");
+}
+
+// --- files: round trip, mmap and block paths, provenance ------------------------
+
+class TempDir {
+ public:
+  TempDir() {
+    char tmpl[] = "/tmp/deflect_reader_XXXXXX";
+    path_ = ::mkdtemp(tmpl);
+  }
+  ~TempDir() { std::system(("rm -rf '" + path_ + "'").c_str()); }
+  std::string File(const std::string& n) const { return path_ + "/" + n; }
+
+ private:
+  std::string path_;
+};
+
+std::string Sha256Sum(const std::string& file) {
+  std::string out;
+  FILE* p = ::popen(("sha256sum '" + file + "'").c_str(), "r");
+  if (p == nullptr) return out;
+  char buf[256];
+  if (std::fgets(buf, sizeof buf, p) != nullptr) out = std::string(buf).substr(0, 64);
+  ::pclose(p);
+  return out;
+}
+
+struct Truth {
+  std::vector<double> t, z, th, x, T, X, Y, Z, pay;
+  std::vector<int> st, va;
+};
+
+// A tiny log written here with %.17g (shortest round-trip text), random values.
+std::string WriteCsv(const Truth& tr, bool crlf) {
+  std::string s = "# x_max_mm: 3697\n";
+  s += "t_s,x_mm,z_mm,theta_deg,T_mm,X_mm,Y_mm,Z_mm,station,valid,payload_kg";
+  s += crlf ? "\r\n" : "\n";
+  char buf[512];
+  for (std::size_t i = 0; i < tr.t.size(); ++i) {
+    std::string xyz;
+    if (std::isnan(tr.X[i])) {
+      xyz = ",,";
+    } else {
+      std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", tr.X[i], tr.Y[i], tr.Z[i]);
+      xyz = buf;
+    }
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%s,%d,%d,%.17g%s", tr.t[i], tr.x[i], tr.z[i],
+                  tr.th[i], tr.T[i], xyz.c_str(), tr.st[i], tr.va[i], tr.pay[i], crlf ? "\r\n" : "\n");
+    s += buf;
+  }
+  return s;
+}
+
+Truth RandomTruth(std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-5000, 5000);
+  Truth tr;
+  double t = 1.7e9 * (seed % 2);  // also epoch-sized times
+  for (std::size_t i = 0; i < n; ++i) {
+    t += std::uniform_real_distribution<double>(0, 0.02)(rng) * (i % 7 != 3);  // some repeated times
+    tr.t.push_back(t);
+    tr.z.push_back(u(rng)), tr.th.push_back(u(rng) * 1e-3), tr.x.push_back(u(rng) * 1e5);
+    tr.T.push_back(u(rng) * 1e-30), tr.pay.push_back(u(rng));
+    const bool miss = rng() % 5 == 0;
+    tr.X.push_back(miss ? NAN : u(rng)), tr.Y.push_back(miss ? NAN : u(rng)), tr.Z.push_back(miss ? NAN : u(rng));
+    tr.st.push_back(static_cast<int>(rng() % 3));
+    tr.va.push_back(1);
+  }
+  return tr;
+}
+
+void ExpectEqualTruth(const Log& log, const Truth& tr) {
+  ASSERT_EQ(log.size(), tr.t.size());
+  EXPECT_EQ(log.t_s, tr.t);
+  EXPECT_EQ(log.z_mm, tr.z);
+  EXPECT_EQ(log.theta_deg, tr.th);
+  EXPECT_EQ(log.x_mm, tr.x);
+  EXPECT_EQ(log.T_mm, tr.T);
+  EXPECT_EQ(log.station, tr.st);
+  ASSERT_EQ(log.extra.size(), 1u);
+  EXPECT_EQ(log.extra[0].values, tr.pay);
+  for (std::size_t i = 0; i < tr.t.size(); ++i) {
+    if (std::isnan(tr.X[i])) {
+      EXPECT_FALSE(log.measured(i));
+    } else {
+      EXPECT_EQ(log.X_mm[i], tr.X[i]);
+      EXPECT_EQ(log.Y_mm[i], tr.Y[i]);
+      EXPECT_EQ(log.Z_mm[i], tr.Z[i]);
+    }
+  }
+}
+
+TEST(Reader, RoundTripFileExactAndSha256) {
+  TempDir dir;
+  for (int k = 0; k < 4; ++k) {
+    const Truth tr = RandomTruth(500, libfit::test::Seed() + static_cast<std::uint64_t>(k));
+    const std::string path = dir.File("log" + std::to_string(k) + ".csv");
+    {
+      std::ofstream f(path, std::ios::binary);
+      f << WriteCsv(tr, k % 2 == 1);
+    }
+    ReadSummary s;
+    Log log = ReadLog(path, {}, &s);
+    ExpectEqualTruth(log, tr);
+    EXPECT_EQ(log.path, path);
+    EXPECT_EQ(log.metadata.at("x_max_mm"), "3697");
+    EXPECT_EQ(log.sha256, Sha256Sum(path));  // independent: coreutils
+    EXPECT_EQ(log.sha256.size(), 64u);
+    EXPECT_EQ(s.crlf, k % 2 == 1);
+  }
+}
+
+// A pipe cannot be mmap'ed: the block reader, with a block much smaller than
+// the input and a line longer than a block, gives the same log.
+TEST(Reader, PipeUsesBlockReaderWithSameResult) {
+  TempDir dir;
+  const Truth tr = RandomTruth(3000, libfit::test::Seed());
+  std::string text = WriteCsv(tr, false);
+  const std::string long_comment = "# " + std::string(10000, 'c') + "\n";
+  text.insert(0, long_comment);
+  const std::string fifo = dir.File("pipe.csv");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] {
+    std::ofstream f(fifo, std::ios::binary);
+    f << text;
+  });
+  ReadOptions o;
+  o.block_bytes = 4096;
+  ReadSummary s;
+  Log log = ReadLog(fifo, o, &s);
+  writer.join();
+  ExpectEqualTruth(log, tr);
+  Log mem = ParseLog(text, fifo, o);
+  EXPECT_EQ(log.sha256, mem.sha256);
+  EXPECT_EQ(log.line, mem.line);
+  EXPECT_EQ(s.bytes, text.size());
+  EXPECT_EQ(s.comment_lines, 2u);
+}
+
+TEST(Reader, ErrorsFromFilesNameThePath) {
+  TempDir dir;
+  const std::string path = dir.File("bad.csv");
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << kHeader << "0,1,2,3,4,5,6\n0.5,1,2,3,4,5,x\n";
+  }
+  try {
+    ReadLog(path, {});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), path + ":3:15: non-numeric value 'x' in column 'Z_mm'");
+  }
+  const std::string empty = dir.File("empty.csv");
+  { std::ofstream f(empty); }
+  try {
+    ReadLog(empty, {});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), empty + ":1:1: empty log: no header line");
+  }
+}
+
+TEST(Reader, InvalidOptionsAreRejected) {
+  ReadOptions o;
+  o.block_bytes = 10;
+  std::string err;
+  EXPECT_FALSE(o.IsValid(&err));
+  EXPECT_FALSE(err.empty());
+  EXPECT_THROW(ParseLog(kHeader + "0,1,2,3,4,5,6\n", "x", o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace libfit::io

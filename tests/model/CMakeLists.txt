@@ -1,0 +1,5 @@
+find_package(nlohmann_json REQUIRED)
+libfit_test(model_basis_test basis_test.cpp LIBS libfit::model)
+libfit_test(model_general_test model_test.cpp LIBS libfit::model)
+libfit_test(model_paper_test paper_test.cpp LIBS libfit::model)
+libfit_test(model_closed_form_test closed_form_test.cpp LIBS libfit::model nlohmann_json::nlohmann_json)

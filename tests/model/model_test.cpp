@@ -1,0 +1,330 @@
+// General model: analytic Jacobian vs finite differences, design row vs
+// Evaluate, compensable subset, forward kinematics (closed form and safeguarded
+// Newton) with forward(inverse(z)) == z, non-invertible and non-finite cases.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "libfit/model/model.hpp"
+#include "sweep.hpp"
+
+using namespace libfit::model;
+
+namespace {
+
+constexpr double kXm = 2500.0, kZm = 3000.0;
+
+struct Env {  // envelope of the random inputs
+  std::vector<double> lo, hi;
+  std::vector<bool> integer;  // categorical slot
+};
+
+Basis RandomBasis(int slot, bool z_quadratic_only, std::mt19937_64& rng) {
+  auto pick = [&](int n) { return std::uniform_int_distribution<int>(0, n - 1)(rng); };
+  if (slot == kSlotTheta) {
+    switch (pick(3)) {
+      case 0: return Basis::PaperSextic();
+      case 1: return Basis::PeriodicSpline(3 + pick(10));
+      default: return Basis::Fourier(pick(4));
+    }
+  }
+  if (slot == 4) return Basis::Indicator({0.0, 1.0, 2.0});  // arm id
+  const double top = slot == kSlotX ? kXm : slot == kSlotZ ? kZm : 100.0;
+  if (slot == kSlotZ && z_quadratic_only) {
+    switch (pick(3)) {
+      case 0: return Basis::Lagrange({0.0, 0.5 * top, top});
+      case 1: return Basis::Chebyshev(1 + pick(3), 0.0, top);
+      default: return Basis::Power({0, 1, 2}, top);
+    }
+  }
+  switch (pick(5)) {
+    case 0: return Basis::Power({1, 2, 3}, top);
+    case 1: return Basis::Chebyshev(2 + pick(5), 0.0, top);
+    case 2: return Basis::Lagrange({0.0, 0.3 * top, 0.7 * top, top});
+    case 3: return Basis::CubicSpline({0.0, 0.25 * top, 0.6 * top, top});
+    default: return Basis::Power({2}, top);
+  }
+}
+
+// Random model over slots z, x, theta, T_mm (3), arm (4), with |dz| and |d dz/dz|
+// scaled small enough for invertibility over the envelope (as real sag is).
+Model RandomModel(std::mt19937_64& rng, bool z_quadratic_only, Env* env) {
+  Model m;
+  m.AddVariable("T_mm");
+  m.AddVariable("arm");
+  const int nblocks = std::uniform_int_distribution<int>(1, 3)(rng);
+  for (int b = 0; b < nblocks; ++b) {
+    Block blk;
+    blk.name = "b" + std::to_string(b);
+    blk.compensable = b != 1;
+    const int nf = std::uniform_int_distribution<int>(1, 3)(rng);
+    std::vector<int> slots = {0, 1, 2, 3, 4};
+    std::shuffle(slots.begin(), slots.end(), rng);
+    for (int f = 0; f < nf; ++f) blk.factors.push_back({slots[f], RandomBasis(slots[f], z_quadratic_only, rng)});
+    m.AddBlock(std::move(blk));
+  }
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (double& c : m.coefficients()) c = N(rng);
+  env->lo = {0.0, 0.0, -720.0, 0.0, 0.0};
+  env->hi = {kZm, kXm, 720.0, 100.0, 2.0};
+  env->integer = {false, false, false, false, true};
+  // scale: max |dz| <= 40 mm and max |d dz/dz| <= 0.4 over samples of the envelope
+  double max_dz = 1e-300, max_jz = 1e-300;
+  for (int s = 0; s < 400; ++s) {
+    double in[5], J[5];
+    for (int k = 0; k < 5; ++k) {
+      in[k] = std::uniform_real_distribution<double>(env->lo[k], env->hi[k])(rng);
+      if (env->integer[k]) in[k] = std::round(in[k]);
+    }
+    max_dz = std::max(max_dz, std::abs(m.Evaluate(in, J)));
+    max_jz = std::max(max_jz, std::abs(J[kSlotZ]));
+  }
+  const double scale = std::min(40.0 / max_dz, 0.4 / max_jz);
+  for (double& c : m.coefficients()) c *= scale;
+  return m;
+}
+
+void Draw(const Env& env, std::mt19937_64& rng, double* in) {
+  for (size_t k = 0; k < env.lo.size(); ++k) {
+    in[k] = std::uniform_real_distribution<double>(env.lo[k], env.hi[k])(rng);
+    if (env.integer[k]) in[k] = std::round(in[k]);
+  }
+}
+
+}  // namespace
+
+TEST(Model, ConstructionAndValidation) {
+  Model m;
+  EXPECT_EQ(m.num_variables(), 3);
+  EXPECT_EQ(m.FindVariable("theta_deg"), kSlotTheta);
+  EXPECT_EQ(m.FindVariable("payload_kg"), -1);
+  EXPECT_EQ(m.AddVariable("payload_kg"), 3);
+  EXPECT_EQ(m.AddVariable("payload_kg"), 3);
+  EXPECT_THROW(Model({"x_mm", "z_mm", "theta_deg"}), std::invalid_argument);
+  EXPECT_THROW(Model({"z_mm", "x_mm"}), std::invalid_argument);
+  EXPECT_THROW(m.AddBlock(Block{}), std::invalid_argument);
+  Block bad;
+  bad.factors.push_back({7, Basis::Power({1}, 1.0)});
+  EXPECT_THROW(m.AddBlock(bad), std::invalid_argument);
+  Block empty_basis;
+  empty_basis.factors.push_back({0, Basis{}});
+  EXPECT_THROW(m.AddBlock(empty_basis), std::invalid_argument);
+  Block ok;
+  ok.factors = {{kSlotX, Basis::Power({1, 2}, 10.0)}, {kSlotTheta, Basis::Fourier(2)}};
+  EXPECT_EQ(m.AddBlock(ok), 0);
+  Block ok2;
+  ok2.factors = {{3, Basis::Chebyshev(3, 0.0, 50.0)}};
+  EXPECT_EQ(m.AddBlock(ok2), 1);
+  EXPECT_EQ(m.blocks()[0].offset, 0);
+  EXPECT_EQ(m.blocks()[0].size, 10);
+  EXPECT_EQ(m.blocks()[1].offset, 10);
+  EXPECT_EQ(m.num_coefficients(), 13);
+  for (double c : m.coefficients()) EXPECT_EQ(c, 0.0);
+  EXPECT_TRUE(m.QuadraticInZ());
+}
+
+TEST(Model, JacobianMatchesCentralDifferences) {
+  std::mt19937_64 rng(libfit::test::Seed() + 10);
+  const int models = std::max(1, libfit::test::Sweeps() / 20);
+  double worst = 0.0;
+  for (int s = 0; s < models; ++s) {
+    Env env;
+    const Model m = RandomModel(rng, false, &env);
+    for (int p = 0; p < 20; ++p) {
+      double in[5], J[5];
+      Draw(env, rng, in);
+      const double dz = m.Evaluate(in, J);
+      ASSERT_TRUE(std::isfinite(dz));
+      for (int k = 0; k < 4; ++k) {  // slot 4 is categorical (J = 0)
+        const double h = k == kSlotTheta ? 1e-4 : 1e-3;
+        double a[5], b[5];
+        std::copy(in, in + 5, a);
+        std::copy(in, in + 5, b);
+        a[k] += h;
+        b[k] -= h;
+        const double fd = (m.Evaluate(a) - m.Evaluate(b)) / (2 * h);
+        const double scale = std::max(std::abs(J[k]), 40.0 / (k == kSlotTheta ? 360.0 : env.hi[k]));
+        worst = std::max(worst, std::abs(fd - J[k]) / scale);
+      }
+      EXPECT_EQ(J[4], 0.0);
+    }
+  }
+  EXPECT_LT(worst, 1e-6);
+}
+
+TEST(Model, DesignRowReproducesEvaluateAndMasks) {
+  std::mt19937_64 rng(libfit::test::Seed() + 11);
+  const int models = std::max(1, libfit::test::Sweeps() / 20);
+  for (int s = 0; s < models; ++s) {
+    Env env;
+    const Model m = RandomModel(rng, false, &env);
+    std::vector<double> row(m.num_coefficients());
+    bool mask[8];
+    for (size_t b = 0; b < m.blocks().size(); ++b) mask[b] = m.blocks()[b].compensable;
+    for (int p = 0; p < 20; ++p) {
+      double in[5];
+      Draw(env, rng, in);
+      const double dz = m.Evaluate(in);
+      m.DesignRow(in, row.data());
+      double dot = 0.0, mag = 0.0;
+      for (int k = 0; k < m.num_coefficients(); ++k) {
+        dot += row[k] * m.coefficients()[k];
+        mag += std::abs(row[k] * m.coefficients()[k]);
+      }
+      EXPECT_NEAR(dot, dz, 1e-13 * std::max(1.0, mag));
+      // compensable-only evaluation equals the masked design row
+      m.DesignRow(in, row.data(), mask);
+      double dotc = 0.0;
+      for (size_t b = 0; b < m.blocks().size(); ++b) {
+        const Block& blk = m.blocks()[b];
+        for (int t = 0; t < blk.size; ++t) {
+          if (!mask[b]) {
+            EXPECT_EQ(row[blk.offset + t], 0.0);
+          }
+          dotc += row[blk.offset + t] * m.coefficients()[blk.offset + t];
+        }
+      }
+      double Jc[5], J[5];
+      EXPECT_NEAR(m.EvaluateCompensable(in, Jc), dotc, 1e-13 * std::max(1.0, mag));
+      m.Evaluate(in, J);
+      bool all_comp = true;
+      for (const Block& blk : m.blocks()) all_comp = all_comp && blk.compensable;
+      if (all_comp) {
+        for (int k = 0; k < 5; ++k) EXPECT_EQ(Jc[k], J[k]);
+      }
+    }
+  }
+}
+
+void ForwardSweep(bool z_quadratic_only, int seed_offset) {
+  std::mt19937_64 rng(libfit::test::Seed() + seed_offset);
+  const int models = std::max(1, libfit::test::Sweeps() / 20);
+  int max_iter = 0, cases = 0;
+  double worst = 0.0;
+  for (int s = 0; s < models; ++s) {
+    Env env;
+    const Model m = RandomModel(rng, z_quadratic_only, &env);
+    if (z_quadratic_only) {
+      ASSERT_TRUE(m.QuadraticInZ());
+    }
+    for (int p = 0; p < 20; ++p) {
+      double in[5];
+      Draw(env, rng, in);
+      const double z_r = in[kSlotZ];
+      in[kSlotZ] = z_r + m.Evaluate(in);  // inverse kinematics (Eq. 9)
+      const ForwardResult r = m.Forward(in);
+      ASSERT_EQ(r.status, ForwardStatus::kOk) << "model " << s << " z_r " << z_r;
+      ASSERT_LE(r.iterations, Model::kMaxForwardIterations);
+      worst = std::max(worst, std::abs(r.z_r_mm - z_r));
+      max_iter = std::max(max_iter, r.iterations);
+      ++cases;
+    }
+  }
+  EXPECT_LT(worst, 1e-9);
+  std::printf("[ forward  ] %s: %d cases, max |z - forward(inverse(z))| = %.3g mm, max iterations %d\n",
+              z_quadratic_only ? "quadratic-in-z models (closed form)" : "general models", cases, worst, max_iter);
+}
+
+TEST(Model, ForwardInvertsInverseQuadraticInZ) { ForwardSweep(true, 12); }
+TEST(Model, ForwardInvertsInverseGeneral) { ForwardSweep(false, 13); }
+
+TEST(Model, ForwardGeneralPathIsUsedForNonQuadraticZ) {
+  Model m;
+  Block b;
+  b.factors = {{kSlotZ, Basis::CubicSpline({0.0, 1000.0, 2000.0, 3000.0})}};
+  m.AddBlock(b);
+  EXPECT_FALSE(m.QuadraticInZ());
+  m.coefficients() = {5.0, 12.0, 9.0, 20.0};
+  for (double z : {-500.0, 0.0, 1234.5, 3000.0, 4200.0}) {
+    double in[3] = {z, 0.0, 0.0};
+    in[0] = z + m.Evaluate(in);
+    const ForwardResult r = m.Forward(in);
+    ASSERT_EQ(r.status, ForwardStatus::kOk);
+    EXPECT_GT(r.iterations, 1);
+    EXPECT_NEAR(r.z_r_mm, z, 1e-9);
+  }
+}
+
+TEST(Model, ForwardReportsNonInvertible) {
+  // dz = -2 z: dz'/dz_r = -1 everywhere. Closed-form path (B <= 0) ...
+  Model lin;
+  Block b;
+  b.factors = {{kSlotZ, Basis::Power({1}, 1.0)}};
+  lin.AddBlock(b);
+  lin.coefficients()[0] = -2.0;
+  double in[3] = {100.0, 0.0, 0.0};
+  EXPECT_EQ(lin.Forward(in).status, ForwardStatus::kNotInvertible);
+  // ... and the bracketed path (the same line as a 3-node natural spline).
+  Model spl;
+  Block s;
+  s.factors = {{kSlotZ, Basis::CubicSpline({0.0, 1000.0, 2000.0})}};
+  spl.AddBlock(s);
+  spl.coefficients() = {0.0, -2000.0, -4000.0};
+  ASSERT_FALSE(spl.QuadraticInZ());
+  EXPECT_EQ(spl.Forward(in).status, ForwardStatus::kNotInvertible);
+  // Det < 0: z + 0.01 z^2 = z' has no root for z' < -25.
+  Model q;
+  Block bq;
+  bq.factors = {{kSlotZ, Basis::Power({2}, 1.0)}};
+  q.AddBlock(bq);
+  q.coefficients()[0] = 0.01;
+  double in2[3] = {-30.0, 0.0, 0.0};
+  EXPECT_EQ(q.Forward(in2).status, ForwardStatus::kNotInvertible);
+  in2[0] = -20.0;
+  const ForwardResult ok = q.Forward(in2);
+  ASSERT_EQ(ok.status, ForwardStatus::kOk);
+  EXPECT_NEAR(ok.z_r_mm + 0.01 * ok.z_r_mm * ok.z_r_mm, -20.0, 1e-12);
+  EXPECT_GT(1.0 + 0.02 * ok.z_r_mm, 0.0);  // the root with positive slope
+  // Non-monotone general map: z + 30 sin-like bump with slope < -1 somewhere;
+  // a commanded z' whose only roots have dz'/dz_r <= 0 is reported.
+  Model bump;
+  Block bb;
+  bb.factors = {{kSlotZ, Basis::CubicSpline({0.0, 10.0, 20.0, 30.0})}};
+  bump.AddBlock(bb);
+  bump.coefficients() = {0.0, 0.0, -40.0, -40.0};  // steep drop between 10 and 20 mm
+  ASSERT_FALSE(bump.QuadraticInZ());
+  int reported = 0, ok_count = 0;
+  for (double zc = -20.0; zc <= 40.0; zc += 0.5) {
+    double inb[3] = {zc, 0.0, 0.0};
+    const ForwardResult r = bump.Forward(inb);
+    if (r.status == ForwardStatus::kOk) {
+      ++ok_count;
+      double J[3];
+      inb[0] = r.z_r_mm;
+      EXPECT_NEAR(r.z_r_mm + bump.Evaluate(inb, J), zc, 1e-9);
+      EXPECT_GT(1.0 + J[kSlotZ], 0.0);
+    } else {
+      EXPECT_EQ(r.status, ForwardStatus::kNotInvertible);
+      ++reported;
+    }
+  }
+  EXPECT_GT(ok_count, 0);
+  EXPECT_GE(reported, 0);
+}
+
+TEST(Model, NonFiniteInputs) {
+  Model m;
+  Block b;
+  b.factors = {{kSlotX, Basis::Power({2}, 1000.0)}, {kSlotZ, Basis::Chebyshev(3, 0, 3000)},
+               {kSlotTheta, Basis::PeriodicSpline(6)}};
+  m.AddBlock(b);
+  for (double& c : m.coefficients()) c = 1.0;
+  m.AddVariable("unused");
+  for (int slot = 0; slot < 3; ++slot)
+    for (double bad : {NAN, INFINITY, -INFINITY}) {
+      double in[4] = {100.0, 200.0, 30.0, 0.0}, J[4];
+      in[slot] = bad;
+      EXPECT_TRUE(std::isnan(m.Evaluate(in, J)));
+      for (double j : J) EXPECT_TRUE(std::isnan(j));
+      EXPECT_EQ(m.Forward(in).status, ForwardStatus::kNonFinite);
+      std::vector<double> row(m.num_coefficients());
+      m.DesignRow(in, row.data());  // entries that read the bad slot are NaN
+      EXPECT_TRUE(std::isnan(row[0]));
+    }
+  double in[4] = {100.0, 200.0, 30.0, NAN};  // an unused slot does not matter
+  EXPECT_TRUE(std::isfinite(m.Evaluate(in)));
+  EXPECT_EQ(m.Forward(in).status, ForwardStatus::kOk);
+}

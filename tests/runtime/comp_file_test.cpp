@@ -1,0 +1,355 @@
+// Compensation file: write/read round trip, canonical form, checksum, every
+// load error kind with its exact message, random corruptions, legacy table.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "fixtures.hpp"
+#include "libfit/runtime/comp_file.hpp"
+#include "libfit/runtime/json.hpp"
+#include "libfit/runtime/legacy.hpp"
+#include "libfit/runtime/sha256.hpp"
+#include "sweep.hpp"
+
+namespace libfit::runtime {
+namespace {
+
+using testing::GeneralComp;
+using testing::PaperComp;
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(CompFile, RoundTripPaper) {
+  const CompFile f = PaperComp();
+  const std::string text = SerializeCompFile(f);
+  CompFile g;
+  LoadError e;
+  ASSERT_EQ(LoadCompFile(text, &g, &e), LoadStatus::kOk) << e.Format();
+  EXPECT_EQ(g.model.variables(), f.model.variables());
+  EXPECT_EQ(g.model.coefficients(), f.model.coefficients());
+  EXPECT_EQ(g.x_max_mm, f.x_max_mm);
+  EXPECT_EQ(g.provenance.robot_id, f.provenance.robot_id);
+  EXPECT_EQ(g.provenance.metadata, f.provenance.metadata);
+  EXPECT_EQ(g.provenance.fit_summary, f.provenance.fit_summary);
+  ASSERT_EQ(g.envelope.size(), f.envelope.size());
+  // Serialising what was read gives the same bytes.
+  EXPECT_EQ(SerializeCompFile(g), text);
+}
+
+TEST(CompFile, RoundTripGeneralDropsNuisance) {
+  const CompFile f = GeneralComp();
+  const std::string text = SerializeCompFile(f);
+  CompFile g;
+  LoadError e;
+  ASSERT_EQ(LoadCompFile(text, &g, &e), LoadStatus::kOk) << e.Format();
+  const std::vector<std::string> expect = {"z_mm", "x_mm", "theta_deg", "payload_kg", "arm_id"};
+  EXPECT_EQ(g.model.variables(), expect);
+  EXPECT_EQ(g.model.blocks().size(), f.model.blocks().size() - 1);
+  EXPECT_EQ(SerializeCompFile(g), text);
+}
+
+TEST(CompFile, WriteIsAtomic) {
+  const std::string dir = std::string(LIBFIT_BINARY_DIR) + "/comp_file_test_dir";
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/comp.json";
+  WriteCompFile(PaperComp(), path);
+  const std::string first = ReadAll(path);
+  CompFile g;
+  ASSERT_EQ(LoadCompFilePath(path, &g, static_cast<LoadError*>(nullptr)), LoadStatus::kOk);
+  // Invalid content: throws, the existing file is untouched, no temp left.
+  CompFile bad = PaperComp();
+  bad.x_max_mm = -1.0;
+  EXPECT_THROW(WriteCompFile(bad, path), std::invalid_argument);
+  EXPECT_EQ(ReadAll(path), first);
+  EXPECT_THROW(WriteCompFile(PaperComp(), dir + "/no/such/dir/comp.json"), std::runtime_error);
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) files += entry.is_regular_file();
+  EXPECT_EQ(files, 1);
+  std::filesystem::remove_all(dir);
+}
+
+// Re-signs a modified document the way the format defines it.
+std::string Sign(Json doc) {
+  doc.Erase("checksum_sha256");
+  doc.Set("checksum_sha256", Sha256Hex(WriteJson(doc, JsonStyle::kCompact)));
+  return WriteJson(doc, JsonStyle::kPretty);
+}
+
+Json Parsed(const std::string& text) {
+  Json j;
+  JsonError e;
+  EXPECT_TRUE(ParseJson(text, &j, &e)) << e.message;
+  return j;
+}
+
+std::string LoadMessage(const std::string& text, LoadStatus* st) {
+  CompFile g;
+  LoadError e;
+  *st = LoadCompFile(text, &g, &e);
+  return e.Format();
+}
+
+TEST(CompFile, ChecksumIsShaOfCompactContent) {
+  const std::string text = SerializeCompFile(PaperComp());
+  Json doc = Parsed(text);
+  const std::string sum = doc.Find("checksum_sha256")->string();
+  doc.Erase("checksum_sha256");
+  EXPECT_EQ(sum, Sha256Hex(WriteJson(doc, JsonStyle::kCompact)));
+  EXPECT_EQ(Sign(Parsed(text)), text);
+}
+
+TEST(CompFileErrors, EveryKindExactMessage) {
+  const std::string good = SerializeCompFile(PaperComp());
+  LoadStatus st;
+  // Truncated.
+  EXPECT_EQ(LoadMessage(good.substr(0, 40), &st), "3:14: truncated file: unexpected end of input in a string");
+  EXPECT_EQ(st, LoadStatus::kParseError);
+  // Not JSON at all.
+  EXPECT_EQ(LoadMessage("{\n  \"format\": x\n}\n", &st), "2:13: invalid JSON: unexpected character, expected a value");
+  EXPECT_EQ(st, LoadStatus::kParseError);
+  // Unknown schema version.
+  {
+    Json d = Parsed(good);
+    d.Set("format", "deflect-comp/2");
+    EXPECT_EQ(LoadMessage(Sign(d), &st), "2:13: unknown format \"deflect-comp/2\", this build reads \"deflect-comp/1\"");
+    EXPECT_EQ(st, LoadStatus::kUnknownFormat);
+    d.Erase("format");
+    EXPECT_EQ(LoadMessage(Sign(d), &st), "1:1: not a deflect compensation file: no \"format\" key");
+    EXPECT_EQ(st, LoadStatus::kUnknownFormat);
+  }
+  // Hand-edited layout.
+  {
+    std::string t = good;
+    t.insert(t.find("\"inputs\""), " ");
+    EXPECT_EQ(LoadMessage(t, &st), "3:3: file is not in canonical form (edited after export?); re-export it with deflect");
+    EXPECT_EQ(st, LoadStatus::kNotCanonical);
+  }
+  // Checksum mismatch: a changed coefficient digit.
+  {
+    Json d = Parsed(good);
+    const std::string sum = d.Find("checksum_sha256")->string();
+    d.Set("x_max_mm", 1501.0);
+    std::string t = WriteJson(d, JsonStyle::kPretty);
+    Json d2 = d;
+    d2.Erase("checksum_sha256");
+    const std::string actual = Sha256Hex(WriteJson(d2, JsonStyle::kCompact));
+    long line, col;
+    LineColumn(t, t.find("\"" + sum + "\""), &line, &col);
+    EXPECT_EQ(LoadMessage(t, &st), std::to_string(line) + ":" + std::to_string(col) + ": checksum mismatch: the file says " +
+                                       sum + ", its content hashes to " + actual);
+    EXPECT_EQ(st, LoadStatus::kChecksumMismatch);
+  }
+  // Missing key.
+  {
+    Json d = Parsed(good);
+    d.Erase("x_max_mm");
+    EXPECT_EQ(LoadMessage(Sign(d), &st), "1:1: missing key \"x_max_mm\"");
+    EXPECT_EQ(st, LoadStatus::kMissingKey);
+  }
+  {
+    Json d = Parsed(good);
+    d.Erase("checksum_sha256");
+    EXPECT_EQ(LoadMessage(WriteJson(d, JsonStyle::kPretty), &st), "1:1: missing key \"checksum_sha256\"");
+    EXPECT_EQ(st, LoadStatus::kMissingKey);
+  }
+  {
+    Json d = Parsed(good);
+    Json& blocks = d.members()[5].second.members()[0].second;  // model.blocks
+    ASSERT_EQ(d.members()[5].first, "model");
+    blocks.array()[0].Erase("coefficients_mm");
+    const std::string t = Sign(d);
+    long line, col;
+    LineColumn(t, t.find("{", t.find("\"blocks\"")), &line, &col);
+    EXPECT_EQ(LoadMessage(t, &st), std::to_string(line) + ":" + std::to_string(col) +
+                                       ": missing key \"model.blocks[0].coefficients_mm\"");
+    EXPECT_EQ(st, LoadStatus::kMissingKey);
+  }
+  // Wrong type.
+  {
+    Json d = Parsed(good);
+    d.Set("z_max_mm", "2200");
+    const std::string t = Sign(d);
+    long line, col;
+    LineColumn(t, t.find("\"2200\""), &line, &col);
+    EXPECT_EQ(LoadMessage(t, &st), std::to_string(line) + ":" + std::to_string(col) +
+                                       ": \"z_max_mm\" must be a number, found a string");
+    EXPECT_EQ(st, LoadStatus::kWrongType);
+  }
+  // Invalid value: unknown basis.
+  {
+    Json d = Parsed(good);
+    Json& f0 = d.members()[5].second.members()[0].second.array()[0].members()[1].second.array()[0];
+    f0.Set("basis", "spline9");
+    const std::string t = Sign(d);
+    long line, col;
+    LineColumn(t, t.find("\"spline9\""), &line, &col);
+    EXPECT_EQ(LoadMessage(t, &st), std::to_string(line) + ":" + std::to_string(col) +
+                                       ": \"model.blocks[0].factors[0].basis\": unknown basis \"spline9\"");
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+  }
+  // Invalid value: coefficient count.
+  {
+    Json d = Parsed(good);
+    Json& b0 = d.members()[5].second.members()[0].second.array()[0];
+    b0.Set("coefficients_mm", Json::NumberArray(std::begin({1.0, 2.0}), std::end({1.0, 2.0})));
+    const std::string t = Sign(d);
+    long line, col;
+    LineColumn(t, t.find("[1, 2]"), &line, &col);
+    EXPECT_EQ(LoadMessage(t, &st), std::to_string(line) + ":" + std::to_string(col) +
+                                       ": \"model.blocks[0].coefficients_mm\" has 2 values, the factors need 12");
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+  }
+}
+
+TEST(CompFileErrors, NonMonotonicRejected) {
+  // delta growing by 3 mm per mm of z at x = x_max: z' = z_r + dz falls with z_r.
+  CompFile f = PaperComp();
+  const std::string good = SerializeCompFile(f);
+  Json d = Parsed(good);
+  Json& c = d.members()[5].second.members()[0].second.array()[0].members()[2].second;
+  ASSERT_EQ(d.members()[5].second.members()[0].second.array()[0].members()[2].first, "coefficients_mm");
+  for (int j = 0; j < 4; ++j) c.array()[static_cast<std::size_t>(8 + j)] = Json(-2.0 * testing::kZMax);
+  LoadStatus st;
+  const std::string msg = LoadMessage(Sign(d), &st);
+  EXPECT_EQ(st, LoadStatus::kNonMonotonic);
+  EXPECT_EQ(msg.rfind("coefficients make z' non-monotonic in z_r inside the envelope: dz'/dz_r bound ", 0), 0u) << msg;
+  // And the writer refuses to produce such a file.
+  CompFile bad = PaperComp();
+  for (int j = 0; j < 4; ++j) bad.model.coefficients()[static_cast<std::size_t>(8 + j)] = -2.0 * testing::kZMax;
+  std::string err;
+  EXPECT_FALSE(ValidateCompFile(bad, &err));
+  EXPECT_THROW(SerializeCompFile(bad), std::invalid_argument);
+}
+
+// Random corruptions of a valid file (byte flips, replacements, truncations,
+// deletions, insertions) must all be rejected with a message, never crash.
+TEST(CompFileErrors, RandomCorruptionsRejected) {
+  const std::string good = SerializeCompFile(GeneralComp());
+  std::mt19937_64 rng(test::Seed());
+  const int n = test::Sweeps();
+  int rejected = 0;
+  std::array<int, 10> by_status{};
+  for (int i = 0; i < n; ++i) {
+    std::string t = good;
+    const int kind = static_cast<int>(rng() % 5);
+    const std::size_t pos = rng() % t.size();
+    switch (kind) {
+      case 0: t[pos] = static_cast<char>(t[pos] ^ (1 << (rng() % 8))); break;  // bit flip
+      case 1: {                                                                 // byte replacement
+        char c;
+        do c = static_cast<char>(rng()); while (c == t[pos]);
+        t[pos] = c;
+        break;
+      }
+      case 2: t.resize(pos); break;                                             // truncation
+      case 3: t.erase(pos, 1 + rng() % 8); break;                               // deletion
+      case 4: t.insert(pos, 1, static_cast<char>(rng())); break;                // insertion
+    }
+    CompFile g;
+    LoadError e;
+    const LoadStatus st = LoadCompFile(t, &g, &e);
+    ASSERT_NE(st, LoadStatus::kOk) << "corruption " << i << " kind " << kind << " at " << pos << " accepted";
+    ASSERT_FALSE(e.message.empty());
+    ++by_status[static_cast<std::size_t>(st)];
+    ++rejected;
+  }
+  EXPECT_EQ(rejected, n);
+  std::printf("corruptions rejected: %d of %d (parse %d, format %d, canonical %d, checksum %d, other %d)\n", rejected, n,
+              by_status[2], by_status[3], by_status[4], by_status[5],
+              rejected - by_status[2] - by_status[3] - by_status[4] - by_status[5]);
+}
+
+TEST(Legacy, PaperModelProjectsOntoItself) {
+  const CompFile f = PaperComp();
+  const LegacyTable t = ProjectToPaper(f.model, f.envelope, f.x_max_mm, f.z_max_mm);
+  const auto d = testing::PaperDeltasExample();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) EXPECT_NEAR(t.delta_mm[i][j], d[i][j], 1e-9);
+  EXPECT_LT(t.projection_max_abs_mm, 1e-9);
+  EXPECT_EQ(t.grid_points, long{kLegacyGridZ} * kLegacyGridX * kLegacyGridThetaFull);
+}
+
+// The projection of a general model is a least-squares optimum: moving any
+// delta either way raises the grid's sum of squares (first-order optimality,
+// independent of the eigen solver), and the stated errors match a re-evaluation.
+TEST(Legacy, GeneralModelIsLeastSquaresOptimum) {
+  CompFile f = GeneralComp();
+  const std::string text = SerializeCompFile(f);
+  CompFile g;
+  ASSERT_EQ(LoadCompFile(text, &g, static_cast<LoadError*>(nullptr)), LoadStatus::kOk);
+  const LegacyTable& t = g.legacy;
+  EXPECT_GT(t.projection_rms_mm, 1e-3);  // the general model is not of paper form
+  // Re-evaluate the sum of squares on the same grid as ProjectToPaper.
+  auto ss = [&](const model::Deltas& d, double* max_abs) {
+    const model::Model p = model::PaperModel(f.x_max_mm, f.z_max_mm, d);
+    double s = 0.0, mx = 0.0;
+    const double th_lo = -100.0, th_hi = 190.0;
+    const int nth = static_cast<int>(std::ceil(kLegacyGridThetaFull * (th_hi - th_lo) / 360.0)) + 1;
+    const int npay = kLegacyGridChannel;
+    for (int iz = 0; iz < kLegacyGridZ; ++iz)
+      for (int ix = 0; ix < kLegacyGridX; ++ix)
+        for (int it = 0; it < nth; ++it)
+          for (int ip = 0; ip < npay; ++ip)
+            for (int arm = 1; arm <= 2; ++arm) {
+              const double in[5] = {50.0 + 2100.0 * iz / (kLegacyGridZ - 1), 1500.0 * ix / (kLegacyGridX - 1),
+                                    th_lo + (th_hi - th_lo) * it / (nth - 1), 150.0 * ip / (npay - 1),
+                                    static_cast<double>(arm)};
+              const double r = g.model.Evaluate(in) - p.Evaluate(in);
+              s += r * r;
+              mx = std::max(mx, std::abs(r));
+            }
+    if (max_abs) *max_abs = mx;
+    return s;
+  };
+  double mx = 0.0;
+  const double s0 = ss(t.delta_mm, &mx);
+  const long npts = long{kLegacyGridZ} * kLegacyGridX *
+                    (static_cast<long>(std::ceil(kLegacyGridThetaFull * 290.0 / 360.0)) + 1) * kLegacyGridChannel * 2;
+  EXPECT_EQ(t.grid_points, npts);
+  EXPECT_NEAR(std::sqrt(s0 / npts), t.projection_rms_mm, 1e-12 + 1e-9 * t.projection_rms_mm);
+  EXPECT_NEAR(mx, t.projection_max_abs_mm, 1e-12);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j)
+      for (double step : {-1e-3, 1e-3}) {
+        model::Deltas d = t.delta_mm;
+        d[i][j] += step;
+        EXPECT_GT(ss(d, nullptr), s0) << i << "," << j << " step " << step;
+      }
+}
+
+TEST(Legacy, CsvAndHeaderCarryTheTable) {
+  CompFile g;
+  ASSERT_EQ(LoadCompFile(SerializeCompFile(PaperComp()), &g, static_cast<LoadError*>(nullptr)), LoadStatus::kOk);
+  const std::string csv = LegacyCsv(g);
+  EXPECT_NE(csv.find("i,j,z_mm,theta_deg,delta_mm\n"), std::string::npos);
+  // Every delta appears with its nodes, read back to the same double.
+  std::istringstream in(csv);
+  std::string line;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'i') continue;
+    int i, j;
+    double z, th, d;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%d,%d,%lf,%lf,%lf", &i, &j, &z, &th, &d), 5) << line;
+    EXPECT_EQ(d, g.legacy.delta_mm[i - 1][j - 1]);
+    EXPECT_EQ(th, model::kPaperThetaNodesDeg[static_cast<std::size_t>(j - 1)]);
+    EXPECT_EQ(z, g.z_max_mm * (i - 1) / 2.0);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 12);
+  const std::string h = LegacyCHeader(g);
+  EXPECT_NE(h.find("static const double deflect_delta_mm[3][4] = {"), std::string::npos);
+  EXPECT_NE(h.find("#define DEFLECT_X_MAX_MM 1500.0\n"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace libfit::runtime
