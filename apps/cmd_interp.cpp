@@ -456,7 +456,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   return deflect::kExitOk;
 }
 
-DEFLECT_COMMAND("interp", "Interpolate a path file (PATH.json) into a trajectory (TRAJ.csv)", [](CLI::App& sub) {
+std::function<int()> Setup(CLI::App& sub) {
   struct Opt {
     std::string path, method = "dual", out, report;
     double tune = -1.0;
@@ -470,6 +470,8 @@ DEFLECT_COMMAND("interp", "Interpolate a path file (PATH.json) into a trajectory
   sub.add_option("--tune", o->tune, "Tune every overlap to this corner tolerance in mm (segment corner_tol_mm wins)")
       ->check(CLI::NonNegativeNumber);
   return [o]() { return Run(o->path, o->method, o->out, o->report, o->tune); };
-});
+}
 
 }  // namespace
+
+DEFLECT_COMMAND("interp", "Interpolate a path file (PATH.json) into a trajectory (TRAJ.csv)", Setup);

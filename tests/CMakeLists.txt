@@ -24,6 +24,11 @@ foreach(sub model io sim runtime interp fit diag plot cli)
   endif()
 endforeach()
 
+# Benchmarks (Google Benchmark), not registered with CTest.
+if(LIBFIT_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()
+
 # The exported package works for a controller project (not under sanitizers:
 # the consumer is built without them).
 if(NOT LIBFIT_SANITIZE)

@@ -2,7 +2,8 @@ add_library(libfit_model
   src/basis.cpp
   src/model.cpp
   src/paper.cpp
-  src/closed_form_check.cpp)
+  src/closed_form_check.cpp
+  src/invertibility.cpp)
 add_library(libfit::model ALIAS libfit_model)
 set_target_properties(libfit_model PROPERTIES EXPORT_NAME model OUTPUT_NAME libfit_model POSITION_INDEPENDENT_CODE ON)
 target_include_directories(libfit_model PUBLIC

@@ -125,7 +125,7 @@ TEST(Derived, DirectionHoldsTheLastMovement) {
 }
 
 TEST(Derived, ThetaIsUnwrapped) {
-  const std::vector<double> th = {340, 350, 0, 10, 20, -340};  // +10 deg per step throughout
+  const std::vector<double> th = {340, 350, 0, 10, 20, -330};  // +10 deg per step throughout
   const auto u = UnwrapDeg(th);
   for (std::size_t i = 1; i < u.size(); ++i) EXPECT_DOUBLE_EQ(u[i] - u[i - 1], 10.0);
   const std::vector<double> t = {0, 1, 2, 3, 4, 5};

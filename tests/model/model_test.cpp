@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "libfit/model/invertibility.hpp"
 #include "libfit/model/model.hpp"
 #include "sweep.hpp"
 
@@ -302,7 +303,36 @@ TEST(Model, ForwardReportsNonInvertible) {
     }
   }
   EXPECT_GT(ok_count, 0);
-  EXPECT_GE(reported, 0);
+  // The fold (slope 1 - 40/10 < 0 between 10 and 20 mm) is reported by the envelope check.
+  EnvelopeGrid g{{0.0, 0.0, 0.0}, {30.0, 0.0, 0.0}, {301, 1, 1}};
+  const InvertibilityReport inv = CheckInvertibility(bump, g);
+  EXPECT_FALSE(inv.invertible);
+  EXPECT_LT(inv.min_slope, -2.0);
+  ASSERT_EQ(inv.at.size(), 3u);
+  EXPECT_GT(inv.at[0], 10.0);
+  EXPECT_LT(inv.at[0], 20.0);
+  (void)reported;
+}
+
+TEST(Model, EnvelopeCheckPassesRandomModels) {
+  std::mt19937_64 rng(libfit::test::Seed() + 14);
+  for (int s = 0; s < 20; ++s) {
+    Env env;
+    const Model m = RandomModel(rng, false, &env);
+    EnvelopeGrid g{env.lo, env.hi, {33, 9, 37, 3, 3}};
+    const InvertibilityReport r = CheckInvertibility(m, g);
+    EXPECT_TRUE(r.invertible);
+    EXPECT_GT(r.min_slope, 0.0);  // the models are scaled to |d dz/dz| <= 0.4 on random samples
+    EXPECT_EQ(r.samples, 33LL * 9 * 37 * 3 * 3);
+    // the reported minimum is the slope at the reported point
+    double J[5];
+    m.Evaluate(r.at.data(), J);
+    EXPECT_EQ(1.0 + J[kSlotZ], r.min_slope);
+  }
+  Model m;
+  std::string why;
+  EXPECT_FALSE((EnvelopeGrid{{0.0}, {1.0}, {2}}).IsValid(m, &why));
+  EXPECT_THROW(CheckInvertibility(m, EnvelopeGrid{{0, 0, 0}, {1, 1, 1}, {0, 1, 1}}), std::invalid_argument);
 }
 
 TEST(Model, NonFiniteInputs) {

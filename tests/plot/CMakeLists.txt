@@ -1,2 +1,8 @@
 libfit_test(plot_ticks_test ticks_test.cpp LIBS libfit::plot)
 libfit_test(plot_figure_test figure_test.cpp LIBS libfit::plot libfit::io)
+libfit_test(plot_fit_plots_test fit_plots_test.cpp LIBS libfit::plot libfit::io)
+libfit_test(plot_path_plot_test path_plot_test.cpp LIBS libfit::plot)
+libfit_test(plot_html_test html_test.cpp LIBS libfit::plot libfit::io)
+if(TARGET libfit_fit)
+  libfit_test(plot_from_fit_test from_fit_test.cpp LIBS libfit::plot libfit::fit)
+endif()

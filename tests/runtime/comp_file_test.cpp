@@ -91,6 +91,14 @@ Json Parsed(const std::string& text) {
   return j;
 }
 
+// Mutable member access for editing parsed documents.
+Json& M(Json& j, const char* key) {
+  Json* v = const_cast<Json*>(j.Find(key));
+  if (v == nullptr) throw std::logic_error(std::string("test: no key ") + key);
+  return *v;
+}
+Json& Block0(Json& d) { return M(M(d, "model"), "blocks").array().at(0); }
+
 std::string LoadMessage(const std::string& text, LoadStatus* st) {
   CompFile g;
   LoadError e;
@@ -111,7 +119,7 @@ TEST(CompFileErrors, EveryKindExactMessage) {
   const std::string good = SerializeCompFile(PaperComp());
   LoadStatus st;
   // Truncated.
-  EXPECT_EQ(LoadMessage(good.substr(0, 40), &st), "3:14: truncated file: unexpected end of input in a string");
+  EXPECT_EQ(LoadMessage(good.substr(0, 40), &st), "3:9: truncated file: unexpected end of input in a string");
   EXPECT_EQ(st, LoadStatus::kParseError);
   // Not JSON at all.
   EXPECT_EQ(LoadMessage("{\n  \"format\": x\n}\n", &st), "2:13: invalid JSON: unexpected character, expected a value");
@@ -163,9 +171,7 @@ TEST(CompFileErrors, EveryKindExactMessage) {
   }
   {
     Json d = Parsed(good);
-    Json& blocks = d.members()[5].second.members()[0].second;  // model.blocks
-    ASSERT_EQ(d.members()[5].first, "model");
-    blocks.array()[0].Erase("coefficients_mm");
+    Block0(d).Erase("coefficients_mm");
     const std::string t = Sign(d);
     long line, col;
     LineColumn(t, t.find("{", t.find("\"blocks\"")), &line, &col);
@@ -187,8 +193,7 @@ TEST(CompFileErrors, EveryKindExactMessage) {
   // Invalid value: unknown basis.
   {
     Json d = Parsed(good);
-    Json& f0 = d.members()[5].second.members()[0].second.array()[0].members()[1].second.array()[0];
-    f0.Set("basis", "spline9");
+    M(Block0(d), "factors").array().at(0).Set("basis", "spline9");
     const std::string t = Sign(d);
     long line, col;
     LineColumn(t, t.find("\"spline9\""), &line, &col);
@@ -199,8 +204,8 @@ TEST(CompFileErrors, EveryKindExactMessage) {
   // Invalid value: coefficient count.
   {
     Json d = Parsed(good);
-    Json& b0 = d.members()[5].second.members()[0].second.array()[0];
-    b0.Set("coefficients_mm", Json::NumberArray(std::begin({1.0, 2.0}), std::end({1.0, 2.0})));
+    const std::vector<double> two = {1.0, 2.0};
+    Block0(d).Set("coefficients_mm", Json::NumberArray(two.begin(), two.end()));
     const std::string t = Sign(d);
     long line, col;
     LineColumn(t, t.find("[1, 2]"), &line, &col);
@@ -215,8 +220,7 @@ TEST(CompFileErrors, NonMonotonicRejected) {
   CompFile f = PaperComp();
   const std::string good = SerializeCompFile(f);
   Json d = Parsed(good);
-  Json& c = d.members()[5].second.members()[0].second.array()[0].members()[2].second;
-  ASSERT_EQ(d.members()[5].second.members()[0].second.array()[0].members()[2].first, "coefficients_mm");
+  Json& c = M(Block0(d), "coefficients_mm");
   for (int j = 0; j < 4; ++j) c.array()[static_cast<std::size_t>(8 + j)] = Json(-2.0 * testing::kZMax);
   LoadStatus st;
   const std::string msg = LoadMessage(Sign(d), &st);
@@ -278,9 +282,10 @@ TEST(Legacy, PaperModelProjectsOntoItself) {
   EXPECT_EQ(t.grid_points, long{kLegacyGridZ} * kLegacyGridX * kLegacyGridThetaFull);
 }
 
-// The projection of a general model is a least-squares optimum: moving any
-// delta either way raises the grid's sum of squares (first-order optimality,
-// independent of the eigen solver), and the stated errors match a re-evaluation.
+// The projection of a general model is a least-squares optimum: on the same
+// grid as ProjectToPaper, re-evaluated here, the residual is orthogonal to
+// every paper regressor (first-order optimality, independent of the eigen
+// solver), and the stated rms/max errors match the re-evaluation.
 TEST(Legacy, GeneralModelIsLeastSquaresOptimum) {
   CompFile f = GeneralComp();
   const std::string text = SerializeCompFile(f);
@@ -288,42 +293,36 @@ TEST(Legacy, GeneralModelIsLeastSquaresOptimum) {
   ASSERT_EQ(LoadCompFile(text, &g, static_cast<LoadError*>(nullptr)), LoadStatus::kOk);
   const LegacyTable& t = g.legacy;
   EXPECT_GT(t.projection_rms_mm, 1e-3);  // the general model is not of paper form
-  // Re-evaluate the sum of squares on the same grid as ProjectToPaper.
-  auto ss = [&](const model::Deltas& d, double* max_abs) {
-    const model::Model p = model::PaperModel(f.x_max_mm, f.z_max_mm, d);
-    double s = 0.0, mx = 0.0;
-    const double th_lo = -100.0, th_hi = 190.0;
-    const int nth = static_cast<int>(std::ceil(kLegacyGridThetaFull * (th_hi - th_lo) / 360.0)) + 1;
-    const int npay = kLegacyGridChannel;
-    for (int iz = 0; iz < kLegacyGridZ; ++iz)
-      for (int ix = 0; ix < kLegacyGridX; ++ix)
-        for (int it = 0; it < nth; ++it)
-          for (int ip = 0; ip < npay; ++ip)
-            for (int arm = 1; arm <= 2; ++arm) {
-              const double in[5] = {50.0 + 2100.0 * iz / (kLegacyGridZ - 1), 1500.0 * ix / (kLegacyGridX - 1),
-                                    th_lo + (th_hi - th_lo) * it / (nth - 1), 150.0 * ip / (npay - 1),
-                                    static_cast<double>(arm)};
-              const double r = g.model.Evaluate(in) - p.Evaluate(in);
-              s += r * r;
-              mx = std::max(mx, std::abs(r));
+  const model::Model p = model::PaperModel(f.x_max_mm, f.z_max_mm, t.delta_mm);
+  const double th_lo = -100.0, th_hi = 190.0;
+  const int nth = static_cast<int>(std::ceil(kLegacyGridThetaFull * (th_hi - th_lo) / 360.0)) + 1;
+  const int npay = kLegacyGridChannel;
+  double ss = 0.0, mx = 0.0;
+  long n = 0;
+  std::array<double, 12> r_row{}, row2{}, row{};
+  for (int iz = 0; iz < kLegacyGridZ; ++iz)
+    for (int ix = 0; ix < kLegacyGridX; ++ix)
+      for (int it = 0; it < nth; ++it)
+        for (int ip = 0; ip < npay; ++ip)
+          for (int arm = 1; arm <= 2; ++arm) {
+            const double in[5] = {50.0 + 2100.0 * iz / (kLegacyGridZ - 1), 1500.0 * ix / (kLegacyGridX - 1),
+                                  th_lo + (th_hi - th_lo) * it / (nth - 1), 150.0 * ip / (npay - 1),
+                                  static_cast<double>(arm)};
+            const double r = g.model.Evaluate(in) - p.Evaluate(in);
+            p.DesignRow(in, row.data());
+            for (int k = 0; k < 12; ++k) {
+              r_row[k] += r * row[k];
+              row2[k] += row[k] * row[k];
             }
-    if (max_abs) *max_abs = mx;
-    return s;
-  };
-  double mx = 0.0;
-  const double s0 = ss(t.delta_mm, &mx);
-  const long npts = long{kLegacyGridZ} * kLegacyGridX *
-                    (static_cast<long>(std::ceil(kLegacyGridThetaFull * 290.0 / 360.0)) + 1) * kLegacyGridChannel * 2;
-  EXPECT_EQ(t.grid_points, npts);
-  EXPECT_NEAR(std::sqrt(s0 / npts), t.projection_rms_mm, 1e-12 + 1e-9 * t.projection_rms_mm);
-  EXPECT_NEAR(mx, t.projection_max_abs_mm, 1e-12);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 4; ++j)
-      for (double step : {-1e-3, 1e-3}) {
-        model::Deltas d = t.delta_mm;
-        d[i][j] += step;
-        EXPECT_GT(ss(d, nullptr), s0) << i << "," << j << " step " << step;
-      }
+            ss += r * r;
+            mx = std::max(mx, std::abs(r));
+            ++n;
+          }
+  EXPECT_EQ(t.grid_points, n);
+  EXPECT_NEAR(std::sqrt(ss / n), t.projection_rms_mm, 1e-9 * t.projection_rms_mm);
+  EXPECT_NEAR(mx, t.projection_max_abs_mm, 1e-9 * t.projection_max_abs_mm);
+  for (int k = 0; k < 12; ++k)
+    EXPECT_LT(std::abs(r_row[k]), 1e-9 * std::sqrt(ss * row2[k])) << "regressor " << k;
 }
 
 TEST(Legacy, CsvAndHeaderCarryTheTable) {

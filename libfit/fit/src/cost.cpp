@@ -11,13 +11,10 @@ constexpr double kDzStepMm = 1e-2;  // central difference of dz in z_r (exact fo
 }  // namespace
 
 double SagOf(const model::Model& model, const double* in, const double* c, double* ds_dc,
-             std::vector<double>* scratch) {
+             std::vector<double>* scratch, bool implicit) {
   const int n = model.num_coefficients();
   const int nv = model.num_variables();
-  if (n == 0) {
-    if (ds_dc) return 0.0;
-    return 0.0;
-  }
+  if (n == 0) return 0.0;
   scratch->resize(static_cast<std::size_t>(n + nv));
   double* row = scratch->data();
   double* v = row + n;
@@ -31,6 +28,11 @@ double SagOf(const model::Model& model, const double* in, const double* c, doubl
     return s;
   };
   double sag = dz_at(z);
+  if (!implicit) {
+    if (ds_dc)
+      for (int k = 0; k < n; ++k) ds_dc[k] = row[k];
+    return sag;
+  }
   for (int it = 0; it < kSagIterations; ++it) sag = dz_at(z - sag);
   if (ds_dc) {
     const double zr = z - sag;
@@ -44,8 +46,8 @@ double SagOf(const model::Model& model, const double* in, const double* c, doubl
 }
 
 GroupCost::GroupCost(const model::Model* model, std::vector<double> in, double T_mm, double x_mm,
-                     double theta_deg, const Eigen::Vector3d& measured_mm, const Eigen::Vector3d& inv_sigma)
-    : model_(model), in_(std::move(in)), T_(T_mm), x_(x_mm), m_(measured_mm), w_(inv_sigma) {
+                     double theta_deg, const Eigen::Vector3d& measured_mm, const Eigen::Vector3d& inv_sigma, bool implicit_sag)
+    : model_(model), in_(std::move(in)), T_(T_mm), x_(x_mm), m_(measured_mm), w_(inv_sigma), implicit_(implicit_sag) {
   const double th = theta_deg * M_PI / 180.0;
   cth_ = std::cos(th);
   sth_ = std::sin(th);
@@ -65,7 +67,7 @@ bool GroupCost::Evaluate(double const* const* parameters, double* residuals, dou
   thread_local std::vector<double> scratch, ds_dc;
   const bool want_dc = jacobians && nc_ > 0 && jacobians[3];
   if (want_dc) ds_dc.resize(static_cast<std::size_t>(nc_));
-  const double sag = nc_ > 0 ? SagOf(*model_, in_.data(), parameters[3], want_dc ? ds_dc.data() : nullptr, &scratch)
+  const double sag = nc_ > 0 ? SagOf(*model_, in_.data(), parameters[3], want_dc ? ds_dc.data() : nullptr, &scratch, implicit_)
                              : 0.0;
   const double rx = r0 + x_;
   const Eigen::Vector3d P(T_ + rx * cth_ - e * sth_, rx * sth_ + e * cth_, in_[model::kSlotZ] - sag);

@@ -12,6 +12,8 @@
 #include <limits>
 #include <memory>
 #include <sstream>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "libfit/fit/cost.hpp"
@@ -106,6 +108,7 @@ bool Kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Ve
   for (std::size_t i = 0; i < n; ++i) H += (src[i] - ms) * (dst[i] - md).transpose();
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d sv = svd.singularValues();
+  if (std::getenv("LIBFIT_DEBUG")) std::fprintf(stderr, "  sv %g %g %g ms %g %g %g md %g %g %g\n", sv[0], sv[1], sv[2], ms.x(), ms.y(), ms.z(), md.x(), md.y(), md.z());
   if (!(sv[1] > 1e-9 * std::max(sv[0], 1e-300))) return false;  // collinear: rotation about the line free
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
@@ -193,7 +196,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
   }
   res.summary.groups = static_cast<int>(active.size());
   std::vector<double> scratch;
-  auto sag_of = [&](int g, const double* c) { return nc > 0 ? SagOf(res.model, in_of(g), c, nullptr, &scratch) : 0.0; };
+  auto sag_of = [&](int g, const double* c) { return nc > 0 ? SagOf(res.model, in_of(g), c, nullptr, &scratch, options.implicit_sag) : 0.0; };
 
   // 1. Closed-form registration per station on the current kinematics
   //    (nominal: sag from the start coefficients, r0 = e = 0 unless warm).
@@ -208,6 +211,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       src.push_back(NominalP(gr, res.r0_mm, res.e_mm, sag_of(g, coef.data())));
       dst.push_back(gr.mean_mm);
     }
+    if (std::getenv("LIBFIT_DEBUG")) std::fprintf(stderr, "kabsch station %d: %zu points, first src %g %g %g\n", s, src.size(), src.empty() ? 0.0 : src[0].x(), src.empty() ? 0.0 : src[0].y(), src.empty() ? 0.0 : src[0].z());
     if (!Kabsch(src, dst, &pose.q, &pose.t_mm)) {
       res.summary.termination = "FAILURE";
       res.summary.message = "station " + problem.stations[static_cast<std::size_t>(s)].label +
@@ -355,7 +359,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       const auto& gr = problem.groups[static_cast<std::size_t>(g)];
       std::vector<double> in(in_of(g), in_of(g) + nv);
       auto* cost = new GroupCost(&res.model, std::move(in), gr.T_mm, gr.x_mm, gr.theta_deg, gr.mean_mm,
-                                 gr.sigma_mm.cwiseInverse());
+                                 gr.sigma_mm.cwiseInverse(), options.implicit_sag);
       std::vector<double*> pb = {qs[static_cast<std::size_t>(gr.station)].data(),
                                  ts[static_cast<std::size_t>(gr.station)].data(), off.data()};
       if (nc > 0) pb.push_back(coef.data());

@@ -6,6 +6,8 @@
 #include <map>
 #include <memory>
 #include <set>
+#include <cstdio>
+#include <cstdlib>
 
 #include "libfit/io/progress.hpp"
 #include "libfit/model/basis.hpp"
@@ -146,6 +148,7 @@ HoldoutResult CrossValidate(const FitProblem& problem, const model::Model& spec,
       FitResult start = fr;
       for (int s : unposed) start.poses[static_cast<std::size_t>(s)].observed = false;
       FitResult rr = Fit(problem, fr.model, ro, &start, &reg);
+      if (std::getenv("LIBFIT_DEBUG")) fprintf(stderr, "reg fit: %d %s %s\n", rr.summary.usable, rr.summary.termination.c_str(), rr.summary.message.c_str());
       if (rr.summary.usable)
         for (int g = 0; g < G; ++g)
           if (reg[static_cast<std::size_t>(g)]) vert[static_cast<std::size_t>(g)] = rr.residuals[static_cast<std::size_t>(g)].vertical_mm;

@@ -77,22 +77,43 @@ struct Path {
   std::vector<double> t, x, y, z;
 };
 
-Path ControllerPath(const Log& c, const MergeOptions& o) {
+Path ControllerPath(const Log& c, double r0_mm, double e_mm) {
   Path p;
   p.t = c.t_s;
   const std::vector<double> th = UnwrapDeg(c.theta_deg);
   const std::size_t n = c.size();
   p.x.resize(n), p.y.resize(n), p.z.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const double a = th[i] * M_PI / 180.0, r = o.r0_mm + c.x_mm[i];
-    p.x[i] = c.T_mm[i] + r * std::cos(a) - o.e_mm * std::sin(a);
-    p.y[i] = r * std::sin(a) + o.e_mm * std::cos(a);
+    const double a = th[i] * M_PI / 180.0, r = r0_mm + c.x_mm[i];
+    p.x[i] = c.T_mm[i] + r * std::cos(a) - e_mm * std::sin(a);
+    p.y[i] = r * std::sin(a) + e_mm * std::cos(a);
     p.z[i] = c.z_mm[i];
   }
   return p;
 }
 
-// Linear interpolation of the controller path at non-decreasing query times.
+// Raw controller axes as a "path" (x = x_mm, y = theta_rad, z = z_mm) plus T_mm.
+struct Axes {
+  Path xyz;  // x: x_mm, y: theta (rad, unwrapped), z: z_mm
+  Path tt;   // x: T_mm
+};
+
+Axes ControllerAxes(const Log& c) {
+  Axes a;
+  a.xyz.t = a.tt.t = c.t_s;
+  a.xyz.x = c.x_mm;
+  a.xyz.y = UnwrapDeg(c.theta_deg);
+  for (double& v : a.xyz.y) v *= M_PI / 180.0;
+  a.xyz.z = c.z_mm;
+  a.tt.x = c.T_mm;
+  a.tt.y.assign(c.size(), 0.0);
+  a.tt.z.assign(c.size(), 0.0);
+  return a;
+}
+
+// Cubic Hermite interpolation (finite-difference tangents) of the controller
+// path at non-decreasing query times: C1, so a controller logging slower than
+// the tracker still gives a smooth speed (linear would give a staircase).
 class PathCursor {
  public:
   explicit PathCursor(const Path& p) : p_(p) {}
@@ -101,15 +122,28 @@ class PathCursor {
     if (!(q >= p_.t.front() && q <= p_.t.back())) return false;
     while (j_ + 1 < n - 1 && p_.t[j_ + 1] <= q) ++j_;
     while (j_ > 0 && p_.t[j_] > q) --j_;
-    const double t0 = p_.t[j_], t1 = p_.t[j_ + 1];
-    const double w = t1 > t0 ? (q - t0) / (t1 - t0) : 0.0;
-    out[0] = p_.x[j_] + w * (p_.x[j_ + 1] - p_.x[j_]);
-    out[1] = p_.y[j_] + w * (p_.y[j_ + 1] - p_.y[j_]);
-    out[2] = p_.z[j_] + w * (p_.z[j_ + 1] - p_.z[j_]);
+    const double t0 = p_.t[j_], t1 = p_.t[j_ + 1], h = t1 - t0;
+    const std::vector<double>* v[3] = {&p_.x, &p_.y, &p_.z};
+    if (!(h > 0)) {
+      for (int k = 0; k < 3; ++k) out[k] = (*v[k])[j_];
+      return true;
+    }
+    const double s = (q - t0) / h, s2 = s * s, s3 = s2 * s;
+    const double h00 = 2 * s3 - 3 * s2 + 1, h10 = s3 - 2 * s2 + s, h01 = -2 * s3 + 3 * s2, h11 = s3 - s2;
+    for (int k = 0; k < 3; ++k) {
+      const std::vector<double>& y = *v[k];
+      out[k] = h00 * y[j_] + h01 * y[j_ + 1] + h * (h10 * Tangent(y, j_) + h11 * Tangent(y, j_ + 1));
+    }
     return true;
   }
 
  private:
+  double Tangent(const std::vector<double>& y, std::size_t j) const {
+    const std::size_t n = p_.t.size();
+    const std::size_t a = j > 0 ? j - 1 : 0, b = j + 1 < n ? j + 1 : n - 1;
+    const double dt = p_.t[b] - p_.t[a];
+    return dt > 0 ? (y[b] - y[a]) / dt : 0.0;
+  }
   const Path& p_;
   std::size_t j_ = 0;
 };
@@ -177,6 +211,68 @@ struct Sums {
     return cxy / std::sqrt(vx * vy);
   }
 };
+
+// Least-squares fit of the reflector offsets r0, e (mm) that make the
+// controller's Cartesian speed match the tracker's at `offset`: with
+// A = x', B = (r0 + x) theta', C = e theta' the planar speed squared is
+//   T'^2 + (A - C)^2 + B^2 + 2 T' ((A - C) cos - B sin)
+// = f0 + r0 g1 + (r0^2 + e^2) g2 + e g3, linear in (r0, r0^2 + e^2, e); an
+// intercept absorbs the tracker noise bias. False if theta hardly moves.
+bool FitReflectorOffsets(const std::vector<Interval>& iv, const Axes& ax, double offset, double* r0, double* e) {
+  PathCursor ca(ax.xyz), ct(ax.tt);
+  double N[4][4] = {}, rhs[4] = {};
+  double a0[3], a1[3], T0[3], T1[3];
+  std::size_t used = 0;
+  for (const Interval& v : iv) {
+    if (!ca.At(v.t0 + offset, a0) || !ca.At(v.t1 + offset, a1) || !ct.At(v.t0 + offset, T0) ||
+        !ct.At(v.t1 + offset, T1))
+      continue;
+    const double dt = v.t1 - v.t0;
+    const double dx = (a1[0] - a0[0]) / dt, dth = (a1[1] - a0[1]) / dt, dz = (a1[2] - a0[2]) / dt;
+    const double dT = (T1[0] - T0[0]) / dt;
+    const double x = 0.5 * (a0[0] + a1[0]), th = 0.5 * (a0[1] + a1[1]);
+    const double c = std::cos(th), sn = std::sin(th);
+    const double f0 = dT * dT + dx * dx + x * x * dth * dth + dz * dz + 2 * dT * dx * c - 2 * dT * x * dth * sn;
+    const double g[4] = {2 * x * dth * dth - 2 * dT * dth * sn, dth * dth, -2 * dx * dth - 2 * dT * dth * c, 1.0};
+    const double y = v.speed * v.speed - f0;
+    for (int i = 0; i < 4; ++i) {
+      rhs[i] += g[i] * y;
+      for (int j = 0; j < 4; ++j) N[i][j] += g[i] * g[j];
+    }
+    ++used;
+  }
+  if (used < 20 || !(N[1][1] > 0)) return false;
+  // Gaussian elimination with partial pivoting.
+  int perm[4] = {0, 1, 2, 3};
+  double M[4][5];
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) M[i][j] = N[i][j];
+    M[i][4] = rhs[i];
+  }
+  const double scale = std::max({N[0][0], N[1][1], N[2][2], N[3][3]});
+  for (int k = 0; k < 4; ++k) {
+    int piv = k;
+    for (int i = k + 1; i < 4; ++i)
+      if (std::abs(M[i][k]) > std::abs(M[piv][k])) piv = i;
+    if (!(std::abs(M[piv][k]) > 1e-12 * scale)) return false;
+    std::swap(M[k], M[piv]);
+    std::swap(perm[k], perm[piv]);
+    for (int i = k + 1; i < 4; ++i) {
+      const double f = M[i][k] / M[k][k];
+      for (int j = k; j < 5; ++j) M[i][j] -= f * M[k][j];
+    }
+  }
+  double sol[4];
+  for (int i = 3; i >= 0; --i) {
+    double acc = M[i][4];
+    for (int j = i + 1; j < 4; ++j) acc -= M[i][j] * sol[j];
+    sol[i] = acc / M[i][i];
+  }
+  if (!std::isfinite(sol[0]) || !std::isfinite(sol[2])) return false;
+  *r0 = sol[0];
+  *e = sol[2];
+  return true;
+}
 
 // Per-block correlation sums of tracker interval speed vs controller speed
 // over the same interval shifted by `offset`.
@@ -292,7 +388,7 @@ double EstimateClockOffset(const Log& tracker, const Log& controller, const Merg
   std::vector<Interval> iv = TrackerIntervals(tracker, o.gap_factor * s.tracker_period_s, &s.tracker_gaps);
   if (iv.size() < 10)
     throw InputError(tracker.path, 0, 0, "cannot estimate the clock offset: fewer than 10 continuous tracker steps");
-  const Path path = ControllerPath(controller, o);
+  Path path = ControllerPath(controller, o.r0_mm, o.e_mm);
 
   const double dt = o.grid_dt_s > 0 ? o.grid_dt_s : s.tracker_period_s;
   // Keep the FFT grids at most 2^19 points (memory): coarser grid, refined below.
@@ -308,35 +404,52 @@ double EstimateClockOffset(const Log& tracker, const Log& controller, const Merg
   // Coarse-to-fine over continuous offsets: 31 points over +-1.5 steps,
   // ending at a step of dt/10.
   const int half = 15;
-  double width = 1.5 * dt_c, step = 0;
+  double step = 0;
   std::vector<std::vector<Sums>> grid;  // [offset][block]
   double x0 = 0;
-  for (int level = 0; level < 12; ++level) {
-    step = std::max(width / half, dt / 10);
-    grid.clear();
-    std::vector<double> r;
-    x0 = center - half * step;
-    for (int j = 0; j <= 2 * half; ++j) {
-      grid.push_back(BlockSums(iv, path, x0 + j * step, block_start));
-      Sums tot;
-      for (const Sums& b : grid.back()) tot.Add(b, 1.0);
-      r.push_back(tot.Pearson());
+  auto refine = [&](double width) {
+    for (int level = 0; level < 12; ++level) {
+      step = std::max(width / half, dt / 10);
+      grid.clear();
+      std::vector<double> r;
+      x0 = center - half * step;
+      for (int j = 0; j <= 2 * half; ++j) {
+        grid.push_back(BlockSums(iv, path, x0 + j * step, block_start));
+        Sums tot;
+        for (const Sums& b : grid.back()) tot.Add(b, 1.0);
+        r.push_back(tot.Pearson());
+      }
+      std::size_t k = 0;
+      const double peak = ParabolicPeak(r, x0, step, &k);
+      const bool edge = k == 0 || k == r.size() - 1;
+      center = std::clamp(peak, o.offset_min_s, o.offset_max_s);
+      if (edge) continue;  // the peak is beyond this window: recentre, same step
+      if (step <= dt / 10 * (1 + 1e-9)) break;
+      width = 1.5 * step;
     }
-    std::size_t k = 0;
-    const double peak = ParabolicPeak(r, x0, step, &k);
-    const bool edge = k == 0 || k == r.size() - 1;
-    center = std::clamp(peak, o.offset_min_s, o.offset_max_s);
-    if (edge) continue;  // the peak is beyond this window: recentre, same step
-    if (step <= dt / 10 * (1 + 1e-9)) break;
-    width = 1.5 * step;
+  };
+  refine(1.5 * dt_c);
+  // The nominal r0, e bias the speed shape of rotations: fit them at the
+  // estimate and refine again (twice: the fit and the offset interact weakly).
+  s.r0_mm = o.r0_mm, s.e_mm = o.e_mm;
+  const Axes axes = ControllerAxes(controller);
+  auto correlation = [&](const Path& p, double offset) {
+    Sums tot;
+    for (const Sums& b : BlockSums(iv, p, offset, block_start)) tot.Add(b, 1.0);
+    return tot.Pearson();
+  };
+  for (int pass = 0; pass < 2; ++pass) {
+    double r0 = 0, e = 0;
+    if (!FitReflectorOffsets(iv, axes, center, &r0, &e)) break;
+    Path fitted = ControllerPath(controller, r0, e);
+    if (!(correlation(fitted, center) >= correlation(path, center))) break;  // ill-conditioned fit: keep
+    s.r0_mm = r0, s.e_mm = e, s.offsets_fitted = true;
+    path = std::move(fitted);
+    refine(3 * dt);
   }
   s.estimated = true;
   s.offset_s = center;
-  {
-    Sums tot;
-    for (const Sums& b : BlockSums(iv, path, center, block_start)) tot.Add(b, 1.0);
-    s.correlation = tot.Pearson();
-  }
+  s.correlation = correlation(path, center);
   // Block bootstrap: resample the blocks, re-find the peak on the final grid.
   std::mt19937_64 rng(o.seed);
   std::uniform_int_distribution<std::size_t> pick(0, nb - 1);
@@ -389,6 +502,9 @@ Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, 
 
   Log out = controller;
   out.derived.clear();
+  for (const Channel& c : controller.extra)
+    if (c.name == "X_mm" || c.name == "Y_mm" || c.name == "Z_mm" || c.name == "valid" || c.name == "station")
+      throw InputError(controller.path, 0, 0, "column '" + c.name + "' belongs in the tracker log");
   for (const Channel& c : tracker.extra)
     if (controller.Find(c.name) != nullptr)
       throw InputError(tracker.path, 0, 0, "channel '" + c.name + "' is in both the tracker and the controller log");

@@ -345,7 +345,7 @@ void Axes::Layout(const cv::Rect& cell) {
   auto left_for = [&](const Ticks& yt) {
     return Theme::kTickLen + 6 + MaxLabelWidth(yt) + (ylabel_.empty() ? 10 : label_h + 16);
   };
-  yticks_ = NiceTicks(ylo, yhi, std::max(2, h / 70));
+  yticks_ = NiceTicks(ylo, yhi, std::max(4, h / 60));
   int left = left_for(yticks_);
   int w = std::max(40, cell.width - left - right);
 
@@ -362,7 +362,7 @@ void Axes::Layout(const cv::Rect& cell) {
       xlo = c - half;
       xhi = c + half;
     }
-    yticks_ = NiceTicks(ylo, yhi, std::max(2, h / 70));
+    yticks_ = NiceTicks(ylo, yhi, std::max(4, h / 60));
     const int left2 = left_for(yticks_);
     if (left2 != left) {  // keep the aspect exact with the final width
       left = left2;
@@ -467,7 +467,8 @@ void Axes::Draw(cv::Mat& img) const {
   m.y.p1 -= area_rect.y;
 
   if (grid_) {
-    for (double v : xticks_.values) {
+    // Categorical ticks (custom labels) get no vertical grid lines.
+    for (double v : custom_xticks_.empty() ? xticks_.values : std::vector<double>{}) {
       const double px = m.x(v);
       cv::Point2d a{px, 0.0}, b{px, area.rows - 1.0};
       DrawPolyline(area, std::array{a, b}, Theme::kGrid, 1.0, false);

@@ -238,7 +238,12 @@ RenderedPlot Stations(const FitPlotData& d, int w, int h) {
   for (std::size_t i = 0; i < n; ++i) {
     pos[i] = static_cast<double>(i);
     labels[i] = short_labels ? std::to_string(i + 1) : d.stations[i].name;
-    if (short_labels) legend += (legend.empty() ? "" : "\n") + std::to_string(i + 1) + ": " + d.stations[i].name;
+    if (short_labels) {
+      if (!legend.empty()) legend += '\n';
+      legend += labels[i];
+      legend += ": ";
+      legend += d.stations[i].name;
+    }
   }
   {
     Axes& ax = fig.axes(0, 0);
@@ -277,7 +282,7 @@ RenderedPlot Stations(const FitPlotData& d, int w, int h) {
       ax.scatter(idx, norm, short_labels ? std::to_string(i + 1) : s.name, st);
     }
     ax.set_title("3-D residual per dwell group");
-    ax.set_xlabel("dwell group (in log order)");
+    ax.set_xlabel("dwell group (numbered station by station)");
     ax.set_ylabel("|measured - predicted| (mm)");
     if (short_labels) ax.note(legend);
   }

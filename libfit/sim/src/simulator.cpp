@@ -103,7 +103,7 @@ json TruthGrid(const Scenario& s) {
       {"theta_deg", Linspace(-180.0, 180.0, 25)},
   };
   if (s.effects.rail_T.enabled) {
-    std::vector<double> T = Linspace(0.0, s.robot.T_max_mm, 15);
+    std::vector<double> T = Linspace(0.0, s.robot.T_max_mm, 8);
     for (double t : s.program.T_mm) T.push_back(t);
     axes.push_back({"T_mm", SortedUnique(T)});
   }

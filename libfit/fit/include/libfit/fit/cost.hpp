@@ -16,19 +16,19 @@
 
 namespace libfit::fit {
 
-// Sag (mm) at motor position in[kSlotZ] for coefficients c: the root of
-// z = z_r + dz(z_r; c), sag = z - z_r. ds_dc (may be null, num_coefficients)
-// receives d(sag)/d(c) = row(z_r) / (1 + d(dz)/d(z_r)). row: scratch of
-// num_coefficients. in is modified only in a copy.
+// Sag (mm) at motor position z = in[kSlotZ] for coefficients c.
+// implicit == false (contract section 2): sag = dz(z; c), ds/dc = row(z).
+// implicit == true: the root of z = z_r + dz(z_r; c), sag = z - z_r, and
+// ds/dc = row(z_r) / (1 + d(dz)/d(z_r)). scratch: reused buffer.
 double SagOf(const model::Model& model, const double* in, const double* c, double* ds_dc,
-             std::vector<double>* scratch);
+             std::vector<double>* scratch, bool implicit = false);
 
 class GroupCost final : public ceres::CostFunction {
  public:
   // in: model input vector (z slot = motor z_mm); T_mm, x_mm, theta_deg the
   // group's axis values; measured and inv_sigma in the tracker frame.
   GroupCost(const model::Model* model, std::vector<double> in, double T_mm, double x_mm, double theta_deg,
-            const Eigen::Vector3d& measured_mm, const Eigen::Vector3d& inv_sigma);
+            const Eigen::Vector3d& measured_mm, const Eigen::Vector3d& inv_sigma, bool implicit_sag = false);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
@@ -37,6 +37,7 @@ class GroupCost final : public ceres::CostFunction {
   double T_, x_, cth_, sth_;
   Eigen::Vector3d m_, w_;
   int nc_;
+  bool implicit_;
 };
 
 }  // namespace libfit::fit

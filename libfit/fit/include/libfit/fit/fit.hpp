@@ -3,9 +3,11 @@
 // Measurement model per dwell group g at station s:
 //   P = [T + (r0 + x) cos th - e sin th, (r0 + x) sin th + e cos th, z - sag]
 //   M_g ~ R_s P + t_s            (so P_tracker = R_s (P - c_s), c_s = -R_s^T t_s)
-// with sag solving z = z_r + dz(z_r, x, th, ...), i.e. the fork sits at the
-// model's forward kinematics z_r of the motor position z (paper Eq. 9-17), so
-// a perfect model compensates exactly. Unknowns: R_s (unit quaternion on a
+// with sag = dz(z, x, th, ...) at the motor position z (the z_mm column), as
+// the contract and the simulator define it. Option implicit_sag instead
+// solves z = z_r + dz(z_r) (the fork sits at the model's forward kinematics,
+// paper Eq. 9-17), the form for which z' = z_r + dz(z_r) compensates exactly;
+// the two differ by about dz * d(dz)/dz (~0.1 mm on the paper's robot). Unknowns: R_s (unit quaternion on a
 // Ceres manifold), t_s, r0, e and the model's coefficients. The gauge is fixed
 // by the convention (theta axis = Z, theta = 0 along +X, z = T = 0 at the
 // origin); a model block that can represent a constant sag is refused (it is
@@ -44,6 +46,7 @@ struct FitOptions {
   double parameter_tolerance = 1e-12;
   bool fit_model = true;            // false: model coefficients held at the given values
   bool fit_offsets = true;          // false: r0, e held at start values
+  bool implicit_sag = false;        // see the header comment
   bool compute_covariance = true;
   bool compute_observability = true;
   // Covariance scaled by the reduced chi^2 (the group sigmas only carry the

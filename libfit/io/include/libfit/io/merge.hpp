@@ -5,7 +5,7 @@
 //
 // The offset is estimated from the motion both logs see: the tracker's
 // reflector speed |dP/dt| against the controller's Cartesian speed (contract
-// section 2 kinematics with nominal r0, e). Coarse: masked normalised
+// section 2 kinematics; r0, e fitted by least squares). Coarse: masked normalised
 // cross-correlation on a uniform grid (FFT). Fine: Pearson correlation of
 // per-tracker-interval speeds at continuous offsets (controller positions
 // interpolated), coarse-to-fine grids, parabolic peak. Uncertainty: block
@@ -40,7 +40,8 @@ struct MergeOptions {
   double grid_dt_s = 0.0;
   // Tracker step > gap_factor x median period = gap (no interpolation across).
   double gap_factor = 1.5;
-  // Nominal reflector offsets (mm) for the controller's Cartesian speed.
+  // Nominal reflector offsets (mm) for the controller's Cartesian speed in
+  // the coarse search; then fitted.
   double r0_mm = 0.0, e_mm = 0.0;
   // Block bootstrap of the offset uncertainty.
   int bootstrap_blocks = 20;
@@ -55,6 +56,10 @@ struct MergeSummary {
   double offset_s = 0.0;           // t_controller = t_tracker + offset_s
   double offset_sigma_s = 0.0;     // 1-sigma (bootstrap); 0 when given
   double correlation = 0.0;        // Pearson at the estimate
+  // Reflector offsets used for the controller speed (fitted unless theta
+  // hardly moves; then MergeOptions' nominal values).
+  double r0_mm = 0.0, e_mm = 0.0;
+  bool offsets_fitted = false;
   double tracker_period_s = 0.0;   // median steps
   double controller_period_s = 0.0;
   std::size_t tracker_rows = 0, controller_rows = 0;

@@ -2,10 +2,13 @@
 //
 // Columns are found by header name in any order; `#` comments, `# key: value`
 // metadata, blank lines, CRLF and a UTF-8 BOM are accepted. Empty or `nan`
-// X/Y/Z cells are missing measurements (NaN). Every other defect is an
-// InputError naming file, line and column (1-based; column counts UTF-8
-// characters, the BOM excluded). Nothing is skipped silently: what is dropped
-// on purpose is counted in ReadSummary.
+// X/Y/Z cells are missing measurements (NaN); every other cell must be a
+// finite number (station a non-negative integer, valid 0 or 1). Columns of
+// the other log kind (e.g. z_mm in a tracker log) are extra channels. Every
+// defect is an InputError naming file, line and column (1-based; column
+// counts UTF-8 characters, the BOM excluded). Nothing is skipped silently:
+// what is dropped on purpose is counted in ReadSummary. Valid = 0 rows get
+// NaN X/Y/Z; a row with any X/Y/Z cell missing gets all three NaN.
 //
 // The file is mmap'ed (or read in large blocks when it cannot be, e.g. a
 // pipe) and parsed in place; only the parsed columns are kept in memory.

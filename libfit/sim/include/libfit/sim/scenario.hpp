@@ -24,7 +24,7 @@ struct AxisLimits {
 struct Vibration {
   bool enabled = true;
   double freq_hz = 3.0;      // undamped natural frequency of the fork's vertical mode
-  double damping = 0.08;     // damping ratio zeta (lightly damped: rings ~1 s)
+  double damping = 0.1;      // damping ratio zeta (lightly damped: envelope 15 % after 1 s at 3 Hz)
   // Inertial load of the arm acceleration on the fork, mm per m/s^2 at full stroke.
   double accel_coupling_mm_per_m_s2 = 0.3;
 };

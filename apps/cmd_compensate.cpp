@@ -1,0 +1,135 @@
+// deflect compensate COMP.json [--in POSES.csv] [--out OUT.csv] [--forward]
+// (contract section 3). Built on libfit::runtime::Compensator, so what it
+// prints is what the controller computes: each row is one control cycle after
+// Reset() (no rate limit across rows), default CompensatorOptions unless
+// --refuse / --max-dz-mm say otherwise.
+//
+// Inverse (default): input z_mm, x_mm, theta_deg and every channel the model
+// needs; output = input columns verbatim + dz_mm + z_cmd_mm (= z_mm + dz_mm).
+// --forward: input z_cmd_mm instead of z_mm; output adds z_mm and dz_mm.
+#include <charconv>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "command.hpp"
+#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/error.hpp"
+#include "libfit/io/table.hpp"
+#include "libfit/runtime/compensator.hpp"
+
+namespace {
+
+namespace rt = libfit::runtime;
+using libfit::io::InputError;
+
+struct Args {
+  std::string comp, in, out;
+  bool forward = false;
+  bool refuse = false;
+  double max_dz_mm = rt::CompensatorOptions{}.max_abs_dz_mm;
+};
+
+std::string Shortest(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+int Run(const Args& a) {
+  rt::CompensatorOptions options;
+  options.envelope_policy = a.refuse ? rt::EnvelopePolicy::kRefuse : rt::EnvelopePolicy::kClamp;
+  options.max_abs_dz_mm = a.max_dz_mm;
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError("", 0, 0, "invalid option: " + why);
+  rt::Compensator comp;
+  rt::LoadError le;
+  if (comp.LoadPath(a.comp, options, &le) != rt::LoadStatus::kOk)
+    throw InputError(a.comp, le.line, le.column, le.message);
+
+  const libfit::io::Table t = libfit::io::Table::Read(a.in.empty() ? "-" : a.in);
+  const std::string need = "the compensation model " + a.comp;
+  const int cz = t.Require(a.forward ? "z_cmd_mm" : "z_mm", a.forward ? "--forward" : "compensate");
+  const int cx = t.Require("x_mm", need);
+  const int ct = t.Require("theta_deg", need);
+  std::vector<int> cch;
+  for (const auto& name : comp.channel_names()) cch.push_back(t.Require(name, need));
+  const std::vector<std::string> added =
+      a.forward ? std::vector<std::string>{"z_mm", "dz_mm"} : std::vector<std::string>{"dz_mm", "z_cmd_mm"};
+  for (const auto& name : added)
+    if (t.Find(name) >= 0)
+      throw InputError(t.name(), t.header_line(), 0, "input already has a column \"" + name + "\" (the output adds it)");
+
+  std::string out;
+  for (std::size_t k = 0; k < t.header().size(); ++k) out += (k ? "," : "") + t.header()[k];
+  for (const auto& name : added) out += "," + name;
+  out += "\n";
+  std::vector<double> ch(cch.size());
+  long clamped = 0, capped = 0, first_clamped = 0, first_capped = 0;
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    const double z = t.Number(r, cz), x = t.Number(r, cx), th = t.Number(r, ct);
+    for (std::size_t k = 0; k < cch.size(); ++k) ch[k] = t.Number(r, cch[k]);
+    comp.Reset();
+    rt::Status st;
+    std::uint32_t flags;
+    double v1, v2;
+    if (a.forward) {
+      const rt::ForwardOutput f = comp.Forward(z, x, th, ch.data());
+      st = f.status;
+      flags = f.flags;
+      v1 = f.z_mm;
+      v2 = f.dz_mm;
+    } else {
+      const rt::InverseResult f = comp.Inverse(z, x, th, ch.data());
+      st = f.status;
+      flags = f.flags;
+      v1 = f.dz_mm;
+      v2 = f.z_cmd_mm;
+    }
+    if (st == rt::Status::kRefused)
+      throw InputError(t.name(), t.Line(r), 0, "pose outside the compensation envelope (--refuse)");
+    if (static_cast<int>(st) < 0)
+      throw InputError(t.name(), t.Line(r), 0, std::string("compensation failed: ") + rt::ToString(st));
+    if (flags & rt::kFlagClamped) {
+      if (clamped++ == 0) first_clamped = t.Line(r);
+    }
+    if (flags & rt::kFlagDzCapped) {
+      if (capped++ == 0) first_capped = t.Line(r);
+    }
+    for (std::size_t k = 0; k < t.header().size(); ++k) {
+      if (k) out += ",";
+      out += t.Cell(r, static_cast<int>(k));
+    }
+    out += "," + Shortest(v1) + "," + Shortest(v2) + "\n";
+  }
+  if (clamped > 0)
+    std::cerr << "deflect: warning: " << clamped << " of " << t.rows()
+              << " rows outside the compensation envelope; dz evaluated at the nearest envelope point (first: "
+              << t.name() << ":" << first_clamped << ")\n";
+  if (capped > 0)
+    std::cerr << "deflect: warning: " << capped << " of " << t.rows() << " rows had |dz| capped at "
+              << Shortest(options.max_abs_dz_mm) << " mm (first: " << t.name() << ":" << first_capped << ")\n";
+  if (a.out.empty()) {
+    std::cout << out << std::flush;
+    if (!std::cout) throw InputError("<stdout>", 0, 0, "write failed");
+  } else {
+    libfit::io::AtomicFile f(a.out);
+    f.stream() << out;
+    f.Commit();
+  }
+  return deflect::kExitOk;
+}
+
+}  // namespace
+
+DEFLECT_COMMAND("compensate", "Apply a compensation file to poses (z' = z + dz, or --forward z' -> z)", [](CLI::App& sub) {
+  auto a = std::make_shared<Args>();
+  sub.add_option("comp", a->comp, "Compensation file (COMP.json)")->required();
+  sub.add_option("--in", a->in, "Poses CSV: z_mm,x_mm,theta_deg + the model's channels (default stdin)");
+  sub.add_option("--out", a->out, "Output CSV (default stdout)");
+  sub.add_flag("--forward", a->forward, "Input has z_cmd_mm; output adds z_mm (forward kinematics)");
+  sub.add_flag("--refuse", a->refuse, "A pose outside the envelope is an error (default: clamp and warn)");
+  sub.add_option("--max-dz-mm", a->max_dz_mm, "Safety cap on |dz| in mm (default 50)");
+  return std::function<int()>([a] { return Run(*a); });
+});

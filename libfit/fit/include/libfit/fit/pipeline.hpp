@@ -1,0 +1,40 @@
+// The fit as `deflect fit` runs it, and the unit the diagnosis (issue 5)
+// builds on: check a model against the data, fit it, cross-validate it.
+//
+//   ModelFit m = FitModel(problem, spec, "name", options);   // one model
+//   spec2 = m.spec; spec2.AddBlock(candidate);                // add an effect
+//   ModelFit m2 = FitModel(problem, spec2, "name+effect", options, &m.fit);  // warm refit
+//   m2.holdout.rms_mm vs m.holdout.rms_mm                    // per-group: m2.holdout.vertical_mm
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "libfit/fit/fit.hpp"
+#include "libfit/fit/holdout.hpp"
+#include "libfit/fit/identify.hpp"
+#include "libfit/fit/report.hpp"
+
+namespace libfit::fit {
+
+struct PipelineOptions {
+  FitOptions fit;
+  HoldoutOptions holdout;
+  bool auto_model = false;  // --model auto: general candidates chosen by hold-out rms
+  bool IsValid(std::string* error) const;
+};
+
+// CheckIdentifiable (notes kept), Fit (warm start optional), CrossValidate.
+// The hold-out is skipped (rms NaN) when the fit is not usable.
+ModelFit FitModel(const FitProblem& problem, const model::Model& spec, const std::string& name,
+                  const PipelineOptions& options, const FitResult* warm_start = nullptr);
+
+struct PipelineResult {
+  ModelFit baseline;                // the paper's model
+  ModelFit final_fit;               // the baseline, or the best candidate (--model auto)
+  std::vector<ModelFit> candidates; // --model auto only
+};
+
+PipelineResult RunFit(const FitProblem& problem, const PipelineOptions& options);
+
+}  // namespace libfit::fit

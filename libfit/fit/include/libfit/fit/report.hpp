@@ -1,0 +1,49 @@
+// The fit report (REPORT.json, contract section 4, format "deflect-report/1")
+// and its readable text form.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "libfit/fit/fit.hpp"
+#include "libfit/fit/holdout.hpp"
+#include "libfit/fit/problem.hpp"
+
+namespace libfit::fit {
+
+// One fitted model with its hold-out figures.
+struct ModelFit {
+  std::string name;                 // "paper", a candidate name, "final"
+  model::Model spec;                // after CheckIdentifiable
+  std::vector<std::string> notes;   // identifiability reductions / refusals
+  FitResult fit;
+  HoldoutResult holdout;
+};
+
+struct ReportInput {
+  const FitProblem* problem = nullptr;
+  ModelFit baseline;                           // the paper model (contract: "baseline")
+  ModelFit final_fit;                          // what is exported
+  std::vector<ModelFit> candidates;            // --model auto: every candidate tried (may be empty)
+  nlohmann::json effects = nlohmann::json::array();  // filled by the diagnosis (issue 5); [] without it
+  nlohmann::json diagnosis = nlohmann::json();       // diagnosis details (free form), null without it
+  nlohmann::json inputs = nlohmann::json::array();   // per log: path, sha256, rows, ...
+  nlohmann::json clock = nlohmann::json();           // merge summary (clock offset) when merged
+  nlohmann::json options = nlohmann::json::object(); // options used
+};
+
+// Figures of a fit in the report's units: {"rms_mm", "max_abs_mm", ...}.
+nlohmann::json ResidualStats(const std::vector<double>& values_mm);
+
+// The whole report. Keys of contract section 4 always present.
+nlohmann::json BuildReport(const ReportInput& in);
+
+// Readable text report (stdout of `deflect fit`).
+std::string FormatTextReport(const nlohmann::json& report);
+
+// Summary/estimates/correlation/observability of one fit as JSON.
+nlohmann::json FitToJson(const FitProblem& problem, const FitResult& fit, bool with_groups = false);
+
+}  // namespace libfit::fit

@@ -1,0 +1,281 @@
+#include "libfit/fit/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "libfit/model/paper.hpp"
+
+namespace libfit::fit {
+namespace {
+
+using nlohmann::json;
+
+json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string F(const json& j, int prec = 4) {
+  if (!j.is_number()) return "n/a";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, j.get<double>());
+  return b;
+}
+
+json HoldoutToJson(const HoldoutResult& h) {
+  json f = json::array();
+  for (double v : h.fold_rms_mm) f.push_back(Num(v));
+  return {{"folds_by", ToString(h.kind)}, {"folds", h.folds}, {"groups", h.groups}, {"rms_mm", Num(h.rms_mm)},
+          {"max_abs_mm", Num(h.max_abs_mm)}, {"fold_rms_mm", f}, {"failed_folds", h.failed_folds}};
+}
+
+json ModelToJson(const model::Model& m) {
+  json blocks = json::array();
+  for (const auto& b : m.blocks()) {
+    json factors = json::array();
+    for (const auto& f : b.factors)
+      factors.push_back({{"variable", m.variables()[static_cast<std::size_t>(f.variable)]},
+                         {"basis", model::ToString(f.basis.kind())},
+                         {"size", f.basis.size()}});
+    json c = json::array();
+    for (int k = 0; k < b.size; ++k) c.push_back(m.coefficients()[static_cast<std::size_t>(b.offset + k)]);
+    blocks.push_back({{"name", b.name}, {"compensable", b.compensable}, {"factors", factors}, {"coefficients", c}});
+  }
+  return {{"variables", m.variables()}, {"blocks", blocks}, {"coefficients", m.num_coefficients()}};
+}
+
+}  // namespace
+
+json ResidualStats(const std::vector<double>& v) {
+  double ss = 0.0, mx = 0.0, s = 0.0;
+  int n = 0;
+  std::vector<double> a;
+  for (double x : v) {
+    if (!std::isfinite(x)) continue;
+    ss += x * x;
+    s += x;
+    mx = std::max(mx, std::abs(x));
+    a.push_back(std::abs(x));
+    ++n;
+  }
+  if (n == 0) return {{"n", 0}, {"rms_mm", nullptr}, {"max_abs_mm", nullptr}};
+  std::sort(a.begin(), a.end());
+  return {{"n", n},
+          {"rms_mm", std::sqrt(ss / n)},
+          {"max_abs_mm", mx},
+          {"mean_mm", s / n},
+          {"p95_abs_mm", a[static_cast<std::size_t>(std::min<double>(n - 1, std::ceil(0.95 * n) - 1))]}};
+}
+
+json FitToJson(const FitProblem& problem, const FitResult& r, bool with_groups) {
+  json j;
+  const auto& s = r.summary;
+  json trace = json::array();
+  for (const auto& it : s.trace)
+    trace.push_back({{"iteration", it.iteration}, {"cost", it.cost}, {"gradient_max_norm", it.gradient_max_norm},
+                     {"step_norm", it.step_norm}});
+  j["solver"] = {{"usable", s.usable}, {"termination", s.termination}, {"message", s.message},
+                 {"iterations", s.iterations}, {"initial_cost", Num(s.initial_cost)}, {"final_cost", Num(s.final_cost)},
+                 {"time_s", s.time_s}, {"groups", s.groups}, {"downweighted_groups", s.downweighted_groups},
+                 {"loss_threshold_whitened", Num(s.loss_scale)}, {"chi2", Num(s.chi2)}, {"dof", s.dof},
+                 {"reduced_chi2", Num(s.reduced_chi2)}, {"covariance_algorithm", s.covariance_algorithm},
+                 {"covariance_message", s.covariance_message}, {"trace", trace}};
+  json est = json::array();
+  for (const auto& e : r.estimates) est.push_back({{"name", e.name}, {"value", Num(e.value)}, {"std_error", Num(e.std_error)}});
+  j["estimates"] = est;
+  j["model"] = ModelToJson(r.model);
+  // Correlations: the offsets and coefficients in full; strong pairs overall.
+  const int np = static_cast<int>(r.parameter_names.size());
+  if (r.covariance.rows() == np && np > 0) {
+    Eigen::VectorXd sd = r.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+    json strong = json::array();
+    for (int a = 0; a < np; ++a)
+      for (int b = a + 1; b < np; ++b) {
+        if (!(sd[a] > 0 && sd[b] > 0)) continue;
+        const double rho = r.covariance(a, b) / (sd[a] * sd[b]);
+        if (std::abs(rho) >= 0.9)
+          strong.push_back({{"a", r.parameter_names[static_cast<std::size_t>(a)]},
+                            {"b", r.parameter_names[static_cast<std::size_t>(b)]}, {"rho", rho}});
+      }
+    int first = 0;
+    while (first < np && r.parameter_names[static_cast<std::size_t>(first)].rfind("station[", 0) == 0) ++first;
+    json names = json::array(), mat = json::array();
+    for (int a = first; a < np; ++a) {
+      names.push_back(r.parameter_names[static_cast<std::size_t>(a)]);
+      json row = json::array();
+      for (int b = first; b < np; ++b)
+        row.push_back(sd[a] > 0 && sd[b] > 0 ? json(r.covariance(a, b) / (sd[a] * sd[b])) : json(nullptr));
+      mat.push_back(row);
+    }
+    j["correlations"] = {{"parameters", names}, {"matrix", mat}, {"strong_pairs", strong}};
+  }
+  const auto& ob = r.observability;
+  j["observability"] = {{"singular_values", ob.singular_values}, {"condition_number", Num(ob.condition_number)},
+                        {"rank", ob.rank}, {"parameters", np}, {"non_identifiable", ob.non_identifiable}};
+  json reg = json::array();
+  for (std::size_t si = 0; si < r.poses.size(); ++si) {
+    const auto& p = r.poses[si];
+    const Eigen::Vector3d c = p.c_mm();
+    const Eigen::AngleAxisd aa(p.q);
+    std::vector<double> res;
+    for (int g = 0; g < problem.num_groups(); ++g)
+      if (problem.groups[static_cast<std::size_t>(g)].station == static_cast<int>(si) && r.residuals[static_cast<std::size_t>(g)].active)
+        res.push_back(r.residuals[static_cast<std::size_t>(g)].r_tracker_mm.norm());
+    reg.push_back({{"station", problem.stations[si].label}, {"observed", p.observed},
+                   {"c_mm", {c.x(), c.y(), c.z()}}, {"quaternion_xyzw", {p.q.x(), p.q.y(), p.q.z(), p.q.w()}},
+                   {"rotation_angle_deg", aa.angle() * 180.0 / M_PI},
+                   {"rotation_axis", {aa.axis().x(), aa.axis().y(), aa.axis().z()}},
+                   {"residual_3d", ResidualStats(res)}});
+  }
+  j["registration"] = reg;
+  j["offsets"] = {{"r0_mm", r.r0_mm}, {"e_mm", r.e_mm}};
+  std::vector<double> vert;
+  for (const auto& g : r.residuals)
+    if (g.active) vert.push_back(g.vertical_mm);
+  j["residual_vertical"] = ResidualStats(vert);
+  if (with_groups) {
+    json groups = json::array();
+    for (int g = 0; g < problem.num_groups(); ++g) {
+      const auto& gr = problem.groups[static_cast<std::size_t>(g)];
+      const auto& rr = r.residuals[static_cast<std::size_t>(g)];
+      groups.push_back({{"t_s", gr.t_s}, {"station", gr.station}, {"pass", gr.pass}, {"count", gr.count},
+                        {"z_mm", gr.z_mm}, {"x_mm", gr.x_mm}, {"theta_deg", gr.theta_deg}, {"T_mm", gr.T_mm},
+                        {"vertical_mm", Num(rr.vertical_mm)}, {"weight", rr.weight}, {"active", rr.active}});
+    }
+    j["groups"] = groups;
+  }
+  return j;
+}
+
+json BuildReport(const ReportInput& in) {
+  const FitProblem& p = *in.problem;
+  json j;
+  j["format"] = "deflect-report/1";
+  json samples = {{"total", p.counts.total}, {"used", p.counts.used}, {"trimmed", p.counts.trimmed},
+                  {"small_groups", p.counts.small_groups}, {"groups", p.num_groups()},
+                  {"stations", p.stations.size()}, {"sessions", p.sessions.size()}};
+  json by_class = json::object();
+  for (const auto& [k, v] : p.counts.by_class) by_class[k] = v;
+  samples["by_class"] = by_class;
+  for (const auto& [k, v] : p.counts.by_class) samples[k] = v;
+  samples["downweighted_groups"] = in.final_fit.fit.summary.downweighted_groups;
+  j["samples"] = samples;
+
+  // Uncompensated: the measured sag (what nothing compensated would leave),
+  // from the final registration.
+  std::vector<double> unc;
+  for (const auto& g : in.final_fit.fit.residuals)
+    if (g.active) unc.push_back(g.measured_sag_mm);
+  j["uncompensated"] = ResidualStats(unc);
+
+  json base = FitToJson(p, in.baseline.fit);
+  base["model"] = "paper";
+  base["model_detail"] = ModelToJson(in.baseline.fit.model);
+  base["holdout_rms_mm"] = Num(in.baseline.holdout.rms_mm);
+  base["holdout_max_abs_mm"] = Num(in.baseline.holdout.max_abs_mm);
+  base["holdout"] = HoldoutToJson(in.baseline.holdout);
+  base["rms_mm"] = Num(in.baseline.fit.rms_vertical_mm);
+  base["max_abs_mm"] = Num(in.baseline.fit.max_abs_vertical_mm);
+  base["notes"] = in.baseline.notes;
+  const model::Deltas d = model::PaperDeltas(in.baseline.fit.model);
+  json dj = json::array();
+  for (int i = 0; i < 3; ++i) {
+    json row = json::array();
+    for (int k = 0; k < 4; ++k)
+      row.push_back({{"value_mm", d[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)]},
+                     {"std_error_mm", Num(in.baseline.fit.CoefficientStdError(i * 4 + k))}});
+    dj.push_back(row);
+  }
+  base["delta_mm"] = dj;
+  j["baseline"] = base;
+  j["effects"] = in.effects.is_array() ? in.effects : json::array();
+  if (!in.diagnosis.is_null()) j["diagnosis"] = in.diagnosis;
+  if (!in.candidates.empty()) {
+    json c = json::array();
+    for (const auto& m : in.candidates)
+      c.push_back({{"name", m.name}, {"coefficients", m.fit.model.num_coefficients()},
+                   {"usable", m.fit.summary.usable}, {"rms_mm", Num(m.fit.rms_vertical_mm)},
+                   {"holdout_rms_mm", Num(m.holdout.rms_mm)}, {"holdout_max_abs_mm", Num(m.holdout.max_abs_mm)},
+                   {"notes", m.notes}});
+    j["model_selection"] = {{"criterion", "minimum hold-out rms"}, {"candidates", c}, {"chosen", in.final_fit.name}};
+  }
+  json fin = FitToJson(p, in.final_fit.fit);
+  fin["name"] = in.final_fit.name;
+  fin["holdout_rms_mm"] = Num(in.final_fit.holdout.rms_mm);
+  fin["holdout_max_abs_mm"] = Num(in.final_fit.holdout.max_abs_mm);
+  fin["holdout"] = HoldoutToJson(in.final_fit.holdout);
+  fin["rms_mm"] = Num(in.final_fit.fit.rms_vertical_mm);
+  fin["max_abs_mm"] = Num(in.final_fit.fit.max_abs_vertical_mm);
+  fin["notes"] = in.final_fit.notes;
+  j["final"] = fin;
+  j["strokes"] = {{"x_max_mm", p.x_max_mm}, {"z_max_mm", p.z_max_mm}};
+  j["inputs"] = in.inputs;
+  if (!in.clock.is_null()) j["clock"] = in.clock;
+  j["options"] = in.options;
+  return j;
+}
+
+std::string FormatTextReport(const json& r) {
+  std::ostringstream os;
+  const auto& s = r["samples"];
+  os << "deflect fit report\n";
+  os << "  samples: " << s["total"] << " total, " << s["used"] << " used in " << s["groups"] << " dwell groups ("
+     << s["trimmed"] << " trimmed, " << s["downweighted_groups"] << " groups down-weighted)";
+  os << "; by class:";
+  for (const auto& [k, v] : s["by_class"].items()) os << " " << k << " " << v;
+  os << "\n";
+  if (r.contains("clock")) os << "  clock offset: " << F(r["clock"].value("offset_s", json()), 6) << " s\n";
+  os << "  strokes: x_max " << F(r["strokes"]["x_max_mm"], 1) << " mm, z_max " << F(r["strokes"]["z_max_mm"], 1) << " mm\n\n";
+  os << "  vertical error (mm)          rms      max |.|   hold-out rms\n";
+  auto line = [&](const char* name, const json& rms, const json& mx, const json& ho) {
+    char b[160];
+    std::snprintf(b, sizeof b, "  %-26s %8s   %8s   %8s\n", name, F(rms).c_str(), F(mx).c_str(), F(ho).c_str());
+    os << b;
+  };
+  line("uncompensated", r["uncompensated"]["rms_mm"], r["uncompensated"]["max_abs_mm"], json());
+  line("baseline (paper, 12 delta)", r["baseline"]["rms_mm"], r["baseline"]["max_abs_mm"], r["baseline"]["holdout_rms_mm"]);
+  line(("final (" + r["final"].value("name", std::string("?")) + ")").substr(0, 26).c_str(), r["final"]["rms_mm"],
+       r["final"]["max_abs_mm"], r["final"]["holdout_rms_mm"]);
+  os << "  hold-out folds by " << r["final"]["holdout"]["folds_by"].get<std::string>() << " ("
+     << r["final"]["holdout"]["folds"] << " folds)\n\n";
+  os << "  effects added by the diagnosis: " << (r["effects"].empty() ? "none" : "") << "\n";
+  for (const auto& e : r["effects"])
+    os << "    " << e.value("name", std::string("?")) << " [" << (e.value("compensable", false) ? "compensable" : "nuisance")
+       << "] hold-out " << F(e.value("holdout_rms_before_mm", json())) << " -> " << F(e.value("holdout_rms_after_mm", json()))
+       << " mm\n";
+  if (r.contains("model_selection")) {
+    os << "\n  model selection (hold-out rms, mm):\n";
+    for (const auto& c : r["model_selection"]["candidates"])
+      os << "    " << F(c["holdout_rms_mm"]) << "  " << c["name"].get<std::string>() << " (" << c["coefficients"] << " coeff.)\n";
+    os << "    chosen: " << r["model_selection"]["chosen"].get<std::string>() << "\n";
+  }
+  for (const char* part : {"baseline", "final"}) {
+    const auto& b = r[part];
+    if (b.contains("notes") && !b["notes"].empty()) {
+      os << "\n  " << part << " model notes:\n";
+      for (const auto& n : b["notes"]) os << "    " << n.get<std::string>() << "\n";
+    }
+  }
+  const auto& f = r["final"];
+  os << "\n  solver: " << f["solver"]["termination"].get<std::string>() << " after " << f["solver"]["iterations"]
+     << " iterations, " << F(f["solver"]["time_s"], 3) << " s; reduced chi2 " << F(f["solver"]["reduced_chi2"], 3)
+     << "; covariance " << f["solver"]["covariance_algorithm"].get<std::string>() << "\n";
+  os << "  observability: rank " << f["observability"]["rank"] << " of " << f["observability"]["parameters"]
+     << ", condition number " << F(f["observability"]["condition_number"], 1) << "\n";
+  for (const auto& n : f["observability"]["non_identifiable"]) os << "    not identifiable: " << n.get<std::string>() << "\n";
+  os << "\n  registration (c_s, mm; rotation angle, deg):\n";
+  for (const auto& st : f["registration"])
+    os << "    " << st["station"].get<std::string>() << ": c = (" << F(st["c_mm"][0], 3) << ", " << F(st["c_mm"][1], 3)
+       << ", " << F(st["c_mm"][2], 3) << "), angle " << F(st["rotation_angle_deg"], 5) << ", 3-D residual rms "
+       << F(st["residual_3d"]["rms_mm"]) << "\n";
+  os << "\n  estimates (value +- std error):\n";
+  for (const auto& e : f["estimates"]) {
+    const std::string n = e["name"].get<std::string>();
+    if (n.rfind("station[", 0) == 0) continue;
+    char b[200];
+    std::snprintf(b, sizeof b, "    %-28s %12s +- %s\n", n.c_str(), F(e["value"], 5).c_str(), F(e["std_error"], 5).c_str());
+    os << b;
+  }
+  return os.str();
+}
+
+}  // namespace libfit::fit

@@ -1,0 +1,39 @@
+// Glue: the plain plot data of `deflect fit --plots` (fit_plots.hpp) from a
+// fit problem and its baseline and final fits. Built only when libfit::fit
+// is part of the build (LIBFIT_PLOT_HAS_FIT).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "libfit/fit/fit.hpp"
+#include "libfit/fit/problem.hpp"
+#include "libfit/plot/fit_plots.hpp"
+
+namespace libfit::plot {
+
+struct FlaggedChannel {
+  std::string name;    // a FitProblem channel name, e.g. "payload_kg", "x_mm:direction"
+  std::string reason;  // short text for the title, e.g. "x^3 bending added"
+};
+
+struct FitPlotOptions {
+  std::string title;                      // prefix of every figure title (e.g. the log file)
+  std::vector<FlaggedChannel> flagged;    // channels the diagnosis flagged (plotted after x, z, theta, T)
+  int grid_x = 41, grid_z = 25;           // dz surface grid nodes
+  int max_directions = 8;                 // theta directions plotted (the most measured ones)
+  double direction_tol_deg = 0.5;         // groups within this of a direction belong to it
+};
+
+// Groups used: those active with a known pose in the baseline fit (the fit's
+// independent units). Residuals: GroupResidual::vertical_mm of baseline and
+// final (NaN where the final fit has none). Surfaces: final.Dz / DzSigma on
+// the measured x and z range at each measured theta direction, the model's
+// other variables held at their median over the groups. Registration: final
+// fit's tracker-frame residuals per station. A flagged channel the problem
+// does not have is skipped (named in *notes).
+FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult& baseline,
+                            const fit::FitResult& final_fit, const FitPlotOptions& options = {},
+                            std::string* notes = nullptr);
+
+}  // namespace libfit::plot

@@ -1,0 +1,35 @@
+// A self-contained HTML document: inline CSS, images embedded as base64 data
+// URIs, no scripts, no external files (a report to hand to a customer).
+#pragma once
+
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace libfit::plot {
+
+std::string HtmlEscape(std::string_view s);
+std::string Base64(std::span<const unsigned char> bytes);
+
+class HtmlDocument {
+ public:
+  explicit HtmlDocument(std::string title);
+  void Heading(const std::string& text, int level = 2);  // level 1..4
+  void Paragraph(const std::string& text);
+  void Preformatted(const std::string& text);
+  // A table; cells are text (escaped). numeric_columns: right-aligned columns.
+  void Table(const std::vector<std::string>& header, const std::vector<std::vector<std::string>>& rows,
+             const std::string& caption = {}, const std::vector<bool>& numeric_columns = {});
+  void ImagePng(std::span<const unsigned char> png, const std::string& alt, const std::string& caption = {});
+  void Raw(const std::string& html);  // trusted markup of the caller
+
+  std::string Render() const;
+  // Writes atomically (tmp + rename); throws libfit::io::InputError.
+  void Write(const std::string& path) const;
+
+ private:
+  std::string title_, body_;
+};
+
+}  // namespace libfit::plot

@@ -1,0 +1,21 @@
+# Benchmarks: one executable per tests/bench/<module>_bench.cpp, Google
+# Benchmark, not registered with CTest (speed is reported as ratios against a
+# baseline measured in the same process). Add a line per benchmark below.
+if(NOT LIBFIT_BUILD_BENCH)
+  return()
+endif()
+find_package(benchmark REQUIRED)
+
+# libfit_bench(NAME src... LIBS lib...)
+function(libfit_bench name)
+  cmake_parse_arguments(B "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${B_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE benchmark::benchmark ${B_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  libfit_warnings(${name})
+endfunction()
+
+libfit_bench(runtime_bench runtime_bench.cpp LIBS libfit::runtime)
+if(TARGET libfit_io)
+  libfit_bench(io_bench io_bench.cpp LIBS libfit::io)
+endif()

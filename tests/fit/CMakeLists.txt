@@ -1,0 +1,2 @@
+libfit_test(fit_cost_test cost_test.cpp LIBS libfit::fit)
+libfit_test(fit_sim_test sim_test.cpp LIBS libfit::fit libfit::sim)

@@ -1,0 +1,112 @@
+// Compensation in the loop on the cylindrical robot (paper Eq. 9):
+// z' = z_r + dz(z_r, x, theta) on every tick, with continuous z velocity.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "libfit/interp/interpolator.hpp"
+#include "programs.hpp"
+
+namespace li = libfit::interp;
+
+namespace {
+
+// Closed-form stand-in for the paper model: dz = x^2/x_m^2 * (d0 + d1 z/z_m) * (1 + 0.2 cos theta).
+double Dz(double z, double x, double th_deg) {
+  const double xm = 1800.0, zm = 2200.0;
+  return (x / xm) * (x / xm) * (12.0 + 6.0 * z / zm) * (1.0 + 0.2 * std::cos(th_deg * M_PI / 180.0));
+}
+
+struct PaperLike final : li::ZCompensator {
+  long calls = 0, fail_after = -1;
+  bool Inverse(double z, double x, double th, double* out) noexcept override {
+    ++calls;
+    if (fail_after >= 0 && calls > fail_after) return false;
+    *out = z + Dz(z, x, th);
+    return std::isfinite(*out);
+  }
+};
+
+li::Program Cylindrical() {
+  li::Program p;
+  p.robot.type = li::RobotType::kCylindrical;
+  p.robot.r0_mm = 350.0;
+  p.robot.e_mm = 25.0;
+  p.robot.x_max_mm = 1800.0;
+  p.robot.singular_margin_deg = 5.0;
+  p.start = {0.0, 700.0, 90.0, 500.0};
+  // Extend the arm (x grows), traverse, lift and retract: dz changes all along.
+  li::SegmentSpec a = li::testing::Lp(0.0, 1900.0, 90.0, 1000.0, 0.4);
+  li::SegmentSpec b = li::testing::Lp(1500.0, 1900.0, 90.0, 1000.0, 0.4);
+  b.to.z_mm = 900.0;
+  li::SegmentSpec c = li::testing::Lp(1500.0, 800.0, 90.0, 1000.0, 0.4);
+  c.to.z_mm = 900.0;
+  p.segments = {a, b, c};
+  return p;
+}
+
+}  // namespace
+
+TEST(InterpComp, CommandIsReferencePlusSagEveryTickWithContinuousVelocity) {
+  PaperLike comp;
+  li::Interpolator ip;
+  ip.SetCompensator(&comp);
+  li::PlanError e;
+  ASSERT_TRUE(ip.Load(Cylindrical(), li::Method::kDual, &e)) << e.Format();
+  li::JointSetpoint sp = ip.StartSetpoint();
+  EXPECT_NEAR(sp.z_cmd_mm, sp.q[3] + Dz(sp.q[3], sp.q[1], sp.q[0]), 1e-12);
+  std::vector<double> z;
+  z.push_back(sp.z_cmd_mm);
+  double max_dz = 0.0;
+  for (;;) {
+    const li::Status st = ip.tick(&sp);
+    ASSERT_TRUE(st == li::Status::kWorking || st == li::Status::kFinished) << li::StatusName(st);
+    const double ref = sp.q[3] + Dz(sp.q[3], sp.q[1], sp.q[0]);
+    ASSERT_NEAR(sp.z_cmd_mm, ref, 1e-9);
+    max_dz = std::max(max_dz, Dz(sp.q[3], sp.q[1], sp.q[0]));
+    z.push_back(sp.z_cmd_mm);
+    if (st == li::Status::kFinished) break;
+  }
+  EXPECT_GT(max_dz, 10.0);  // the compensation is not negligible on this path
+  // Continuous velocity: per-sample velocity change small against the peak velocity.
+  double vmax = 0.0, dvmax = 0.0;
+  for (std::size_t i = 1; i < z.size(); ++i) vmax = std::max(vmax, std::fabs(z[i] - z[i - 1]));
+  for (std::size_t i = 2; i < z.size(); ++i) dvmax = std::max(dvmax, std::fabs(z[i] - 2 * z[i - 1] + z[i - 2]));
+  EXPECT_GT(vmax, 0.0);
+  EXPECT_LT(dvmax, 0.01 * vmax) << "z' velocity jumps";
+  // The same path without the arm-stroke part of the sag moves z only where z_r does.
+}
+
+TEST(InterpComp, RefusalsAreReported) {
+  {
+    PaperLike comp;
+    comp.fail_after = 100;  // fails inside the dry run: Load refuses the program
+    li::Interpolator ip;
+    ip.SetCompensator(&comp);
+    li::PlanError e;
+    EXPECT_FALSE(ip.Load(Cylindrical(), li::Method::kDual, &e));
+    EXPECT_NE(e.message.find("compensator"), std::string::npos) << e.message;
+  }
+  {
+    PaperLike comp;
+    li::Interpolator ip;
+    ip.SetCompensator(&comp);
+    li::PlanError e;
+    ASSERT_TRUE(ip.Load(Cylindrical(), li::Method::kDual, &e));
+    comp.fail_after = comp.calls + 10;  // fails at run time
+    li::JointSetpoint sp;
+    li::Status st = li::Status::kWorking;
+    for (int i = 0; i < 20 && st == li::Status::kWorking; ++i) st = ip.tick(&sp);
+    EXPECT_EQ(st, li::Status::kCompensationFailed);
+    EXPECT_DOUBLE_EQ(sp.z_cmd_mm, sp.q[3]);  // uncompensated, never NaN
+  }
+  {
+    PaperLike comp;
+    li::Interpolator ip;
+    ip.SetCompensator(&comp);
+    li::PlanError e;
+    EXPECT_FALSE(ip.Load(li::testing::PaperProgram(), li::Method::kDual, &e));  // SCARA has no x, theta
+    EXPECT_NE(e.message.find("cylindrical"), std::string::npos);
+  }
+}

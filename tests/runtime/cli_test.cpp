@@ -1,0 +1,198 @@
+// `deflect compensate` and `deflect export` run as the user runs them: the
+// printed numbers are the runtime's, bad input exits 2 naming file:line:col,
+// no output file is left or clobbered on failure.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "fixtures.hpp"
+#include "libfit/runtime/compensator.hpp"
+#include "libfit/runtime/legacy.hpp"
+
+namespace libfit::runtime {
+namespace {
+
+const std::string kDeflect = std::string(LIBFIT_BINARY_DIR) + "/apps/deflect";
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+void WriteAll(const std::string& path, const std::string& s) { std::ofstream(path, std::ios::binary) << s; }
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::string(LIBFIT_BINARY_DIR) + "/cli_runtime_test_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    comp_ = dir_ + "/comp.json";
+    WriteCompFile(testing::GeneralComp(), comp_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  // Runs deflect with args (a shell string); returns the exit status, fills stderr.
+  int Run(const std::string& args, std::string* err = nullptr) {
+    const std::string cmd = "cd '" + dir_ + "' && '" + kDeflect + "' " + args + " 2> stderr.txt";
+    const int rc = std::system(cmd.c_str());
+    if (err) *err = ReadAll(dir_ + "/stderr.txt");
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  }
+  std::string dir_, comp_;
+};
+
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  int Col(const std::string& name) const {
+    for (std::size_t k = 0; k < header.size(); ++k)
+      if (header[k] == name) return static_cast<int>(k);
+    return -1;
+  }
+};
+Csv ParseCsv(const std::string& text) {
+  Csv c;
+  std::istringstream in(text);
+  std::string line;
+  bool first = true;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    std::string cell;
+    while (std::getline(ls, cell, ',')) cells.push_back(cell);
+    if (first) c.header = cells; else c.rows.push_back(cells);
+    first = false;
+  }
+  return c;
+}
+
+std::string Poses(int n, bool outside = false) {
+  std::mt19937_64 rng(42);
+  std::string s = "# poses for the CLI test\nz_mm,x_mm,theta_deg,payload_kg,arm_id,note\n";
+  for (int i = 0; i < n; ++i) {
+    char buf[200];
+    const double z = std::uniform_real_distribution<double>(outside ? 0.0 : 50.0, 2150.0)(rng);
+    std::snprintf(buf, sizeof buf, "%.6f,%.3f,%.4f,%.1f,%d,row%d\n", z,
+                  std::uniform_real_distribution<double>(0.0, 1500.0)(rng),
+                  std::uniform_real_distribution<double>(-100.0, 190.0)(rng),
+                  std::uniform_real_distribution<double>(0.0, 150.0)(rng), 1 + i % 2, i);
+    s += buf;
+  }
+  return s;
+}
+
+TEST_F(Cli, CompensatePrintsWhatTheRuntimeComputes) {
+  WriteAll(dir_ + "/poses.csv", Poses(200));
+  std::string err;
+  ASSERT_EQ(Run("compensate comp.json --in poses.csv --out out.csv", &err), 0) << err;
+  EXPECT_EQ(err, "");
+  const Csv out = ParseCsv(ReadAll(dir_ + "/out.csv"));
+  ASSERT_EQ(out.header, (std::vector<std::string>{"z_mm", "x_mm", "theta_deg", "payload_kg", "arm_id", "note", "dz_mm", "z_cmd_mm"}));
+  ASSERT_EQ(out.rows.size(), 200u);
+  Compensator c;
+  ASSERT_EQ(c.LoadPath(comp_, CompensatorOptions{}, nullptr), LoadStatus::kOk);
+  const CompFile f = testing::GeneralComp();
+  for (std::size_t r = 0; r < out.rows.size(); ++r) {
+    const auto& row = out.rows[r];
+    const double z = std::stod(row[0]), x = std::stod(row[1]), th = std::stod(row[2]);
+    const double ch[2] = {std::stod(row[3]), std::stod(row[4])};
+    EXPECT_EQ(row[5], "row" + std::to_string(r));  // passed through verbatim
+    c.Reset();
+    const InverseResult inv = c.Inverse(z, x, th, ch);
+    EXPECT_EQ(std::stod(row[6]), inv.dz_mm);  // shortest round-trip text: exact
+    EXPECT_EQ(std::stod(row[7]), inv.z_cmd_mm);
+    const double in[6] = {z, x, th, ch[0], 0.0, ch[1]};  // fitter's slots: payload, station, arm
+    EXPECT_NEAR(std::stod(row[6]), f.model.EvaluateCompensable(in), 1e-9);
+  }
+  // stdin/stdout give the same bytes.
+  ASSERT_EQ(Run("compensate comp.json < poses.csv > out2.csv"), 0);
+  EXPECT_EQ(ReadAll(dir_ + "/out2.csv"), ReadAll(dir_ + "/out.csv"));
+}
+
+TEST_F(Cli, ForwardRecoversZ) {
+  WriteAll(dir_ + "/poses.csv", Poses(100, true));
+  std::string err;
+  ASSERT_EQ(Run("compensate comp.json --in poses.csv --out out.csv", &err), 0) << err;
+  EXPECT_NE(err.find("rows outside the compensation envelope; dz evaluated at the nearest envelope point (first: poses.csv:"),
+            std::string::npos)
+      << err;
+  const Csv out = ParseCsv(ReadAll(dir_ + "/out.csv"));
+  std::string fwd = "z_cmd_mm,x_mm,theta_deg,payload_kg,arm_id\n";
+  for (const auto& row : out.rows) fwd += row[7] + "," + row[1] + "," + row[2] + "," + row[3] + "," + row[4] + "\n";
+  WriteAll(dir_ + "/fwd.csv", fwd);
+  ASSERT_EQ(Run("compensate comp.json --forward --in fwd.csv --out back.csv", &err), 0) << err;
+  const Csv back = ParseCsv(ReadAll(dir_ + "/back.csv"));
+  ASSERT_EQ(back.header.back(), "dz_mm");
+  ASSERT_EQ(back.Col("z_mm"), 5);
+  ASSERT_EQ(back.rows.size(), out.rows.size());
+  for (std::size_t r = 0; r < back.rows.size(); ++r)
+    EXPECT_NEAR(std::stod(back.rows[r][5]), std::stod(out.rows[r][0]), 1e-9) << "row " << r;
+  // --refuse turns out-of-envelope rows into an error.
+  EXPECT_EQ(Run("compensate comp.json --refuse --in poses.csv --out refused.csv", &err), 2);
+  EXPECT_NE(err.find("pose outside the compensation envelope (--refuse)"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/refused.csv"));
+}
+
+TEST_F(Cli, BadInputExits2NamingTheLocation) {
+  std::string err;
+  // A channel the model needs is missing: named; existing output untouched.
+  WriteAll(dir_ + "/out.csv", "keep me\n");
+  WriteAll(dir_ + "/nopayload.csv", "z_mm,x_mm,theta_deg,arm_id\n1000,700,10,1\n");
+  EXPECT_EQ(Run("compensate comp.json --in nopayload.csv --out out.csv", &err), 2);
+  EXPECT_EQ(err, "deflect: error: nopayload.csv:1: missing column \"payload_kg\" (needed by the compensation model comp.json)\n");
+  EXPECT_EQ(ReadAll(dir_ + "/out.csv"), "keep me\n");
+  // A bad number: file:line:column.
+  WriteAll(dir_ + "/bad.csv", "z_mm,x_mm,theta_deg,payload_kg,arm_id\n1000,700,10,5,1\n\n1000,7o0,10,5,1\n");
+  EXPECT_EQ(Run("compensate comp.json --in bad.csv --out out.csv", &err), 2);
+  EXPECT_EQ(err, "deflect: error: bad.csv:4:6: column \"x_mm\": \"7o0\" is not a finite number\n");
+  WriteAll(dir_ + "/nan.csv", "z_mm,x_mm,theta_deg,payload_kg,arm_id\nnan,700,10,5,1\n");
+  EXPECT_EQ(Run("compensate comp.json --in nan.csv", &err), 2);
+  EXPECT_EQ(err, "deflect: error: nan.csv:2:1: column \"z_mm\": \"nan\" is not a finite number\n");
+  WriteAll(dir_ + "/short.csv", "z_mm,x_mm,theta_deg,payload_kg,arm_id\n1000,700,10,5\n");
+  EXPECT_EQ(Run("compensate comp.json --in short.csv", &err), 2);
+  EXPECT_EQ(err, "deflect: error: short.csv:2:15: row has 4 cells, the header has 5\n");
+  EXPECT_EQ(ReadAll(dir_ + "/out.csv"), "keep me\n");
+  // A corrupted compensation file: its location.
+  std::string text = ReadAll(comp_);
+  text[text.find("\"x_max_mm\": ") + 12] = '9';
+  WriteAll(dir_ + "/bad.json", text);
+  EXPECT_EQ(Run("compensate bad.json --in nopayload.csv", &err), 2);
+  EXPECT_EQ(err.rfind("deflect: error: bad.json:", 0), 0u) << err;
+  EXPECT_NE(err.find(": checksum mismatch: the file says "), std::string::npos) << err;
+  EXPECT_EQ(Run("export bad.json --format legacy-csv", &err), 2);
+  EXPECT_NE(err.find("checksum mismatch"), std::string::npos) << err;
+  // Missing file.
+  EXPECT_EQ(Run("compensate nosuch.json --in nopayload.csv", &err), 2);
+  EXPECT_EQ(err, "deflect: error: nosuch.json: cannot open file\n");
+}
+
+TEST_F(Cli, ExportLegacyTable) {
+  CompFile f;
+  ASSERT_EQ(LoadCompFilePath(comp_, &f, nullptr), LoadStatus::kOk);
+  ASSERT_EQ(Run("export comp.json --format legacy-csv --out legacy.csv"), 0);
+  EXPECT_EQ(ReadAll(dir_ + "/legacy.csv"), LegacyCsv(f));
+  ASSERT_EQ(Run("export comp.json --format c-header > legacy.h"), 0);
+  EXPECT_EQ(ReadAll(dir_ + "/legacy.h"), LegacyCHeader(f));
+  // The header is valid C: compile it and print one delta back.
+  WriteAll(dir_ + "/use.c",
+           "#include <stdio.h>\n#include \"legacy.h\"\nint main(void) { printf(\"%.17g %.17g\\n\", deflect_delta_mm[2][3], "
+           "DEFLECT_X_MAX_MM); return 0; }\n");
+  ASSERT_EQ(std::system(("cd '" + dir_ + "' && cc -std=c99 -Wall -Werror -o use use.c && ./use > use.txt").c_str()), 0);
+  double d = 0.0, xm = 0.0;
+  ASSERT_EQ(std::sscanf(ReadAll(dir_ + "/use.txt").c_str(), "%lf %lf", &d, &xm), 2);
+  EXPECT_EQ(d, f.legacy.delta_mm[2][3]);
+  EXPECT_EQ(xm, 1500.0);
+  std::string err;
+  EXPECT_EQ(Run("export comp.json --format xml", &err), 2);
+}
+
+}  // namespace
+}  // namespace libfit::runtime
