@@ -414,13 +414,14 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   }
   const double cycle = sp.t_s;
 
+  auto T = [](double t) { return std::round(t * 1e9) / 1e9; };  // sample times, no float noise
   json rep;
   rep["format"] = "deflect-interp-report/1";
   rep["path_file"] = path_file;
   rep["method"] = li::MethodName(method);
   rep["sample_time_s"] = prog.sample_time_s;
   rep["filter_order"] = prog.filter_order;
-  rep["cycle_time_s"] = cycle;
+  rep["cycle_time_s"] = T(cycle);
   rep["samples"] = rows;
   auto stats = [](const li::PathErrorStats& s) {
     return json{{"samples", s.samples}, {"max_abs_mm", s.max_abs_mm}, {"pp_mm", s.PeakToPeak()},
@@ -432,14 +433,14 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   json segs = json::array();
   for (int k = 0; k < n; ++k) {
     const auto& pl = ip.plan().segments[k];
-    segs.push_back({{"index", k + 1}, {"type", li::SegmentTypeName(geo[k].type)}, {"start_s", seg_t0[k]},
-                    {"end_s", seg_t1[k]}, {"overlap_s", pl.overlap_samples * prog.sample_time_s},
+    segs.push_back({{"index", k + 1}, {"type", li::SegmentTypeName(geo[k].type)}, {"start_s", T(seg_t0[k])},
+                    {"end_s", T(seg_t1[k])}, {"overlap_s", T(pl.overlap_samples * prog.sample_time_s)},
                     {"speed_scale", pl.speed_scale}});
   }
   rep["segments"] = segs;
   json wins = json::array();
   for (const auto& w : windows)
-    wins.push_back({{"segments", {w.prev + 1, w.seg + 1}}, {"start_s", w.t0}, {"end_s", w.t1},
+    wins.push_back({{"segments", {w.prev + 1, w.seg + 1}}, {"start_s", T(w.t0)}, {"end_s", T(w.t1)},
                     {"max_abs_mm", w.err.max_abs_mm}, {"samples", w.err.samples}});
   rep["overlap_windows"] = wins;
   rep["peak_joint_speed_ratio"] = ip.plan().peak_speed_ratio;

@@ -155,12 +155,14 @@ TEST(FitSim, HoldoutAndRefusals) {
   EXPECT_EQ(h.failed_folds, 0);
   EXPECT_GT(h.rms_mm, 0.9 * r.rms_vertical_mm);  // never better than the fit itself by much
   EXPECT_LT(h.rms_mm, 3.0 * r.rms_vertical_mm);
-  // Station folds: the held-out station's registration is fitted with the model fixed.
+  // Station folds: each station sees 3 of the 4 theta directions, so the
+  // paper model is not identifiable from one station: both folds say so.
   ho.kind = FoldKind::kStation;
   const HoldoutResult hs = CrossValidate(c.problem, spec, FitOptions{}, r, ho);
   EXPECT_EQ(hs.folds, 2);
-  EXPECT_GT(hs.groups, 0);
-  EXPECT_TRUE(std::isfinite(hs.rms_mm));
+  EXPECT_EQ(hs.unidentifiable_folds, 2);
+  EXPECT_EQ(hs.groups, 0);
+  EXPECT_FALSE(hs.notes.empty());
 
   // A theta basis with more functions than measured directions is reduced.
   model::Model m({"z_mm", "x_mm", "theta_deg"});
@@ -191,6 +193,26 @@ TEST(FitSim, HoldoutAndRefusals) {
   EXPECT_LT(rd.observability.rank, static_cast<int>(rd.parameter_names.size()));
   EXPECT_FALSE(rd.observability.non_identifiable.empty());
   for (const auto& n : rd.observability.non_identifiable) std::printf("  %s\n", n.c_str());
+}
+
+// Stations that both see every direction: leave-one-station-out works, the
+// held-out station's registration fitted with the model fixed.
+TEST(FitSim, StationFoldsRegisterTheHeldOutStation) {
+  const std::uint64_t seed = libfit::test::Seed() + 37;
+  sim::Scenario s = TestScenario(seed);
+  for (auto& st : s.stations) st.sector_half_width_deg = 180.0;
+  auto c = MakeCase(s, seed);
+  const auto spec = PaperSpec(c.problem);
+  const FitResult r = Fit(c.problem, spec, FitOptions{});
+  ASSERT_TRUE(r.summary.usable);
+  HoldoutOptions ho;
+  ho.kind = FoldKind::kStation;
+  const HoldoutResult h = CrossValidate(c.problem, spec, FitOptions{}, r, ho);
+  std::printf("station hold-out: rms %.4f max %.4f (fit %.4f)\n", h.rms_mm, h.max_abs_mm, r.rms_vertical_mm);
+  EXPECT_EQ(h.folds, 2);
+  EXPECT_EQ(h.unidentifiable_folds, 0);
+  EXPECT_EQ(h.groups, c.problem.num_groups());
+  EXPECT_LT(h.rms_mm, 3.0 * r.rms_vertical_mm);
 }
 
 TEST(FitSim, TwoSessionsOwnStations) {

@@ -191,6 +191,7 @@ TEST(Interp, PauseRampsDownThroughTheFilterAndResumes) {
 TEST(Interp, SingleNeedsAccEqualDecEqualOverlap) {
   li::Program p = PaperProgram();
   p.segments[2].dec_s = 0.5;
+  p.segments[2].overlap_s = 0.5;  // (0.8 would reach back into CP1: a dual-method error)
   li::Interpolator ip;
   li::PlanError e;
   EXPECT_FALSE(ip.Load(p, li::Method::kSingle, &e));
@@ -232,10 +233,15 @@ TEST(Interp, IndependentAccDecOverlapAndSecondOrder) {
     ASSERT_TRUE(d.status_ok);
     EXPECT_LE(d.outside_indep_max, 1e-6) << "run " << c;
     EXPECT_LT(EndError(ip, d.last), 1e-6);
-    // Without overlap the next segment starts exactly when the previous has stopped.
-    long windows = 0;
-    for (const auto& s : ip.plan().segments) windows += s.overlap_samples > 1;
-    EXPECT_GE(windows, 0);
+    // The next segment starts when the previous one has overlap_samples - 1
+    // moving samples left; without overlap, on the sample after it stopped.
+    const auto& sg = ip.plan().segments;
+    for (std::size_t i = 0; i + 1 < sg.size(); ++i) {
+      const long o = sg[i].overlap_samples;
+      const long expect = o <= 1 ? sg[i].end_step + 1 : sg[i].end_step - o + 2;
+      EXPECT_EQ(sg[i + 1].start_step, expect) << "run " << c << " junction " << i + 1 << " overlap " << o;
+      EXPECT_EQ(sg[i].end_step - sg[i].start_step + 1, sg[i].duration_steps) << "run " << c << " segment " << i + 1;
+    }
   }
 }
 
@@ -269,11 +275,20 @@ TEST(Interp, ValidationNamesTheSegment) {
     EXPECT_NE(e.message.find("singularity"), std::string::npos) << e.message;
   }
   {
-    li::Program p = PaperProgram(2500.0);
+    li::Program p = PaperProgram();
+    p.robot.joint_max[0] = 150.0;  // the path needs up to ~190 deg/s on joint 1
     li::Interpolator ip;
     EXPECT_FALSE(ip.Load(p, li::Method::kDual, &e));
     EXPECT_GE(e.segment, 0);
+    EXPECT_NE(e.message.find("joint 1 speed"), std::string::npos) << e.message;
     EXPECT_NE(e.message.find("exceeds joint_max"), std::string::npos) << e.message;
+  }
+  {
+    // Segments shorter than the overlap: a third segment would have to start.
+    li::Program p = PaperProgram(2500.0);
+    li::Interpolator ip;
+    EXPECT_FALSE(ip.Load(p, li::Method::kDual, &e));
+    EXPECT_NE(e.message.find("at most two segments"), std::string::npos) << e.message;
   }
   {
     li::Program p = PaperProgram();
@@ -344,14 +359,18 @@ TEST(Interp, OptimalContinuousMotionVsStopAtEveryJunction) {
     // Measured again, independently of the tuner's bookkeeping.
     const double dev = li::JunctionDeviation(tuned, j.segment);
     EXPECT_LE(dev, j.tol_mm + 1e-9) << "junction after segment " << j.segment + 1;
-    if (j.tol_mm == 0.0) EXPECT_LE(j.overlap_s, 0.0);
+    if (j.tol_mm == 0.0) {
+      EXPECT_LE(j.overlap_s, 0.0);
+    }
     // Longest: a slightly longer overlap breaks the tolerance (unless at the segment limit).
     if (j.tol_mm > 0.0 && j.overlap_mm >= 0.0) {
       li::Program more = tuned;
       more.segments[j.segment].overlap_mm = j.overlap_mm + 2.0 * opt.length_resolution_mm;
       const double dev_more = li::JunctionDeviation(more, j.segment);
       const double len = ip.plan().segments[j.segment].geometry.length;
-      if (j.overlap_mm + 2.0 * opt.length_resolution_mm < len) EXPECT_GT(dev_more, j.tol_mm * 0.999);
+      if (j.overlap_mm + 2.0 * opt.length_resolution_mm < len) {
+        EXPECT_GT(dev_more, j.tol_mm * 0.999);
+      }
     }
   }
   const double reduction = 1.0 - t_opt / t_stop;

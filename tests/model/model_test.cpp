@@ -239,14 +239,17 @@ TEST(Model, ForwardGeneralPathIsUsedForNonQuadraticZ) {
   m.AddBlock(b);
   EXPECT_FALSE(m.QuadraticInZ());
   m.coefficients() = {5.0, 12.0, 9.0, 20.0};
+  int max_it = 0;
   for (double z : {-500.0, 0.0, 1234.5, 3000.0, 4200.0}) {
     double in[3] = {z, 0.0, 0.0};
     in[0] = z + m.Evaluate(in);
     const ForwardResult r = m.Forward(in);
     ASSERT_EQ(r.status, ForwardStatus::kOk);
-    EXPECT_GT(r.iterations, 1);
+    EXPECT_GE(r.iterations, 1);
+    max_it = std::max(max_it, r.iterations);
     EXPECT_NEAR(r.z_r_mm, z, 1e-9);
   }
+  EXPECT_GT(max_it, 1);  // the cubic pieces need Newton steps (the closed form takes exactly 1)
 }
 
 TEST(Model, ForwardReportsNonInvertible) {
@@ -291,6 +294,7 @@ TEST(Model, ForwardReportsNonInvertible) {
   for (double zc = -20.0; zc <= 40.0; zc += 0.5) {
     double inb[3] = {zc, 0.0, 0.0};
     const ForwardResult r = bump.Forward(inb);
+    EXPECT_LE(r.iterations, Model::kMaxForwardIterations);
     if (r.status == ForwardStatus::kOk) {
       ++ok_count;
       double J[3];
@@ -312,6 +316,34 @@ TEST(Model, ForwardReportsNonInvertible) {
   EXPECT_GT(inv.at[0], 10.0);
   EXPECT_LT(inv.at[0], 20.0);
   (void)reported;
+}
+
+TEST(Model, ForwardIterationBoundWithPoorNewtonSteps) {
+  // Nearly flat stretch (dz'/dz_r ~ 1e-3 between 10 and 20 mm) next to steep
+  // ones: Newton overshoots, the safeguard bisects, the bound must hold.
+  Model m;
+  Block b;
+  b.factors = {{kSlotZ, Basis::CubicSpline({0.0, 10.0, 20.0, 30.0, 40.0})}};
+  m.AddBlock(b);
+  m.coefficients() = {0.0, 0.0, -9.99, -9.99, -9.99};
+  EnvelopeGrid g{{-10.0, 0.0, 0.0}, {50.0, 0.0, 0.0}, {6001, 1, 1}};
+  const InvertibilityReport inv = CheckInvertibility(m, g);
+  ASSERT_TRUE(inv.invertible) << inv.min_slope;
+  int max_it = 0;
+  double worst = 0.0;
+  for (double z = -10.0; z <= 50.0; z += 0.0137) {
+    double in[3] = {z, 0.0, 0.0};
+    in[0] = z + m.Evaluate(in);
+    const ForwardResult r = m.Forward(in);
+    ASSERT_EQ(r.status, ForwardStatus::kOk) << z;
+    max_it = std::max(max_it, r.iterations);
+    worst = std::max(worst, std::abs(r.z_r_mm - z));
+  }
+  EXPECT_LE(max_it, Model::kMaxForwardIterations);
+  // near the flat stretch z_r is ill-conditioned: |dz_r| = |dz'| / slope, slope >= min_slope
+  EXPECT_LT(worst, 1e-11 / inv.min_slope + 1e-9);
+  std::printf("[ forward  ] near-flat map (min slope %.2g): max iterations %d, max error %.3g mm\n", inv.min_slope, max_it,
+              worst);
 }
 
 TEST(Model, EnvelopeCheckPassesRandomModels) {

@@ -493,3 +493,30 @@ TEST(Cli, SimulateWritesFilesAndFailsCleanly) {
 }
 
 }  // namespace
+
+#include "libfit/io/classify.hpp"
+
+namespace {
+// The reader's classifier (helper "reader") with the simulator's settle time
+// and re-lock count reproduces the per-row truth classes.
+TEST(Simulate, ReaderClassificationMatchesTruth) {
+  Scenario s = simtest::Small();
+  s.tracker.beam_breaks_per_min = 2.0;
+  const SimOutput r = Simulate(s, libfit::test::Seed() + 19);
+  const libfit::io::Log back = libfit::io::ParseLog(Written(r.log), "classes.csv", {});
+  libfit::io::ClassifyOptions o;
+  o.settle_s = s.classes.settle_s;
+  o.relock_samples = s.tracker.relock_samples;
+  const auto cls = libfit::io::ClassifySamples(back, o);
+  ASSERT_EQ(cls.size(), r.rows.size());
+  std::size_t agree = 0, settled_wrong = 0;
+  for (std::size_t i = 0; i < cls.size(); ++i) {
+    agree += cls[i] == r.rows[i].sample_class;
+    // Never call a truly moving / ringing / glitched row settled.
+    if (cls[i] == SampleClass::kSettled && r.rows[i].sample_class != SampleClass::kSettled) ++settled_wrong;
+  }
+  const double frac = static_cast<double>(agree) / static_cast<double>(cls.size());
+  EXPECT_GT(frac, 0.98);
+  EXPECT_LT(static_cast<double>(settled_wrong) / static_cast<double>(cls.size()), 0.01);
+}
+}  // namespace

@@ -12,8 +12,6 @@
 #include <limits>
 #include <memory>
 #include <sstream>
-#include <cstdio>
-#include <cstdlib>
 #include <stdexcept>
 
 #include "libfit/fit/cost.hpp"
@@ -108,7 +106,6 @@ bool Kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Ve
   for (std::size_t i = 0; i < n; ++i) H += (src[i] - ms) * (dst[i] - md).transpose();
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d sv = svd.singularValues();
-  if (std::getenv("LIBFIT_DEBUG")) std::fprintf(stderr, "  sv %g %g %g ms %g %g %g md %g %g %g\n", sv[0], sv[1], sv[2], ms.x(), ms.y(), ms.z(), md.x(), md.y(), md.z());
   if (!(sv[1] > 1e-9 * std::max(sv[0], 1e-300))) return false;  // collinear: rotation about the line free
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
@@ -211,8 +208,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       src.push_back(NominalP(gr, res.r0_mm, res.e_mm, sag_of(g, coef.data())));
       dst.push_back(gr.mean_mm);
     }
-    if (std::getenv("LIBFIT_DEBUG")) std::fprintf(stderr, "kabsch station %d: %zu points, first src %g %g %g\n", s, src.size(), src.empty() ? 0.0 : src[0].x(), src.empty() ? 0.0 : src[0].y(), src.empty() ? 0.0 : src[0].z());
-    if (!Kabsch(src, dst, &pose.q, &pose.t_mm)) {
+      if (!Kabsch(src, dst, &pose.q, &pose.t_mm)) {
       res.summary.termination = "FAILURE";
       res.summary.message = "station " + problem.stations[static_cast<std::size_t>(s)].label +
                             ": fewer than 3 non-collinear poses, its registration is not determined";
@@ -270,7 +266,9 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
     A.triangularView<Eigen::Upper>() = A.transpose();
     // Pseudo-inverse on the column-scaled normal equations (rank-deficient
     // models stay finite; Ceres and the observability report then tell).
-    Eigen::VectorXd d = A.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+    // Columns no data touch (d = 0) stay at zero.
+    Eigen::VectorXd d(ncol);
+    for (int k = 0; k < ncol; ++k) d[k] = A(k, k) > 0.0 ? 1.0 / std::sqrt(A(k, k)) : 0.0;
     const Eigen::MatrixXd As = d.asDiagonal() * A * d.asDiagonal();
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As);
     const double lmax = es.eigenvalues().cwiseAbs().maxCoeff();
@@ -454,7 +452,10 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
   }
   std::vector<std::string> coef_names;
   for (const auto& b : res.model.blocks())
-    for (int k = 0; k < b.size; ++k) coef_names.push_back(b.name + "[" + std::to_string(k) + "]");
+    for (int k = 0; k < b.size; ++k)
+      coef_names.push_back(b.name == "paper" && b.size == 12
+                               ? "delta_" + std::to_string(k / 4 + 1) + std::to_string(k % 4 + 1) + "_mm"
+                               : b.name + "[" + std::to_string(k) + "]");
   if (options.fit_model)
     for (const auto& n : coef_names) res.parameter_names.push_back(n);
   const int np = static_cast<int>(res.parameter_names.size());

@@ -6,9 +6,8 @@
 #include <map>
 #include <memory>
 #include <set>
-#include <cstdio>
-#include <cstdlib>
 
+#include "libfit/fit/identify.hpp"
 #include "libfit/io/progress.hpp"
 #include "libfit/model/basis.hpp"
 
@@ -123,6 +122,14 @@ HoldoutResult CrossValidate(const FitProblem& problem, const model::Model& spec,
     }
     if (held == 0 || held == G) continue;
     ++out.folds;
+    // A fold whose training data cannot identify the model predicts nothing
+    // trustworthy for the held-out groups: counted, not scored.
+    const ModelCheck check = CheckIdentifiable(problem, spec, &train);
+    if (check.changed) {
+      ++out.unidentifiable_folds;
+      if (out.notes.size() < 8) out.notes.push_back("fold " + std::to_string(f) + ": " + (check.notes.empty() ? std::string("model reduced") : check.notes.front()));
+      continue;
+    }
     FitResult fr = Fit(problem, spec, fo, &full, &train);
     if (!fr.summary.usable) {
       ++out.failed_folds;
@@ -148,7 +155,6 @@ HoldoutResult CrossValidate(const FitProblem& problem, const model::Model& spec,
       FitResult start = fr;
       for (int s : unposed) start.poses[static_cast<std::size_t>(s)].observed = false;
       FitResult rr = Fit(problem, fr.model, ro, &start, &reg);
-      if (std::getenv("LIBFIT_DEBUG")) fprintf(stderr, "reg fit: %d %s %s\n", rr.summary.usable, rr.summary.termination.c_str(), rr.summary.message.c_str());
       if (rr.summary.usable)
         for (int g = 0; g < G; ++g)
           if (reg[static_cast<std::size_t>(g)]) vert[static_cast<std::size_t>(g)] = rr.residuals[static_cast<std::size_t>(g)].vertical_mm;

@@ -25,7 +25,8 @@ json HoldoutToJson(const HoldoutResult& h) {
   json f = json::array();
   for (double v : h.fold_rms_mm) f.push_back(Num(v));
   return {{"folds_by", ToString(h.kind)}, {"folds", h.folds}, {"groups", h.groups}, {"rms_mm", Num(h.rms_mm)},
-          {"max_abs_mm", Num(h.max_abs_mm)}, {"fold_rms_mm", f}, {"failed_folds", h.failed_folds}};
+          {"max_abs_mm", Num(h.max_abs_mm)}, {"fold_rms_mm", f}, {"failed_folds", h.failed_folds},
+          {"unidentifiable_folds", h.unidentifiable_folds}, {"notes", h.notes}};
 }
 
 json ModelToJson(const model::Model& m) {

@@ -224,13 +224,17 @@ ForwardResult Model::ForwardQuadratic(const double* in) const noexcept {
   return {ForwardStatus::kOk, z_r, 1};
 }
 
-// Safeguarded Newton (rtsafe-like) on g(z) = z + dz(z) - z' inside a bracket
-// [lo, hi] with g(lo) <= 0 <= g(hi). A Newton step is taken only if it stays
-// strictly inside the bracket and the previous step at least halved the
-// bracket; otherwise the step bisects. So no two consecutive steps fail to
-// halve the bracket: after n steps its width is <= W0 / 2^floor(n/2), and the
-// width reaches kForwardTolMm within 2 ceil(log2(W0 / kForwardTolMm)) steps
-// (<= kMaxForwardIterations for W0 <= 2^50 kForwardTolMm ~ 11 m).
+// Safeguarded Newton on g(z) = z + dz(z) - z' inside a bracket [lo, hi] with
+// g(lo) <= 0 <= g(hi). A step is Newton only if it lands strictly inside the
+// bracket and the previous step at least halved the bracket; otherwise it
+// bisects. After a Newton step a probe on the far side of the estimated root
+// (z - 2 g/g') closes the bracket around it, so Newton's convergence shows up
+// as bracket shrinkage. Hence no two consecutive steps fail to halve the
+// bracket: after n steps its width is <= W0 / 2^floor(n/2), and it reaches
+// kForwardTolMm within 2 ceil(log2(W0 / kForwardTolMm)) steps (<=
+// kMaxForwardIterations for W0 <= 2^50 kForwardTolMm ~ 11 m; each step
+// evaluates dz at most twice). Converged also when the Newton correction
+// |g/g'| is below kForwardTolMm / 2.
 ForwardResult Model::ForwardBracketed(const double* in) const noexcept {
   const int nv = num_variables();
   std::array<double, kMaxVariables> x{}, J{};
@@ -243,49 +247,60 @@ ForwardResult Model::ForwardBracketed(const double* in) const noexcept {
     return z + dz - zc;
   };
 
-  const double g0 = g(zc, nullptr);
-  if (!std::isfinite(g0)) return {ForwardStatus::kNonFinite, kNaN, 0};
-  const double h0 = std::abs(g0) + 1.0;  // |dz(z')| + 1 mm
+  double dg = 0.0;
+  double gz = g(zc, &dg);
+  if (!std::isfinite(gz) || !std::isfinite(dg)) return {ForwardStatus::kNonFinite, kNaN, 0};
+  const double h0 = std::abs(gz) + 1.0;  // |dz(z')| + 1 mm
   double lo = zc - h0, hi = zc + h0, glo = g(lo, nullptr), ghi = g(hi, nullptr);
   for (int e = 1; e <= kMaxBracketExpansions && glo > 0.0; ++e) glo = g(lo = zc - h0 * std::ldexp(1.0, e), nullptr);
   for (int e = 1; e <= kMaxBracketExpansions && ghi < 0.0; ++e) ghi = g(hi = zc + h0 * std::ldexp(1.0, e), nullptr);
   if (!std::isfinite(glo) || !std::isfinite(ghi)) return {ForwardStatus::kNonFinite, kNaN, 0};
   if (glo > 0.0 || ghi < 0.0) return {ForwardStatus::kNotInvertible, kNaN, 0};
 
-  double z = zc, dg = 0.0;
-  double gz = g(z, &dg);
+  double z = zc;
+  if (gz < 0.0) lo = z; else hi = z;  // z' itself splits the bracket
   double width_before = hi - lo;
   bool last_halved = true;
   int it = 0;
-  bool converged = false;
-  while (it < kMaxForwardIterations) {
+  bool converged = gz == 0.0;
+  while (!converged && it < kMaxForwardIterations) {
     ++it;
+    const double zn = dg > 0.0 ? z - gz / dg : kNaN;
+    if (dg > 0.0 && std::abs(zn - z) <= 0.5 * kForwardTolMm && zn >= lo && zn <= hi) {
+      z = zn;
+      converged = true;
+      break;
+    }
+    const bool newton = dg > 0.0 && zn > lo && zn < hi && last_halved;
+    z = newton ? zn : 0.5 * (lo + hi);
+    gz = g(z, &dg);
     if (!std::isfinite(gz) || !std::isfinite(dg)) return {ForwardStatus::kNonFinite, kNaN, it};
     if (gz == 0.0) {
       converged = true;
       break;
     }
     if (gz < 0.0) lo = z; else hi = z;
+    if (newton && dg > 0.0) {
+      const double zp = z - 2.0 * gz / dg;  // beyond the estimated root
+      if (zp > lo && zp < hi) {
+        double dgp = 0.0;
+        const double gp = g(zp, &dgp);
+        if (!std::isfinite(gp) || !std::isfinite(dgp)) return {ForwardStatus::kNonFinite, kNaN, it};
+        if (gp < 0.0) lo = zp; else hi = zp;
+        if ((gp < 0.0) == (gz < 0.0)) {  // same side, closer to the root: continue from there
+          z = zp;
+          gz = gp;
+          dg = dgp;
+        }
+      }
+    }
     const double width = hi - lo;
     last_halved = width <= 0.5 * width_before;
     width_before = width;
     if (width <= kForwardTolMm) {
       z = 0.5 * (lo + hi);
       converged = true;
-      break;
     }
-    const double zn = z - gz / dg;
-    if (dg > 0.0 && zn > lo && zn < hi && last_halved) {
-      const bool tiny = std::abs(zn - z) <= 0.5 * kForwardTolMm;
-      z = zn;
-      if (tiny) {
-        converged = true;
-        break;
-      }
-    } else {
-      z = 0.5 * (lo + hi);
-    }
-    gz = g(z, &dg);
   }
   if (!converged) return {ForwardStatus::kNotConverged, z, it};
   gz = g(z, &dg);

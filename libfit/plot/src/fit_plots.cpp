@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 #include <system_error>
 
 #include "libfit/io/atomic_file.hpp"
@@ -133,7 +134,7 @@ RenderedPlot Histogram(const FitPlotData& d, int w, int h) {
     out += ha.below + ha.above;
   }
   ax.vline(0.0, Style{.color = Color{90, 90, 90}, .line_width_px = 1, .dashed = true});
-  const std::string title = Prefixed(d.title, "residual histogram, before and after");
+  const std::string title = Prefixed(d.title, na ? "residual histogram, before and after" : "residual histogram");
   ax.set_title(title);
   ax.set_xlabel("vertical residual, measured - model (mm)");
   ax.set_ylabel("dwell groups");
@@ -306,6 +307,8 @@ std::string SafeFileName(const std::string& s) {
 
 std::vector<RenderedPlot> RenderFitPlots(const FitPlotData& data, int w, int h) {
   std::vector<RenderedPlot> out;
+  if (!data.residual_after_mm.empty() && data.residual_after_mm.size() != data.residual_before_mm.size())
+    throw std::invalid_argument("libfit::plot::RenderFitPlots: residual_after_mm has a different length");
   for (const auto& ch : data.channels) {
     if (ch.values.size() != data.residual_before_mm.size())
       throw std::invalid_argument("libfit::plot::RenderFitPlots: channel " + ch.name + " has a different length");

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <stdexcept>
+
+#include "libfit/plot/report_html.hpp"
 
 namespace libfit::plot {
 
@@ -161,6 +164,22 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
   }
   if (notes) *notes = why;
   return d;
+}
+
+std::string WriteFitVisuals(const FitVisualsRequest& r) {
+  if (!r.problem || !r.baseline) throw std::invalid_argument("WriteFitVisuals: problem and baseline are required");
+  std::string notes;
+  FitPlotData d = MakeFitPlotData(*r.problem, *r.baseline, r.final_fit ? *r.final_fit : *r.baseline, r.options, &notes);
+  if (!r.final_fit) d.residual_after_mm.clear();  // one model: no before/after pair
+  const std::vector<RenderedPlot> plots = RenderFitPlots(d);
+  if (!r.plots_dir.empty()) WritePlots(plots, r.plots_dir);
+  if (!r.html_path.empty()) {
+    const nlohmann::json empty = nlohmann::json::object();
+    WriteFitReportHtml(r.html_path, r.report ? *r.report : empty, r.text_report, plots,
+                       r.options.title.empty() ? "Static deflection calibration report"
+                                               : "Static deflection calibration report: " + r.options.title);
+  }
+  return notes;
 }
 
 }  // namespace libfit::plot

@@ -36,6 +36,8 @@ struct HoldoutResult {
   std::vector<double> fold_rms_mm;
   std::vector<double> vertical_mm;  // per group, NaN if never predicted
   int failed_folds = 0;             // refits that did not converge
+  int unidentifiable_folds = 0;     // training data could not identify the model (CheckIdentifiable)
+  std::vector<std::string> notes;   // why, per such fold (first few)
 };
 
 // Fold index per group (-1: in no fold), and the resolved kind.

@@ -37,7 +37,7 @@ struct StationResidualData {
 struct FitPlotData {
   std::string title;                        // prefixed to every figure title, e.g. the log name
   std::vector<double> residual_before_mm;   // vertical residual per group, baseline (paper) fit
-  std::vector<double> residual_after_mm;    // same groups, final fit (NaN where not available)
+  std::vector<double> residual_after_mm;    // same groups, final fit (NaN where not available; empty: one model only)
   std::vector<ChannelData> channels;
   std::vector<DzSurface> surfaces;
   std::vector<StationResidualData> stations;

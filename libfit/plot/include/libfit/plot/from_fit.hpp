@@ -3,6 +3,8 @@
 // is part of the build (LIBFIT_PLOT_HAS_FIT).
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 #include <vector>
 
@@ -35,5 +37,21 @@ struct FitPlotOptions {
 FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult& baseline,
                             const fit::FitResult& final_fit, const FitPlotOptions& options = {},
                             std::string* notes = nullptr);
+
+// The one call of `deflect fit --plots DIR --html FILE`: renders the plots
+// once, writes them into plots_dir (if not empty) and the self-contained
+// HTML report with REPORT.json's tables, the text report and the same images
+// into html_path (if not empty). Every file is written atomically. Returns
+// the notes of MakeFitPlotData. Throws libfit::io::InputError on a write failure.
+struct FitVisualsRequest {
+  const fit::FitProblem* problem = nullptr;
+  const fit::FitResult* baseline = nullptr;
+  const fit::FitResult* final_fit = nullptr;  // null: the baseline is final (nothing added)
+  FitPlotOptions options;
+  const nlohmann::json* report = nullptr;     // REPORT.json content (for the HTML tables)
+  std::string text_report;                    // the text report printed on stdout
+  std::string plots_dir, html_path;
+};
+std::string WriteFitVisuals(const FitVisualsRequest& request);
 
 }  // namespace libfit::plot
