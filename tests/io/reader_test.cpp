@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -441,6 +442,49 @@ TEST(Reader, ErrorsFromFilesNameThePath) {
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()), empty + ":1:1: empty log: no header line");
   }
+}
+
+// Seeded mutation sweep (--sweeps=N): random byte edits of a valid log either
+// parse or raise InputError with a location inside the input; never another
+// exception or a crash (run under the sanitizer build too).
+TEST(Reader, MutatedInputsParseOrRaiseInputError) {
+  const Truth tr = RandomTruth(12, libfit::test::Seed());
+  const std::string base = "# robot_id: X\n" + WriteCsv(tr, true);
+  std::mt19937_64 rng(libfit::test::Seed());
+  const char alphabet[] = ",\r\n#: .-+0123456789eEnaNiIf\xEF\xBB\xBF\xC2\xB0x";
+  std::size_t ok = 0, errors = 0;
+  for (int k = 0; k < libfit::test::Sweeps(); ++k) {
+    std::string s = base;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t pos = rng() % (s.size() + 1);
+      const char c = alphabet[rng() % (sizeof alphabet - 1)];
+      switch (rng() % 3) {
+        case 0: s.insert(pos, 1, c); break;
+        case 1: if (pos < s.size()) s.erase(pos, 1); break;
+        default: if (pos < s.size()) s[pos] = c; break;
+      }
+    }
+    if (rng() % 5 == 0) s.resize(rng() % (s.size() + 1));
+    const long lines = static_cast<long>(std::count(s.begin(), s.end(), '\n')) + 1;
+    try {
+      ReadSummary sum;
+      const Log log = ParseLog(s, "m.csv", {}, &sum);
+      ++ok;
+      ASSERT_EQ(log.size(), sum.rows);
+      for (std::size_t i = 0; i < log.size(); ++i) {
+        ASSERT_TRUE(std::isfinite(log.t_s[i]) && std::isfinite(log.z_mm[i]) && std::isfinite(log.x_mm[i]));
+        if (i > 0) ASSERT_GE(log.t_s[i], log.t_s[i - 1]);
+      }
+    } catch (const InputError& e) {
+      ++errors;
+      ASSERT_GE(e.line(), 1) << e.what();
+      ASSERT_LE(e.line(), lines) << e.what();
+      ASSERT_GE(e.column(), 1) << e.what();
+    }
+  }
+  EXPECT_GT(ok, 0u);
+  EXPECT_GT(errors, 0u);
 }
 
 TEST(Reader, InvalidOptionsAreRejected) {

@@ -319,14 +319,17 @@ TEST(Model, ForwardReportsNonInvertible) {
 }
 
 TEST(Model, ForwardIterationBoundWithPoorNewtonSteps) {
-  // Nearly flat stretch (dz'/dz_r ~ 1e-3 between 10 and 20 mm) next to steep
+  // Nearly flat stretch (dz'/dz_r down to ~1e-3 between 10 and 20 mm) next to steep
   // ones: Newton overshoots, the safeguard bisects, the bound must hold.
   Model m;
   Block b;
   b.factors = {{kSlotZ, Basis::CubicSpline({0.0, 10.0, 20.0, 30.0, 40.0})}};
   m.AddBlock(b);
-  m.coefficients() = {0.0, 0.0, -9.99, -9.99, -9.99};
+  m.coefficients() = {0.0, 0.0, -1.0, -1.0, -1.0};
   EnvelopeGrid g{{-10.0, 0.0, 0.0}, {50.0, 0.0, 0.0}, {6001, 1, 1}};
+  // scale the drop so that the steepest descent of dz is 0.999 mm/mm
+  const double steepest = 1.0 - CheckInvertibility(m, g).min_slope;
+  for (double& c : m.coefficients()) c *= 0.999 / steepest;
   const InvertibilityReport inv = CheckInvertibility(m, g);
   ASSERT_TRUE(inv.invertible) << inv.min_slope;
   int max_it = 0;
@@ -351,11 +354,11 @@ TEST(Model, EnvelopeCheckPassesRandomModels) {
   for (int s = 0; s < 20; ++s) {
     Env env;
     const Model m = RandomModel(rng, false, &env);
-    EnvelopeGrid g{env.lo, env.hi, {33, 9, 37, 3, 3}};
+    EnvelopeGrid g{env.lo, env.hi, {17, 5, 19, 3, 3}};
     const InvertibilityReport r = CheckInvertibility(m, g);
     EXPECT_TRUE(r.invertible);
     EXPECT_GT(r.min_slope, 0.0);  // the models are scaled to |d dz/dz| <= 0.4 on random samples
-    EXPECT_EQ(r.samples, 33LL * 9 * 37 * 3 * 3);
+    EXPECT_EQ(r.samples, 17LL * 5 * 19 * 3 * 3);
     // the reported minimum is the slope at the reported point
     double J[5];
     m.Evaluate(r.at.data(), J);

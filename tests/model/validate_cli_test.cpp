@@ -10,7 +10,7 @@
 #include "libfit/model/closed_form_check.hpp"
 
 namespace {
-int Run(const std::string& args, std::string* out) {
+int RunDeflect(const std::string& args, std::string* out) {
   const std::string cmd = std::string(LIBFIT_BINARY_DIR "/apps/deflect ") + args + " 2>/dev/null";
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return -1;
@@ -25,7 +25,7 @@ int Run(const std::string& args, std::string* out) {
 
 TEST(ValidateCli, JsonAgreesWithTheLibrary) {
   std::string out;
-  ASSERT_EQ(Run("validate --json --trials 300 --seed 7", &out), 0);
+  ASSERT_EQ(RunDeflect("validate --json --trials 300 --seed 7", &out), 0);
   const nlohmann::json j = nlohmann::json::parse(out);
   const auto r = libfit::model::CheckClosedForm(300, 7);
   EXPECT_EQ(j.at("format"), "deflect-validate/1");
@@ -41,7 +41,7 @@ TEST(ValidateCli, JsonAgreesWithTheLibrary) {
 
 TEST(ValidateCli, HumanOutputNamesTheMisprint) {
   std::string out;
-  ASSERT_EQ(Run("validate --trials 100", &out), 0);
+  ASSERT_EQ(RunDeflect("validate --trials 100", &out), 0);
   EXPECT_NE(out.find("misprinted (text node order, which a2..a7 follow): a1 (Eq. 6), a1 (Eq. 17)"), std::string::npos) << out;
   EXPECT_NE(out.find("corrected:  " + libfit::model::ImplementedCoefficientExpression(1)), std::string::npos) << out;
   EXPECT_NE(out.find("implemented form: PASS"), std::string::npos) << out;
@@ -49,6 +49,6 @@ TEST(ValidateCli, HumanOutputNamesTheMisprint) {
 
 TEST(ValidateCli, BadUsageExits2) {
   std::string out;
-  EXPECT_EQ(Run("validate --trials 0", &out), 2);
-  EXPECT_EQ(Run("validate --no-such-flag", &out), 2);
+  EXPECT_EQ(RunDeflect("validate --trials 0", &out), 2);
+  EXPECT_EQ(RunDeflect("validate --no-such-flag", &out), 2);
 }

@@ -6,6 +6,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "libfit/plot/from_fit.hpp"
 
@@ -92,8 +95,8 @@ TEST(FromFit, SurfacesMatchTheModelPerBasisFunction) {
   ASSERT_EQ(d.surfaces.size(), 3u);  // 0 (with 360.2), 90, 180
   EXPECT_NEAR(d.surfaces[0].theta_deg, 0.0, 1e-12);
   EXPECT_NEAR(d.surfaces[1].theta_deg, 90.0, 1e-12);
-  EXPECT_EQ(d.surfaces[0].sample_x_mm.size(), 12u);  // 6 at 0 deg + 6 at 360.2 deg
-  EXPECT_EQ(d.surfaces[1].sample_x_mm.size(), 5u);   // 6 minus the held-out group 5
+  EXPECT_EQ(d.surfaces[0].sample_x_mm.size(), 11u);  // 6 at 0 deg (one held out) + 6 at 360.2 deg
+  EXPECT_EQ(d.surfaces[1].sample_x_mm.size(), 6u);
   // Basis values by unit coefficient vectors: independent of the fit's design row.
   const model::Model& m = c.final_fit.model;
   const Eigen::MatrixXd& C = c.final_fit.coefficient_covariance;
@@ -135,6 +138,78 @@ TEST(FromFit, WithoutCovarianceSigmaIsNaNAndNoted) {
   for (double v : d.surfaces[0].sigma_mm.values) EXPECT_TRUE(std::isnan(v));
   const auto plots = RenderFitPlots(d);
   EXPECT_FALSE(plots.empty());
+}
+
+namespace fs = std::filesystem;
+
+int CountFiles(const fs::path& dir) {
+  int n = 0;
+  if (fs::exists(dir))
+    for ([[maybe_unused]] const auto& e : fs::recursive_directory_iterator(dir)) ++n;
+  return n;
+}
+
+TEST(FitVisuals, StagedUntilCommitThenAllInPlace) {
+  const Case c = MakeCase();
+  const fs::path dir = fs::temp_directory_path() / ("libfit_visuals_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const nlohmann::json report = nlohmann::json::parse(
+      R"({"format": "deflect-report/1", "effects": [{"name": "payload scaling", "channels": ["payload_kg"],
+          "compensable": true, "holdout_rms_before_mm": 0.02, "holdout_rms_after_mm": 0.01}],
+          "final": {"holdout_rms_mm": 0.01}})");
+  FitVisualsRequest r;
+  r.problem = &c.problem;
+  r.baseline = &c.baseline;
+  r.final_fit = &c.final_fit;
+  r.report = &report;
+  r.text_report = "TEXT REPORT";
+  r.options.flagged = FlaggedFromReport(report);
+  ASSERT_EQ(r.options.flagged.size(), 1u);
+  EXPECT_EQ(r.options.flagged[0].name, "payload_kg");
+  EXPECT_EQ(r.options.flagged[0].reason, "payload scaling");
+  r.plots_dir = (dir / "plots").string();
+  r.html_path = (dir / "report.html").string();
+  {
+    FitVisuals abandoned(r);  // a run that fails later: nothing may remain
+    EXPECT_FALSE(fs::exists(dir / "report.html"));
+  }
+  EXPECT_EQ(CountFiles(dir / "plots"), 0);
+  EXPECT_FALSE(fs::exists(dir / "report.html"));
+  {
+    FitVisuals v(r);
+    EXPECT_EQ(v.files().size(), 4u + 1u + 3u + 1u);  // x, z, theta, payload; histogram; 3 surfaces; stations
+    v.Commit();
+    for (const auto& f : v.files()) EXPECT_TRUE(fs::exists(dir / "plots" / f.file)) << f.file;
+    EXPECT_EQ(CountFiles(dir / "plots"), static_cast<int>(v.files().size()));  // no temporaries
+  }
+  std::ifstream in(dir / "report.html");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string html = ss.str();
+  EXPECT_NE(html.find("TEXT REPORT"), std::string::npos);
+  EXPECT_NE(html.find("payload scaling"), std::string::npos);
+  std::size_t imgs = 0;
+  for (std::size_t p = html.find("data:image/png;base64,"); p != std::string::npos; p = html.find("data:image/png;base64,", p + 1)) ++imgs;
+  EXPECT_EQ(imgs, 9u);
+  fs::remove_all(dir);
+}
+
+TEST(FitVisuals, OneModelHasNoBeforeAfterPair) {
+  const Case c = MakeCase();
+  FitVisualsRequest r;
+  r.problem = &c.problem;
+  r.baseline = &c.baseline;
+  const fs::path dir = fs::temp_directory_path() / ("libfit_visuals1_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  r.plots_dir = dir.string();
+  FitVisuals v(r);
+  v.Commit();
+  EXPECT_EQ(v.files().size(), 3u + 1u + 3u + 1u);
+  EXPECT_EQ(v.files()[0].skipped_points, 0u);  // no NaN "final" residuals drawn or counted
+  fs::remove_all(dir);
+  r.baseline = nullptr;
+  EXPECT_THROW(FitVisuals{r}, std::invalid_argument);
 }
 
 }  // namespace

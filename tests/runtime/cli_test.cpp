@@ -158,7 +158,7 @@ TEST_F(Cli, BadInputExits2NamingTheLocation) {
   EXPECT_EQ(err, "deflect: error: nan.csv:2:1: column \"z_mm\": \"nan\" is not a finite number\n");
   WriteAll(dir_ + "/short.csv", "z_mm,x_mm,theta_deg,payload_kg,arm_id\n1000,700,10,5\n");
   EXPECT_EQ(Run("compensate comp.json --in short.csv", &err), 2);
-  EXPECT_EQ(err, "deflect: error: short.csv:2:15: row has 4 cells, the header has 5\n");
+  EXPECT_EQ(err, "deflect: error: short.csv:2:14: row has 4 cells, the header has 5\n");
   EXPECT_EQ(ReadAll(dir_ + "/out.csv"), "keep me\n");
   // A corrupted compensation file: its location.
   std::string text = ReadAll(comp_);

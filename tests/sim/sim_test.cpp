@@ -437,6 +437,8 @@ TEST(Scenario, EchoParsesBackAndErrorsNameTheKey) {
   expect_error(R"({"program": {"z_mm": [0, 9000]}})", "/program/z_mm/1");
   expect_error(R"({"effects": {"arm": {"enabled": true, "scale": [1.0]}}, "program": {"passes": [{"arm_id": 1}]}})",
                "/program/passes/0/arm_id");
+  expect_error(R"({"program": {"theta_deg": [45]}, "stations": [{"sector_center_deg": 180, "sector_half_width_deg": 90}]})",
+               "/program/theta_deg/0: no station");
   expect_error(R"({"robot": {"deltas_mm": [[1,2,3,4],[1,2,3],[1,2,3,4]]}})", "/robot/deltas_mm/1");
   // JSON syntax error: line and column.
   const std::string path = std::string(LIBFIT_BINARY_DIR) + "/sim_bad_scenario.json";

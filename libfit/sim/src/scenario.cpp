@@ -399,6 +399,15 @@ Scenario ParseScenario(const json& j, const std::string& file) {
     if (w.T_mm < 0 || w.T_mm > s.robot.T_max_mm) root.Fail(q + "/T_mm", "outside [0, T_max_mm]");
     if (w.theta_deg < s.robot.theta_min_deg || w.theta_deg > s.robot.theta_max_deg) root.Fail(q + "/theta_deg", "outside robot theta range");
   }
+  auto seen = [&](double th) {
+    for (const Station& st : s.stations)
+      if (st.Sees(th)) return true;
+    return false;
+  };
+  for (std::size_t i = 0; i < p.theta_deg.size(); ++i)
+    if (!seen(p.theta_deg[i])) root.Fail("/program/theta_deg/" + std::to_string(i), "no station's sector sees this direction");
+  for (std::size_t i = 0; i < p.sweeps.size(); ++i)
+    if (!seen(p.sweeps[i].theta_deg)) root.Fail("/program/sweeps/" + std::to_string(i) + "/theta_deg", "no station's sector sees this direction");
   for (std::size_t i = 0; i < p.passes.size(); ++i)
     if (s.effects.arm.enabled && p.passes[i].arm_id >= static_cast<int>(s.effects.arm.scale.size()))
       root.Fail("/program/passes/" + std::to_string(i) + "/arm_id", "no scale for this arm in /effects/arm/scale");

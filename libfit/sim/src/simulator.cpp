@@ -312,6 +312,11 @@ SimOutput Simulate(const Scenario& s, std::uint64_t seed, const SimOptions& opti
   if (w_arm) log.extra.push_back({"arm_id", arm});
   if (w_temp) log.extra.push_back({"temp_C", temp});
   log.header = {"t_s", "z_mm", "theta_deg", "x_mm"};
+  if (log.has_T) log.header.push_back("T_mm");
+  for (const char* c : {"X_mm", "Y_mm", "Z_mm"}) log.header.push_back(c);
+  if (log.has_station) log.header.push_back("station");
+  log.header.push_back("valid");
+  for (const auto& ch : log.extra) log.header.push_back(ch.name);
 
   // Split logs: the tracker's rows on its own clock, the controller sampled at its own instants.
   out.clock_offset_s = s.split.clock_offset_s;

@@ -6,6 +6,11 @@
 #include <map>
 #include <stdexcept>
 
+#include <filesystem>
+#include <system_error>
+
+#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/error.hpp"
 #include "libfit/plot/report_html.hpp"
 
 namespace libfit::plot {
@@ -166,20 +171,64 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
   return d;
 }
 
-std::string WriteFitVisuals(const FitVisualsRequest& r) {
-  if (!r.problem || !r.baseline) throw std::invalid_argument("WriteFitVisuals: problem and baseline are required");
-  std::string notes;
-  FitPlotData d = MakeFitPlotData(*r.problem, *r.baseline, r.final_fit ? *r.final_fit : *r.baseline, r.options, &notes);
+struct FitVisuals::Staged {
+  explicit Staged(const std::string& path) : file(path) {}
+  io::AtomicFile file;
+};
+
+FitVisuals::FitVisuals(const FitVisualsRequest& r) {
+  if (!r.problem || !r.baseline) throw std::invalid_argument("FitVisuals: problem and baseline are required");
+  FitPlotData d = MakeFitPlotData(*r.problem, *r.baseline, r.final_fit ? *r.final_fit : *r.baseline, r.options, &notes_);
   if (!r.final_fit) d.residual_after_mm.clear();  // one model: no before/after pair
   const std::vector<RenderedPlot> plots = RenderFitPlots(d);
-  if (!r.plots_dir.empty()) WritePlots(plots, r.plots_dir);
+  auto stage = [&](const std::string& path, const char* data, std::size_t n) {
+    staged_.push_back(std::make_unique<Staged>(path));
+    staged_.back()->file.stream().write(data, static_cast<std::streamsize>(n));
+  };
+  if (!r.plots_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(r.plots_dir, ec);
+    if (ec || !std::filesystem::is_directory(r.plots_dir))
+      throw io::InputError(r.plots_dir, 0, 0, "cannot create plot directory" + (ec ? ": " + ec.message() : std::string()));
+    for (const auto& p : plots) {
+      stage((std::filesystem::path(r.plots_dir) / p.info.file).string(), reinterpret_cast<const char*>(p.png.data()),
+            p.png.size());
+      files_.push_back(p.info);
+    }
+  }
   if (!r.html_path.empty()) {
     const nlohmann::json empty = nlohmann::json::object();
-    WriteFitReportHtml(r.html_path, r.report ? *r.report : empty, r.text_report, plots,
-                       r.options.title.empty() ? "Static deflection calibration report"
-                                               : "Static deflection calibration report: " + r.options.title);
+    const std::string html = RenderFitReportHtml(r.report ? *r.report : empty, r.text_report, plots,
+                                                 r.options.title.empty()
+                                                     ? "Static deflection calibration report"
+                                                     : "Static deflection calibration report: " + r.options.title);
+    stage(r.html_path, html.data(), html.size());
   }
-  return notes;
+}
+
+FitVisuals::~FitVisuals() = default;
+
+void FitVisuals::Commit() {
+  for (auto& s : staged_) s->file.Commit();
+}
+
+std::vector<FlaggedChannel> FlaggedFromReport(const nlohmann::json& report) {
+  std::vector<FlaggedChannel> out;
+  if (!report.is_object() || !report.contains("effects") || !report["effects"].is_array()) return out;
+  for (const auto& e : report["effects"]) {
+    if (!e.is_object() || !e.contains("channels") || !e["channels"].is_array()) continue;
+    const std::string name = e.contains("name") && e["name"].is_string() ? e["name"].get<std::string>() : "";
+    for (const auto& c : e["channels"]) {
+      if (!c.is_string()) continue;
+      const std::string ch = c.get<std::string>();
+      auto it = std::find_if(out.begin(), out.end(), [&](const FlaggedChannel& f) { return f.name == ch; });
+      if (it == out.end())
+        out.push_back({ch, name});
+      else if (!name.empty())
+        it->reason += ", " + name;
+    }
+  }
+  return out;
 }
 
 }  // namespace libfit::plot

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -38,20 +39,43 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
                             const fit::FitResult& final_fit, const FitPlotOptions& options = {},
                             std::string* notes = nullptr);
 
-// The one call of `deflect fit --plots DIR --html FILE`: renders the plots
-// once, writes them into plots_dir (if not empty) and the self-contained
-// HTML report with REPORT.json's tables, the text report and the same images
-// into html_path (if not empty). Every file is written atomically. Returns
-// the notes of MakeFitPlotData. Throws libfit::io::InputError on a write failure.
+// `deflect fit --plots DIR --html FILE`: renders the plots once and stages
+// them, and the self-contained HTML report (REPORT.json's tables, the text
+// report, the same images), as temporaries beside their targets; Commit()
+// renames them all into place. Not committed: the temporaries are removed,
+// so a failed run leaves no file behind and clobbers nothing (contract
+// section 3). Construct before committing the other outputs, Commit() after.
 struct FitVisualsRequest {
   const fit::FitProblem* problem = nullptr;
   const fit::FitResult* baseline = nullptr;
-  const fit::FitResult* final_fit = nullptr;  // null: the baseline is final (nothing added)
+  const fit::FitResult* final_fit = nullptr;  // null: the baseline is the final model (nothing added)
   FitPlotOptions options;
   const nlohmann::json* report = nullptr;     // REPORT.json content (for the HTML tables)
   std::string text_report;                    // the text report printed on stdout
-  std::string plots_dir, html_path;
+  std::string plots_dir, html_path;           // either may be empty (not written)
 };
-std::string WriteFitVisuals(const FitVisualsRequest& request);
+
+class FitVisuals {
+ public:
+  // Throws libfit::io::InputError when plots_dir cannot be created or a file
+  // cannot be staged, std::invalid_argument on a request without problem/baseline.
+  explicit FitVisuals(const FitVisualsRequest& request);
+  ~FitVisuals();
+  FitVisuals(const FitVisuals&) = delete;
+  FitVisuals& operator=(const FitVisuals&) = delete;
+  void Commit();                                   // throws libfit::io::InputError
+  const std::string& notes() const noexcept { return notes_; }     // from MakeFitPlotData
+  const std::vector<PlotFile>& files() const noexcept { return files_; }
+
+ private:
+  struct Staged;
+  std::vector<std::unique_ptr<Staged>> staged_;
+  std::vector<PlotFile> files_;
+  std::string notes_;
+};
+
+// The channels REPORT.json's "effects" use (contract section 4), with the
+// effect name as the reason: what the diagnosis flagged.
+std::vector<FlaggedChannel> FlaggedFromReport(const nlohmann::json& report);
 
 }  // namespace libfit::plot
