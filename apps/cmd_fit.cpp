@@ -22,6 +22,11 @@
 #include "libfit/io/progress.hpp"
 #include "libfit/io/reader.hpp"
 #include "libfit/runtime/comp_file.hpp"
+#ifdef LIBFIT_PLOT_HAS_FIT
+#include <filesystem>
+
+#include "libfit/plot/from_fit.hpp"  // --plots, --html (issue 8)
+#endif
 
 namespace {
 
@@ -32,6 +37,7 @@ using nlohmann::json;
 struct Args {
   std::vector<std::string> logs;
   std::string tracker, controller, out, report, model = "paper", folds = "auto", loss = "huber";
+  std::string plots_dir, html;  // --plots DIR, --html FILE (issue 8)
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
   bool no_diagnose = false, quiet = false;
 };
@@ -145,6 +151,28 @@ int Run(const Args& a) {
   prov.fit_summary.Set("groups", ri.final_fit.fit.summary.groups);
   prov.fit_summary.Set("samples_used", static_cast<long>(problem.counts.used));
 
+  // Plots and HTML report (issue 8): rendered and staged now, committed with the report.
+#ifdef LIBFIT_PLOT_HAS_FIT
+  std::unique_ptr<libfit::plot::FitVisuals> visuals;
+  if (!a.plots_dir.empty() || !a.html.empty()) {
+    libfit::plot::FitVisualsRequest vr;
+    vr.problem = &problem;
+    vr.baseline = &ri.baseline.fit;
+    const bool one_model = ri.final_fit.name == ri.baseline.name && report.value("effects", json::array()).empty();
+    vr.final_fit = one_model ? nullptr : &ri.final_fit.fit;
+    vr.report = &report;
+    vr.text_report = fit::FormatTextReport(report);
+    vr.options.title = std::filesystem::path(a.logs.empty() ? a.controller : a.logs.front()).filename().string();
+    vr.options.flagged = libfit::plot::FlaggedFromReport(report);
+    vr.plots_dir = a.plots_dir;
+    vr.html_path = a.html;
+    visuals = std::make_unique<libfit::plot::FitVisuals>(vr);
+  }
+#else
+  if (!a.plots_dir.empty() || !a.html.empty())
+    throw io::InputError("", 0, 0, "fit: --plots and --html need the plot module, not in this build");
+#endif
+
   // Write: report to a temporary first, then COMP (atomic), then commit the report.
   io::AtomicFile rep(a.report);
   rep.stream() << report.dump(1) << "\n";
@@ -154,6 +182,9 @@ int Run(const Args& a) {
     throw io::InputError(a.out, 0, 0, std::string("compensation file not written: ") + e.what());
   }
   rep.Commit();
+#ifdef LIBFIT_PLOT_HAS_FIT
+  if (visuals) visuals->Commit();
+#endif
   if (!a.quiet) std::cout << fit::FormatTextReport(report);
   return deflect::kExitOk;
 }
@@ -175,6 +206,8 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   sub.add_option("--z-max", a->z_max_mm, "z stroke z_m (mm); default: metadata or data maximum");
                   sub.add_option("--clock-offset", a->clock_offset_s, "Known tracker/controller clock offset (s)");
                   sub.add_flag("--no-diagnose", a->no_diagnose, "Skip the residual diagnosis");
+                  sub.add_option("--plots", a->plots_dir, "Directory for the diagnostic plots (PNG, created if missing)");
+                  sub.add_option("--html", a->html, "Self-contained HTML report (tables, text report, plots)");
                   sub.add_flag("--quiet", a->quiet, "No text report on stdout");
                   return std::function<int()>([a] { return Run(*a); });
                 });

@@ -19,6 +19,11 @@
 #include "libfit/interp/tuner.hpp"
 #include "libfit/io/atomic_file.hpp"
 #include "libfit/io/error.hpp"
+#ifdef LIBFIT_PLOT_HAS_INTERP
+#include <filesystem>
+
+#include "libfit/plot/from_interp.hpp"  // --plot (issue 8)
+#endif
 
 namespace {
 
@@ -342,7 +347,7 @@ struct Window {
 };
 
 int Run(const std::string& path_file, const std::string& method_name, const std::string& out_file,
-        const std::string& report_file, double tune_tol_mm) {
+        const std::string& report_file, double tune_tol_mm, const std::string& plot_file) {
   const PathReader reader(path_file, ReadFile(path_file));
   li::Program prog = reader.Read();
   const li::Method method = method_name == "single" ? li::Method::kSingle : li::Method::kDual;
@@ -452,8 +457,22 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
     rf.emplace(report_file);
     rf->stream() << rep.dump(2) << "\n";
   }
+  // --plot: programmed vs single vs dual and the path error (issue 8), staged with the other outputs.
+#ifdef LIBFIT_PLOT_HAS_INTERP
+  std::optional<libfit::io::AtomicFile> pf;
+  if (!plot_file.empty()) {
+    pf.emplace(plot_file);
+    libfit::plot::WriteInterpPlot(prog, pf->stream(), std::filesystem::path(path_file).filename().string() +
+                                                          ": programmed vs single vs dual");
+  }
+#else
+  if (!plot_file.empty()) throw InputError(plot_file, 0, 0, "--plot needs the plot module, not in this build");
+#endif
   out.Commit();
   if (rf) rf->Commit();
+#ifdef LIBFIT_PLOT_HAS_INTERP
+  if (pf) pf->Commit();
+#endif
   return deflect::kExitOk;
 }
 
@@ -461,6 +480,7 @@ std::function<int()> Setup(CLI::App& sub) {
   struct Opt {
     std::string path, method = "dual", out, report;
     double tune = -1.0;
+    std::string plot;
   };
   auto o = std::make_shared<Opt>();
   sub.add_option("PATH.json", o->path, "Path file (contract section 5)")->required();
@@ -470,7 +490,8 @@ std::function<int()> Setup(CLI::App& sub) {
   sub.add_option("--report", o->report, "Report R.json");
   sub.add_option("--tune", o->tune, "Tune every overlap to this corner tolerance in mm (segment corner_tol_mm wins)")
       ->check(CLI::NonNegativeNumber);
-  return [o]() { return Run(o->path, o->method, o->out, o->report, o->tune); };
+  sub.add_option("--plot", o->plot, "PNG plot: programmed vs single vs dual path and the path error over time");
+  return [o]() { return Run(o->path, o->method, o->out, o->report, o->tune, o->plot); };
 }
 
 }  // namespace

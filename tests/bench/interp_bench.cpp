@@ -218,6 +218,33 @@ int main(int argc, char** argv) {
   std::printf("  dual:   mean %.0f ns  p99 %.0f ns  max %.0f ns   dual/single mean %.2f\n", ld.mean_ns, ld.p99_ns,
               ld.max_ns, ld.mean_ns / ls.mean_ns);
 
+#ifdef LIBFIT_HAVE_KDL
+  {
+    // Same clock around one KDL sample + the same SCARA IK (a tick's work in KDL terms).
+    const std::vector<std::pair<double, double>> wp = {{540.0, 1110.0}, {-750.0, 1110.0}, {-750.0, -410.0}};
+    Kdl k(wp, 700.0);
+    li::ScaraKinematics kin({700.0, 700.0, 450.0}, 1);
+    li::Joints q{0.0, 90.0, 0.0, 0.0};
+    std::vector<double> ns;
+    const double d = k.traj->Duration();
+    for (int r = 0; r < 30; ++r) {
+      for (double t = 0.0; t <= d; t += kTs) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const KDL::Frame f = k.Pos(t);
+        kin.Inverse({f.p.x(), f.p.y(), 90.0, f.p.z()}, q, &q);
+        const auto t1 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(q);
+        ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+      }
+    }
+    double mean = 0.0;
+    for (double v : ns) mean += v / ns.size();
+    std::sort(ns.begin(), ns.end());
+    std::printf("  KDL Pos + IK: mean %.0f ns  p99 %.0f ns  max %.0f ns   dual/KDL mean %.2f  single/KDL mean %.2f\n",
+                mean, ns[static_cast<std::size_t>(0.99 * (ns.size() - 1))], ns.back(), ld.mean_ns / mean,
+                ls.mean_ns / mean);
+  }
+#endif
   const Motion ms = RunOurs(Tangent(), li::Method::kSingle), md = RunOurs(Tangent(), li::Method::kDual);
   std::printf("(a) LP-CP-LP, acc = dec = overlap = 0.8 s\n");
   std::printf("  single: cycle %.3f s  max deviation %.3f mm\n", ms.cycle_s, ms.max_dev_mm);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -137,9 +138,13 @@ inline Run RunCase(const sim::Scenario& s, std::uint64_t seed, const DiagnosisOp
   Run r;
   r.scenario = s;
   const auto t0 = std::chrono::steady_clock::now();
+  auto el = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   r.problem = MakeProblem(s, seed);
+  std::fprintf(stderr, "    problem %.2f s\n", el());
   r.baseline = fit::FitModel(r.problem, fit::PaperSpec(r.problem), "paper", o.pipeline);
+  std::fprintf(stderr, "    baseline %.2f s (hold-out folds %d)\n", el(), r.baseline.holdout.folds);
   r.diag = Diagnose(r.problem, r.baseline, o);
+  std::fprintf(stderr, "    diagnose %.2f s\n", el());
   r.truth_error_mm = TruthError(s, r.problem, r.diag.final_fit.fit.model);
   r.baseline_error_mm = TruthError(s, r.problem, r.baseline.fit.model);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -474,7 +474,9 @@ TEST(Reader, MutatedInputsParseOrRaiseInputError) {
       ASSERT_EQ(log.size(), sum.rows);
       for (std::size_t i = 0; i < log.size(); ++i) {
         ASSERT_TRUE(std::isfinite(log.t_s[i]) && std::isfinite(log.z_mm[i]) && std::isfinite(log.x_mm[i]));
-        if (i > 0) ASSERT_GE(log.t_s[i], log.t_s[i - 1]);
+        if (i > 0) {
+          ASSERT_GE(log.t_s[i], log.t_s[i - 1]);
+        }
       }
     } catch (const InputError& e) {
       ++errors;

@@ -8,6 +8,7 @@
 
 #include <cctype>
 #include <cerrno>
+#include <cstdint>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -78,6 +79,17 @@ struct Column {
   Role role;
   std::vector<double>* dst = nullptr;  // numeric destination (not station/valid)
 };
+
+// Large columns: ask for transparent huge pages (advisory; the kernel may
+// refuse). Faulting in fresh column memory 4 KiB at a time costs as much as
+// parsing on a busy VM.
+void HugePages(const void* p, std::size_t bytes) {
+  constexpr std::uintptr_t kHuge = std::uintptr_t{1} << 21;
+  if (bytes < 4 * kHuge) return;
+  const auto a = (reinterpret_cast<std::uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+  const auto b = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(kHuge - 1);
+  if (b > a) ::madvise(reinterpret_cast<void*>(a), b - a, MADV_HUGEPAGE);
+}
 
 inline bool IsSpace(char c) { return c == ' ' || c == '\t'; }
 
@@ -320,7 +332,10 @@ class Parser {
     if (size_hint_ == 0 || row_bytes == 0) return;
     const std::size_t left = size_hint_ > consumed_ ? size_hint_ - consumed_ : 0;
     const std::size_t n = left / row_bytes + left / row_bytes / 8 + 16;
-    auto res = [n](auto& v) { v.reserve(n); };
+    auto res = [n](auto& v) {
+      v.reserve(n);
+      HugePages(v.data(), v.capacity() * sizeof(v[0]));
+    };
     res(log_.t_s);
     res(log_.line);
     if (controller_) {
