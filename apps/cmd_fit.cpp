@@ -162,7 +162,8 @@ int Run(const Args& a) {
     vr.final_fit = one_model ? nullptr : &ri.final_fit.fit;
     vr.report = &report;
     vr.text_report = fit::FormatTextReport(report);
-    vr.options.title = std::filesystem::path(a.logs.empty() ? a.controller : a.logs.front()).filename().string();
+    const std::filesystem::path first(a.logs.empty() ? a.controller : a.logs.front());
+    vr.options.title = (first.parent_path().filename() / first.filename()).string();  // e.g. "xcubed/log.csv
     vr.options.flagged = libfit::plot::FlaggedFromReport(report);
     vr.plots_dir = a.plots_dir;
     vr.html_path = a.html;

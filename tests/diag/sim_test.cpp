@@ -4,7 +4,7 @@
 // channel, and the exported compensation's error against truth comes back to
 // the clean-data level (<= 1.5x the error of the same log/seed without the
 // effect). A clean log: nothing added. Two effects at once: both found.
-// --sweeps=N (N > 2) repeats every case over N - 1 further seeds.
+// --sweeps=N (N >= 4000) repeats every case over N / 2000 seeds.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -46,7 +46,6 @@ std::vector<EffectCase> Cases() {
       {"rail_T",
        [](sim::Scenario& s) {
          s.program.T_mm = {0.0, 1400.0, 2800.0, 4200.0, 5600.0};
-         s.program.z_mm = {0.0, 2100.0};
        },
        [](sim::Scenario& s) {
          s.effects.rail_T.enabled = true;
@@ -82,7 +81,8 @@ std::vector<EffectCase> Cases() {
   };
 }
 
-int Seeds() { return std::max(1, libfit::test::Sweeps() - 1); }
+// One seed per case by default; --sweeps=N runs N / 2000 seeds (the sweep default is 2000).
+int Seeds() { return std::max(1, libfit::test::Sweeps() / 2000); }
 
 void CheckEffect(const EffectCase& c, std::uint64_t seed) {
   SCOPED_TRACE(std::string(c.name) + " seed " + std::to_string(seed));

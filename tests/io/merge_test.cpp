@@ -127,6 +127,34 @@ TEST(Merge, ClockOffsetRecoveredWithinOneSamplePeriodAndMatchesBruteForce) {
     }
 }
 
+// A stop-and-go program that repeats itself (a grid run twice): a partial
+// overlap of two repetitions matches as well as the truth, locally; the full
+// overlap must win, and the ambiguity is reported.
+TEST(Merge, RepetitiveProgramStillFindsTheFullOverlap) {
+  std::mt19937_64 rng(libfit::test::Seed() + 5);
+  Program block = Program::Random(rng, 8);
+  // Close the block: a last move back to the start, then repeat it 3 times.
+  synth::Move back{block.t_end, block.t_end + 2.0, block.moves.back().to, block.moves.front().from};
+  block.moves.push_back(back);
+  const double period_s = back.t1 + 2.0 - block.moves.front().t0;
+  Program p;
+  for (int r = 0; r < 3; ++r)
+    for (synth::Move m : block.moves) {
+      m.t0 += r * period_s, m.t1 += r * period_s;
+      p.moves.push_back(m);
+    }
+  p.t_end = p.moves.back().t1 + 3.0;
+  const Geometry g;
+  const double offset = -4.321;
+  const Log tr = synth::TrackerLog(p, g, 20, 1000.0, 0.0, p.t_end, 0.02, {}, rng);
+  const Log ct = synth::ControllerLog(p, 20, 1000.0 + offset, 0.0137, p.t_end);
+  MergeSummary s;
+  const double est = EstimateClockOffset(tr, ct, {}, &s);
+  EXPECT_LE(std::abs(est - offset), 1.0 / 20) << s.message;
+  EXPECT_GT(s.ambiguity, 0.4) << s.message;  // the repetition one block away scores ~2/3
+  EXPECT_LT(s.ambiguity, 0.9) << s.message;
+}
+
 // Independent check of the interpolation rule: with the offset given, every
 // merged row is interpolated iff both bracketing tracker samples are measured,
 // on one station, and at most 1.5 periods apart; values are linear.

@@ -522,3 +522,44 @@ TEST(Simulate, ReaderClassificationMatchesTruth) {
   EXPECT_LT(static_cast<double>(settled_wrong) / static_cast<double>(cls.size()), 0.01);
 }
 }  // namespace
+
+#include "libfit/io/merge.hpp"
+
+namespace {
+// The reader's merge recovers the simulator's clock offset (merge.hpp sign:
+// t_controller = t_tracker + offset, i.e. minus the simulator's offset).
+TEST(Simulate, ReaderMergeRecoversClockOffset) {
+  Scenario s = simtest::Small();
+  s.program.z_mm = {0.0, 2400.0};
+  s.program.sweeps = {Sweep{}};
+  s.split.clock_offset_s = 4.321;
+  s.split.controller_phase_s = 0.021;
+  SimOptions o;
+  o.split = true;
+  const SimOutput r = Simulate(s, libfit::test::Seed() + 20, o);
+  std::ostringstream tr, ct;
+  libfit::io::WriteTrackerLog(tr, r.tracker_log, r.clock_offset_s);
+  libfit::io::WriteControllerLog(ct, r.controller_log, 0.0);
+  libfit::io::ReadOptions rt, rc;
+  rt.kind = libfit::io::LogKind::kTracker;
+  rc.kind = libfit::io::LogKind::kController;
+  const auto T = libfit::io::ParseLog(tr.str(), "tracker.csv", rt);
+  const auto C = libfit::io::ParseLog(ct.str(), "controller.csv", rc);
+  // This short program repeats the same x-step pattern at both stations; with
+  // an unbounded search the partial-overlap correlation finds a wrong shift
+  // (-247 s, r = 0.993; reported to helper "reader"). A field engineer knows the
+  // clocks to within a minute: bound the search as MergeOptions allows.
+  libfit::io::MergeOptions mo;
+  mo.offset_min_s = -60.0;
+  mo.offset_max_s = 60.0;
+  libfit::io::MergeSummary sum;
+  const double off = libfit::io::EstimateClockOffset(T, C, mo, &sum);
+  EXPECT_NEAR(off, -4.321, 1.0 / s.program.sample_rate_hz) << "correlation " << sum.correlation << " " << sum.message;
+  // The bundled split pair.
+  const auto T2 = libfit::io::ReadLog(std::string(LIBFIT_SOURCE_DIR) + "/data/split/tracker.csv", rt);
+  const auto C2 = libfit::io::ReadLog(std::string(LIBFIT_SOURCE_DIR) + "/data/split/controller.csv", rc);
+  libfit::io::MergeSummary sum2;
+  const double off2 = libfit::io::EstimateClockOffset(T2, C2, libfit::io::MergeOptions{}, &sum2);  // unbounded
+  EXPECT_NEAR(off2, -12.3456, 0.05) << "correlation " << sum2.correlation << " " << sum2.message;
+}
+}  // namespace

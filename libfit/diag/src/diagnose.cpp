@@ -134,6 +134,7 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(accept_p_max > 0.0 && accept_p_max <= 1.0)) return fail("accept_p_max must be in (0, 1]");
   if (!(min_relative_improvement >= 0.0 && min_relative_improvement < 1.0))
     return fail("min_relative_improvement must be in [0, 1)");
+  if (!(min_explained_rms_mm >= 0.0)) return fail("min_explained_rms_mm must be >= 0");
   return true;
 }
 
@@ -253,6 +254,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   dj["options"] = {{"max_effects", o.max_effects}, {"refits_per_round", o.refits_per_round},
                    {"screen_p_max", o.screen_p_max}, {"accept_p_max", o.accept_p_max},
                    {"min_relative_improvement", o.min_relative_improvement},
+                   {"min_explained_rms_mm", o.min_explained_rms_mm},
                    {"motion_inputs", o.candidates.motion_inputs}, {"holdout_folds", fit::ToString(baseline.holdout.kind)}};
   if (!baseline.fit.summary.usable || !std::isfinite(baseline.holdout.rms_mm)) {
     dj["status"] = "skipped: the baseline fit has no usable hold-out";
@@ -342,12 +344,17 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     }
     rj["refits"] = tj;
     const double rel = best >= 0 ? (current.holdout.rms_mm - best_fit.holdout.rms_mm) / current.holdout.rms_mm : 0.0;
-    if (best < 0 || !(rel >= o.min_relative_improvement) || !(best_p < o.accept_p_max)) {
+    const double h0 = current.holdout.rms_mm, h1 = best >= 0 ? best_fit.holdout.rms_mm : h0;
+    const double explained = h1 < h0 ? std::sqrt(h0 * h0 - h1 * h1) : 0.0;
+    rj["best_explained_rms_mm"] = explained;
+    if (best < 0 || !(rel >= o.min_relative_improvement) || !(best_p < o.accept_p_max) ||
+        !(explained >= o.min_explained_rms_mm)) {
       std::ostringstream os;
       if (best < 0) os << "no refit usable";
       else
         os << "best candidate '" << cands[static_cast<std::size_t>(best)].name << "' lowers the hold-out rms by "
-           << 100.0 * rel << " % (paired p = " << best_p << "): not significant";
+           << 100.0 * rel << " % (explains " << 1e3 * explained << " um rms, paired p = " << best_p
+           << "): not significant";
       stop = os.str();
       rj["result"] = stop;
       rounds.push_back(rj);

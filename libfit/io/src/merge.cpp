@@ -306,10 +306,13 @@ double ParabolicPeak(const std::vector<double>& y, double x0, double h, std::siz
   return x0 + (static_cast<double>(k) + d) * h;
 }
 
-// Coarse offset: masked normalised cross-correlation of the two speed
-// signals on a uniform grid, by FFT.
+// Coarse offset: cross-correlation of the two speed signals on a uniform
+// grid (FFT), normalised by the energies of the whole signals, not of the
+// overlap: a stop-and-go program repeats itself, and a partial overlap of two
+// repetitions must not beat the full overlap of the true offset.
+// `ambiguity`: best score farther than 1 s from the peak / peak score.
 double CoarseOffset(const std::vector<Interval>& iv, const Path& path, double dt, const MergeOptions& o,
-                    const std::string& ct_name) {
+                    const std::string& ct_name, double* ambiguity) {
   const double tau0 = iv.front().t0, t0 = path.t.front();
   const auto na = static_cast<std::size_t>(std::floor((iv.back().t1 - tau0) / dt)) + 1;
   const auto nb = static_cast<std::size_t>(std::floor((path.t.back() - t0) / dt)) + 1;
@@ -352,25 +355,32 @@ double CoarseOffset(const std::vector<Interval>& iv, const Path& path, double dt
     Fft(f, true);
     return f;
   };
-  std::vector<double> a2(na), b2(nb);
-  for (std::size_t i = 0; i < na; ++i) a2[i] = a[i] * a[i];
-  for (std::size_t i = 0; i < nb; ++i) b2[i] = b[i] * b[i];
-  const C A = fwd(a), MA = fwd(ma), A2 = fwd(a2), B = fwd(b), MB = fwd(mb), B2 = fwd(b2);
-  const C num = corr(A, B), ea = corr(A2, MB), eb = corr(MA, B2), ov = corr(MA, MB);
+  double ea = 0, eb = 0;
+  for (double v : a) ea += v * v;
+  for (double v : b) eb += v * v;
+  if (!(ea > 0) || !(eb > 0))
+    throw InputError(ct_name, 0, 0, "cannot estimate the clock offset: no motion in one of the logs");
+  const C A = fwd(a), MA = fwd(ma), B = fwd(b), MB = fwd(mb);
+  const C num = corr(A, B), ov = corr(MA, MB);
   const double need = o.min_overlap * std::min(count_a, count_b);
+  const double norm = 1.0 / std::sqrt(ea * eb);
+  std::vector<std::pair<double, double>> scores;  // (offset, score)
   double best = -2, best_off = kNaN;
   for (long k = -static_cast<long>(na) + 1; k < static_cast<long>(nb); ++k) {
     const std::size_t idx = k >= 0 ? static_cast<std::size_t>(k) : m - static_cast<std::size_t>(-k);
     const double off = t0 - tau0 + static_cast<double>(k) * dt;
     if (off < o.offset_min_s || off > o.offset_max_s) continue;
     if (ov[idx].real() < need) continue;
-    const double den = ea[idx].real() * eb[idx].real();
-    if (!(den > 0)) continue;
-    const double r = num[idx].real() / std::sqrt(den);
+    const double r = num[idx].real() * norm;
+    scores.push_back({off, r});
     if (r > best) best = r, best_off = off;
   }
-  if (std::isnan(best_off))
+  if (std::isnan(best_off) || !(best > 0))
     throw InputError(ct_name, 0, 0, "cannot estimate the clock offset: the logs' motion does not overlap enough");
+  double second = 0;
+  for (const auto& [off, r] : scores)
+    if (std::abs(off - best_off) > std::max(1.0, 3 * dt)) second = std::max(second, r);
+  *ambiguity = second / best;
   return best_off;
 }
 
@@ -394,7 +404,7 @@ double EstimateClockOffset(const Log& tracker, const Log& controller, const Merg
   // Keep the FFT grids at most 2^19 points (memory): coarser grid, refined below.
   const double span = std::max(iv.back().t1 - iv.front().t0, path.t.back() - path.t.front());
   const double dt_c = std::max(dt, span / double(1 << 19));
-  double center = CoarseOffset(iv, path, dt_c, o, controller.path);
+  double center = CoarseOffset(iv, path, dt_c, o, controller.path, &s.ambiguity);
 
   // Blocks for the bootstrap: contiguous stretches of equal interval count.
   const std::size_t nb = std::min<std::size_t>(static_cast<std::size_t>(o.bootstrap_blocks), iv.size() / 5);
@@ -471,8 +481,9 @@ double EstimateClockOffset(const Log& tracker, const Log& controller, const Merg
   for (double p : peaks) var += (p - mean) * (p - mean);
   s.offset_sigma_s = std::sqrt(var / static_cast<double>(peaks.size() - 1));
   char buf[200];
-  std::snprintf(buf, sizeof buf, "clock offset %.6f s +- %.6f s (correlation %.3f, %zu tracker steps)", s.offset_s,
-                s.offset_sigma_s, s.correlation, iv.size());
+  std::snprintf(buf, sizeof buf,
+                "clock offset %.6f s +- %.6f s (correlation %.3f, ambiguity %.2f, %zu tracker steps)", s.offset_s,
+                s.offset_sigma_s, s.correlation, s.ambiguity, iv.size());
   s.message = buf;
   if (!(s.correlation >= o.min_correlation)) {
     std::snprintf(buf, sizeof buf,

@@ -408,7 +408,7 @@ class Parser {
       if (c + 1 < ncol) {
         if (q == e) {
           std::size_t got = c + 1;
-          Fail(line_no_, CharColumn(b, e) , "row has " + std::to_string(got) + " fields, header has " +
+          Fail(line_no_, CharColumn(b, e), "row has " + std::to_string(got) + " fields, header has " +
                                                 std::to_string(ncol));
         }
         p = q + 1;  // *q == ','

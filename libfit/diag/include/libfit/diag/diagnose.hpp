@@ -13,8 +13,9 @@
 // candidates get a full warm-started refit with hold-out (fit::FitModel);
 // (4) the one with the lowest hold-out rms is added when it beats the current
 // model significantly: one-sided paired t-test on the held-out groups'
-// squared errors (p < accept_p_max) and a relative hold-out improvement of at
-// least min_relative_improvement. Otherwise the diagnosis stops.
+// squared errors (p < accept_p_max), a relative hold-out improvement of at
+// least min_relative_improvement and an explained hold-out rms of at least
+// min_explained_rms_mm. Otherwise the diagnosis stops.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -37,6 +38,11 @@ struct DiagnosisOptions {
   double screen_p_max = 1e-4;        // screening F-test p-value below which a candidate is refit
   double accept_p_max = 0.01;        // paired test on held-out groups
   double min_relative_improvement = 0.03;  // (before - after) / before of the hold-out rms
+  // Practical significance: the hold-out rms the effect explains,
+  // sqrt(before^2 - after^2), must reach this. Logs carry real micrometre
+  // effects no compensation needs (e.g. the fork still ringing a little at the
+  // start of a dwell, which depends on the direction of the last move).
+  double min_explained_rms_mm = 0.01;
   bool progress = false;             // rounds on stderr (terminal only)
   bool IsValid(std::string* error) const;
 };

@@ -5,11 +5,13 @@
 //
 // The offset is estimated from the motion both logs see: the tracker's
 // reflector speed |dP/dt| against the controller's Cartesian speed (contract
-// section 2 kinematics; r0, e fitted by least squares). Coarse: masked normalised
-// cross-correlation on a uniform grid (FFT). Fine: Pearson correlation of
-// per-tracker-interval speeds at continuous offsets (controller positions
-// interpolated), coarse-to-fine grids, parabolic peak. Uncertainty: block
-// bootstrap over contiguous stretches of the log (re-estimating the peak).
+// section 2 kinematics; r0, e fitted by least squares). Coarse: masked
+// cross-correlation on a uniform grid (FFT), normalised by whole-signal
+// energies so the full overlap wins over repetitions of the program. Fine:
+// Pearson correlation of per-tracker-interval speeds at continuous offsets
+// (controller positions cubic-Hermite interpolated), coarse-to-fine grids,
+// parabolic peak. Uncertainty: block bootstrap over contiguous stretches of
+// the log (re-estimating the peak).
 //
 // The tracker is then interpolated linearly onto the controller rows, only
 // inside continuous measurement: both bracketing tracker samples measured,
@@ -56,6 +58,9 @@ struct MergeSummary {
   double offset_s = 0.0;           // t_controller = t_tracker + offset_s
   double offset_sigma_s = 0.0;     // 1-sigma (bootstrap); 0 when given
   double correlation = 0.0;        // Pearson at the estimate
+  // Coarse score of the best offset more than 1 s away / the peak's: near 1
+  // means a repetitive program made the offset ambiguous (check it).
+  double ambiguity = 0.0;
   // Reflector offsets used for the controller speed (fitted unless theta
   // hardly moves; then MergeOptions' nominal values).
   double r0_mm = 0.0, e_mm = 0.0;

@@ -86,16 +86,21 @@ class Model {
   double EvaluateCompensable(const double* in, double* J_dz_in = nullptr) const noexcept;
 
   // Forward kinematics (paper Section 3.2): given in[kSlotZ] = z' (commanded),
-  // solve z' = z_r + dz(z_r, ...) for z_r. When dz is quadratic in z (every z
-  // factor IsQuadraticPolynomial), the numerically stable root of Eq. 10 is
-  // used (no A ~ 0 branch needed); otherwise a safeguarded Newton iteration
-  // inside a bracket, at most kMaxForwardIterations steps (bisection halves the
-  // bracket whenever Newton leaves it, so the bound holds).
+  // solve z' = z_r + dz(z_r, ...) for z_r, dz over all blocks (as Evaluate).
+  // When dz is quadratic in z (QuadraticInZ()), the numerically stable root
+  // z_r = -2C / (B + sqrt(B^2 - 4AC)) of Eq. 10 is used (no A ~ 0 branch
+  // needed; 1 iteration). Otherwise a safeguarded Newton iteration inside a
+  // bracket (start z' -+ (|dz(z')| + 1 mm), doubled at most 8 times): a step
+  // is Newton only if it stays inside the bracket and the previous step
+  // halved it, else bisection, so the bracket halves at least every second
+  // step and kMaxForwardIterations bounds the work (see docs/model.md).
+  // kNotInvertible when dz'/dz_r = 1 + d(dz)/dz <= 0 at the root or no root
+  // is bracketed; kNonFinite for non-finite input (slots the model reads).
   static constexpr int kMaxForwardIterations = 100;
   static constexpr double kForwardTolMm = 1e-11;
   ForwardResult Forward(const double* in) const noexcept;
 
-  // True when every block depends on z only through quadratic polynomials.
+  // True when every block has at most one z factor and it IsQuadraticPolynomial.
   bool QuadraticInZ() const noexcept { return quadratic_in_z_; }
 
  private:

@@ -4,10 +4,12 @@
 // for j = 1..4; z nodes z_i = 0, z_m/2, z_m for i = 1..3. delta[i][j] is the
 // sag in mm at z = z_i, theta = theta_j, x = x_m.
 //
-// f_i(theta) = sum_{k=1..7} a_k theta^(7-k), theta in rad wrapped to [-pi, pi],
-// is the unique sextic with f(theta_j) = delta_ij, f(-pi) = f(pi) and
-// f'(-pi) = f'(pi) (C1 across the wrap). See docs/model.md and
-// notebooks/closed_form.ipynb for the derivation and the misprints found.
+// f_i(theta) = sum_{k=1..7} a_k theta^(7-k), theta in rad wrapped to [-pi, pi),
+// meets f(theta_j) = delta_ij, f(-pi) = f(pi) and f'(-pi) = f'(pi) (C1 across
+// the wrap). Those six conditions leave a6 free; the printed a2, a4, a6 fix it
+// by f'(+-pi) = 0, which makes the sextic unique. The printed a1 (Eq. 6 and
+// Eq. 17) is wrong; PaperSexticCoefficients uses the derived one. See
+// docs/model.md and notebooks/closed_form.ipynb.
 #pragma once
 
 #include <array>
