@@ -24,6 +24,12 @@ if(LIBFIT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# libFuzzer build (tests/fuzz): every target instrumented for coverage + ASan/UBSan.
+if(LIBFIT_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -35,6 +41,9 @@ endif()
 if(LIBFIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(LIBFIT_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # Exported package: find_package(libfit) gives libfit::model, libfit::runtime, libfit::interp.

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "libfit/diag/diagnose.hpp"
 #include "libfit/fit/pipeline.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
@@ -118,11 +119,18 @@ int Run(const Args& a) {
   ri.inputs = inputs;
   ri.clock = clock;
   ri.options = {{"model", a.model}, {"folds", a.folds}, {"loss", a.loss}, {"diagnose", !a.no_diagnose}};
-  // Residual diagnosis (issue 5) hook: when libfit::diag lands it runs here
-  // unless --no-diagnose, starting from pr.baseline / pr.final_fit (see
-  // libfit/fit/pipeline.hpp FitModel for the refit + hold-out unit), and fills
-  // ri.effects (contract section 4 "effects"), ri.diagnosis and ri.final_fit.
-  if (!a.no_diagnose) ri.diagnosis = {{"status", "not available in this build (libfit::diag missing)"}};
+  // Residual diagnosis (issue 5, libfit/diag/diagnose.hpp) unless --no-diagnose:
+  // adds the effects the model lacks (nuisances fitted, not exported) and
+  // fills ri.effects (contract section 4 "effects"), ri.diagnosis and ri.final_fit.
+  if (!a.no_diagnose) {
+    libfit::diag::DiagnosisOptions dopt;
+    dopt.pipeline = po;
+    dopt.progress = true;
+    libfit::diag::DiagnosisResult dr = libfit::diag::Diagnose(problem, pr.final_fit, dopt);
+    ri.final_fit = dr.final_fit;
+    ri.effects = dr.effects_json;
+    ri.diagnosis = dr.diagnosis_json;
+  }
   const json report = fit::BuildReport(ri);
 
   // Compensation file through the one writer (issue 6).
@@ -163,7 +171,7 @@ int Run(const Args& a) {
     vr.report = &report;
     vr.text_report = fit::FormatTextReport(report);
     const std::filesystem::path first(a.logs.empty() ? a.controller : a.logs.front());
-    vr.options.title = (first.parent_path().filename() / first.filename()).string();  // e.g. "xcubed/log.csv
+    vr.options.title = (first.parent_path().filename() / first.filename()).string();  // e.g. xcubed/log.csv
     vr.options.flagged = libfit::plot::FlaggedFromReport(report);
     vr.plots_dir = a.plots_dir;
     vr.html_path = a.html;
@@ -186,7 +194,10 @@ int Run(const Args& a) {
 #ifdef LIBFIT_PLOT_HAS_FIT
   if (visuals) visuals->Commit();
 #endif
-  if (!a.quiet) std::cout << fit::FormatTextReport(report);
+  if (!a.quiet) {
+    std::cout << fit::FormatTextReport(report);
+    if (report.contains("diagnosis")) std::cout << libfit::diag::FormatDiagnosisText(report["diagnosis"], report["effects"]);
+  }
   return deflect::kExitOk;
 }
 

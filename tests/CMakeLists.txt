@@ -18,7 +18,12 @@ function(libfit_test name)
 endfunction()
 
 include(GoogleTest)
-foreach(sub model io sim runtime interp fit diag plot cli)
+# Real-time modules always; the offline side only when the toolkit is built.
+set(LIBFIT_TEST_DIRS model runtime interp)
+if(LIBFIT_BUILD_APPS)
+  list(APPEND LIBFIT_TEST_DIRS io sim fit diag plot cli docs bad_input)
+endif()
+foreach(sub ${LIBFIT_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()

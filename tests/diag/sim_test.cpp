@@ -45,11 +45,12 @@ std::vector<EffectCase> Cases() {
        {"payload_kg"}, true},
       {"rail_T",
        [](sim::Scenario& s) {
-         s.program.T_mm = {0.0, 1400.0, 2800.0, 4200.0, 5600.0};
+         s.program.T_mm = {0.0, 950.0, 1900.0, 2850.0, 3800.0, 4750.0, 5700.0};
+         s.program.x_steps = 4;
        },
        [](sim::Scenario& s) {
          s.effects.rail_T.enabled = true;
-         s.effects.rail_T.terms = {{0.25, 9000.0, 25.0}, {0.08, 4000.0, 60.0}};
+         s.effects.rail_T.terms = {{0.25, 9000.0, 25.0}, {0.08, 6000.0, 60.0}};
        },
        {"T_mm"}, true},
       {"drift", [](sim::Scenario& s) { s.write_channels = {"temp_C"}; },

@@ -19,7 +19,7 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kDeflect = LIBFIT_BINARY_DIR "/apps/deflect";
 
-int Run(const std::string& args) {
+int Deflect(const std::string& args) {
   const int rc = std::system((kDeflect + " " + args + " >/dev/null 2>&1").c_str());
   return WEXITSTATUS(rc);
 }
@@ -46,7 +46,7 @@ libfit::sim::SimOutput* FitCli::out_ = nullptr;
 TEST_F(FitCli, FitWritesContractReportAndCheckGates) {
   const std::string log = (dir_ / "log.csv").string(), comp = (dir_ / "comp.json").string(),
                     rep = (dir_ / "report.json").string();
-  ASSERT_EQ(Run("fit " + log + " --out " + comp + " --report " + rep), 0);
+  ASSERT_EQ(Deflect("fit " + log + " --out " + comp + " --report " + rep), 0);
   std::ifstream f(rep);
   const nlohmann::json r = nlohmann::json::parse(f);
   EXPECT_EQ(r["format"], "deflect-report/1");
@@ -60,19 +60,19 @@ TEST_F(FitCli, FitWritesContractReportAndCheckGates) {
   for (const char* k : {"holdout_rms_mm", "rms_mm", "max_abs_mm"}) EXPECT_TRUE(r["final"][k].is_number()) << k;
   EXPECT_TRUE(fs::exists(comp));
   // The compensation checked against the same log (fresh-log mode): gates.
-  EXPECT_EQ(Run("check " + comp + " " + log + " --max-rms 0.02 --max-abs 0.2"), 0);
-  EXPECT_EQ(Run("check " + comp + " " + log + " --max-rms 0.0001"), 1);
+  EXPECT_EQ(Deflect("check " + comp + " " + log + " --max-rms 0.02 --max-abs 0.2"), 0);
+  EXPECT_EQ(Deflect("check " + comp + " " + log + " --max-rms 0.0001"), 1);
   // Bad input: exit 2, nothing written, an existing file never clobbered.
   const std::string bad = (dir_ / "bad.csv").string();
   std::ofstream(bad) << "t_s,z_mm\n0,1\n";
   const std::string comp2 = (dir_ / "comp2.json").string(), rep2 = (dir_ / "rep2.json").string();
-  EXPECT_EQ(Run("fit " + bad + " --out " + comp2 + " --report " + rep2), 2);
+  EXPECT_EQ(Deflect("fit " + bad + " --out " + comp2 + " --report " + rep2), 2);
   EXPECT_FALSE(fs::exists(comp2));
   EXPECT_FALSE(fs::exists(rep2));
   const auto before = fs::file_size(rep);
-  EXPECT_EQ(Run("fit " + bad + " --out " + comp + " --report " + rep), 2);
+  EXPECT_EQ(Deflect("fit " + bad + " --out " + comp + " --report " + rep), 2);
   EXPECT_EQ(fs::file_size(rep), before);
-  EXPECT_EQ(Run("check " + comp + " " + bad), 2);
+  EXPECT_EQ(Deflect("check " + comp + " " + bad), 2);
 }
 
 // A verification run: the controller added comp_mm. With comp = the true
@@ -80,7 +80,7 @@ TEST_F(FitCli, FitWritesContractReportAndCheckGates) {
 // 80 % of it, a fifth of the sag remains and the gate fails.
 TEST_F(FitCli, CheckVerificationRun) {
   const std::string comp = (dir_ / "comp_v.json").string(), rep = (dir_ / "report_v.json").string();
-  ASSERT_EQ(Run("fit " + (dir_ / "log.csv").string() + " --out " + comp + " --report " + rep + " --no-diagnose"), 0);
+  ASSERT_EQ(Deflect("fit " + (dir_ / "log.csv").string() + " --out " + comp + " --report " + rep + " --no-diagnose"), 0);
   for (double share : {1.0, 0.8}) {
     libfit::io::Log v = out_->log;
     v.has_comp = true;
@@ -89,9 +89,8 @@ TEST_F(FitCli, CheckVerificationRun) {
       v.comp_mm[i] = share * out_->rows[i].sag_static_mm;
       v.z_mm[i] += v.comp_mm[i];  // commanded z' = target + comp; the fork sags from there
     }
-    // The fork's height is the target's when comp == sag: shift the measured
-    // point by the commanded change (the simulated sag at z' ~ at z: < 0.1 um here
-    // because the truth here varies slowly with z; see fit.hpp on the z argument).
+    // The fork rises by comp with the motor (the sag itself is kept as
+    // simulated at z): the measured point moves by R_s (0, 0, comp).
     for (std::size_t i = 0; i < v.size(); ++i) {
       if (!std::isfinite(v.X_mm[i])) continue;
       const auto& st = libfit::fit::test::TestScenario(libfit::test::Seed() + 77).stations[static_cast<std::size_t>(v.station.empty() ? 0 : v.station[i])];
@@ -103,7 +102,7 @@ TEST_F(FitCli, CheckVerificationRun) {
     }
     const std::string path = (dir_ / "verify.csv").string();
     libfit::io::WriteLogFile(path, v);
-    const int rc = Run("check " + comp + " " + path + " --max-rms 0.02");
+    const int rc = Deflect("check " + comp + " " + path + " --max-rms 0.02");
     EXPECT_EQ(rc, share == 1.0 ? 0 : 1) << "share " << share;
   }
 }

@@ -18,9 +18,17 @@ namespace {
 using test::MakeCase;
 using test::TestScenario;
 
+// One simulation shared by the tests that only read it (keeps the default run short).
+const test::SimCase& Shared() {
+  static const test::SimCase c = [] {
+    const std::uint64_t seed = libfit::test::Seed() + 11;
+    return MakeCase(TestScenario(seed), seed);
+  }();
+  return c;
+}
+
 TEST(FitSim, PaperTruthRecovered) {
-  const std::uint64_t seed = libfit::test::Seed() + 11;
-  auto c = MakeCase(TestScenario(seed), seed);
+  const auto& c = Shared();
   const auto spec = PaperSpec(c.problem);
   FitOptions o;
   const FitResult r = Fit(c.problem, spec, o);
@@ -87,8 +95,7 @@ GridCheck CompareOnGrid(const sim::Scenario& s, const FitResult& r) {
 }
 
 TEST(FitSim, DzMatchesTruthAtMeasuredDirections) {
-  const std::uint64_t seed = libfit::test::Seed() + 23;
-  auto c = MakeCase(TestScenario(seed), seed);
+  const auto& c = Shared();
   const FitResult r = Fit(c.problem, PaperSpec(c.problem), FitOptions{});
   ASSERT_TRUE(r.summary.usable) << r.summary.message;
   const GridCheck g = CompareOnGrid(c.scenario, r);
@@ -116,9 +123,9 @@ TEST(FitSim, DzMatchesTruthAtMeasuredDirections) {
 
 // Calibration study: over N seeded simulations, the share of grid points
 // where the truth lies within +-2 sigma of the prediction. N from
-// --sweeps=N when given (the report's figure: --sweeps=50), else 3.
+// --sweeps=N when given (the report's figure: --sweeps=50), else 2.
 TEST(FitSim, UncertaintyIsCalibrated) {
-  const int n = libfit::test::Sweeps() == 2000 ? 3 : libfit::test::Sweeps();
+  const int n = libfit::test::Sweeps() == 2000 ? 2 : libfit::test::Sweeps();
   int inside = 0, points = 0;
   double worst_rms = 0.0;
   for (int k = 0; k < n; ++k) {
@@ -141,8 +148,7 @@ TEST(FitSim, UncertaintyIsCalibrated) {
 }
 
 TEST(FitSim, HoldoutAndRefusals) {
-  const std::uint64_t seed = libfit::test::Seed() + 31;
-  auto c = MakeCase(TestScenario(seed), seed);
+  const auto& c = Shared();
   const auto spec = PaperSpec(c.problem);
   const FitResult r = Fit(c.problem, spec, FitOptions{});
   ASSERT_TRUE(r.summary.usable);

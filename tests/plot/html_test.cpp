@@ -119,8 +119,27 @@ TEST(FitReportHtml, NoEffectsSaysSo) {
   json r = SampleReport();
   r["effects"] = json::array();
   const std::string html = RenderFitReportHtml(r, "", {});
-  EXPECT_NE(html.find("added no effect"), std::string::npos);
+  EXPECT_NE(html.find("no effect added"), std::string::npos);
+  EXPECT_NE(html.find("None added."), std::string::npos);
   EXPECT_EQ(html.find("<img"), std::string::npos);
+}
+
+TEST(FitReportHtml, IdenticalEstimatesShownOnceAndDiagnosisStatus) {
+  json r = SampleReport();
+  r["baseline"]["estimates"] = r["final"]["estimates"];
+  r["diagnosis"] = {{"status", "not available in this build"}};
+  const std::string html = RenderFitReportHtml(r, "", {});
+  EXPECT_NE(html.find("(baseline = final fit)"), std::string::npos);
+  std::size_t n = 0;
+  for (std::size_t p = html.find("Estimates with standard errors"); p != std::string::npos;
+       p = html.find("Estimates with standard errors", p + 1))
+    ++n;
+  EXPECT_EQ(n, 1u);
+  EXPECT_NE(html.find("Residual diagnosis: not available in this build."), std::string::npos);
+  r["baseline"]["estimates"][0]["value"] = 1.0;  // different: both shown
+  const std::string two = RenderFitReportHtml(r, "", {});
+  EXPECT_NE(two.find("(baseline fit)"), std::string::npos);
+  EXPECT_NE(two.find("(final fit)"), std::string::npos);
 }
 
 TEST(FitReportHtml, WriteIsAtomic) {

@@ -80,8 +80,9 @@ std::string Poses(int n, bool outside = false) {
   for (int i = 0; i < n; ++i) {
     char buf[200];
     const double z = std::uniform_real_distribution<double>(outside ? 0.0 : 50.0, 2150.0)(rng);
-    std::snprintf(buf, sizeof buf, "%.6f,%.3f,%.4f,%.1f,%d,row%d\n", z,
-                  std::uniform_real_distribution<double>(0.0, 1500.0)(rng),
+    double x = std::uniform_real_distribution<double>(0.0, 1500.0)(rng);
+    if (outside && i % 10 == 0) x = 1600.0;  // beyond the stroke in the envelope
+    std::snprintf(buf, sizeof buf, "%.6f,%.3f,%.4f,%.1f,%d,row%d\n", z, x,
                   std::uniform_real_distribution<double>(-100.0, 190.0)(rng),
                   std::uniform_real_distribution<double>(0.0, 150.0)(rng), 1 + i % 2, i);
     s += buf;

@@ -140,8 +140,9 @@ RenderedPlot Histogram(const FitPlotData& d, int w, int h) {
   ax.set_ylabel("dwell groups");
   if (out) ax.note(std::to_string(out) + " value(s) outside the range shown");
   PlotFile info{"residual_histogram.png", title,
-                "Distribution of the vertical residual per dwell group for the paper's baseline model and the final "
-                "model with the effects the diagnosis added.",
+                na ? "Distribution of the vertical residual per dwell group for the paper's baseline model and the "
+                     "final model with the effects the diagnosis added."
+                   : "Distribution of the vertical residual per dwell group of the fitted model.",
                 0};
   return Finish(fig, std::move(info));
 }

@@ -115,8 +115,11 @@ std::string RenderFitReportHtml(const json& report, const std::string& text_repo
   const std::size_t n_eff = effects && effects->is_array() ? effects->size() : 0;
   doc.Paragraph("Final model: hold-out rms " + Mm(fin, "holdout_rms_mm") + ", rms " + Mm(fin, "rms_mm") +
                 ", max |residual| " + Mm(fin, "max_abs_mm") + "; " +
-                (n_eff == 0 ? std::string("the diagnosis added no effect beyond the baseline.")
+                (n_eff == 0 ? std::string("no effect added beyond the baseline.")
                             : std::to_string(n_eff) + " effect(s) added by the diagnosis."));
+  const json* diag = Find(report, "diagnosis");
+  if (diag && diag->is_object() && diag->contains("status"))
+    doc.Paragraph("Residual diagnosis: " + JsonCellText(diag->at("status")) + ".");
   if (const json* f = Find(report, "format")) doc.Paragraph("Report format: " + JsonCellText(*f) + ".");
 
   // Errors side by side.
@@ -148,7 +151,7 @@ std::string RenderFitReportHtml(const json& report, const std::string& text_repo
 
   doc.Heading("Effects added by the residual diagnosis");
   if (n_eff == 0) {
-    doc.Paragraph("None: no candidate effect lowered the hold-out error significantly.");
+    doc.Paragraph("None added.");
   } else {
     ArrayTable(doc, *effects, "in the order added",
                {"name", "channels", "compensable", "holdout_rms_before_mm", "holdout_rms_after_mm"});
@@ -172,6 +175,11 @@ std::string RenderFitReportHtml(const json& report, const std::string& text_repo
     }
     for (const auto& [n, o] : std::vector<std::pair<std::string, const json*>>{{"baseline", base}, {"final", fin}})
       if (const json* e = o ? Find(*o, "estimates") : nullptr) found.emplace_back(n + " fit", e);
+    // The same table twice (final = baseline) is shown once.
+    if (found.size() == 2 && *found[0].second == *found[1].second) {
+      found.pop_back();
+      found[0].first = "baseline = final fit";
+    }
     for (const auto& [n, e] : found) {
       doc.Heading("Estimates with standard errors (" + n + ")");
       if (e->is_array())
