@@ -83,7 +83,7 @@ std::vector<std::string> Subcommands() {
 std::set<std::string> HelpOptions(const std::string& help) {
   std::set<std::string> opts;
   bool in = false;
-  const std::regex lead(R"(^\s+(-[A-Za-z0-9][^\s]*))");  // "  -h,--help  ..." / "  --out TEXT"
+  const std::regex lead(R"(^\s+(--?[A-Za-z0-9][^\s]*))");  // "  -h,--help  ..." / "  --out TEXT"
   for (const auto& l : Lines(help)) {
     if (l.rfind("Options:", 0) == 0) {
       in = true;
@@ -120,7 +120,7 @@ std::map<std::string, std::string> CliSections(const std::string& md) {
 // Options in a section's option table: rows starting with "| `-".
 std::set<std::string> TableOptions(const std::string& section) {
   std::set<std::string> opts;
-  const std::regex row(R"(^\|\s*`(-[A-Za-z0-9][A-Za-z0-9-]*))");
+  const std::regex row(R"(^\|\s*`(--?[A-Za-z0-9][A-Za-z0-9-]*))");
   for (const auto& l : Lines(section)) {
     std::smatch m;
     if (std::regex_search(l, m, row)) opts.insert(m[1]);
@@ -165,6 +165,10 @@ TEST(Docs, HelpParserReadsWrappedOptions) {
       "Options:\n  -h,--help    Print\n  --format TEXT:{a,b} REQUIRED\n              a or b\n"
       "  -o,--out TEXT   Output\n  --forward   Flag\n";
   EXPECT_EQ(HelpOptions(help), (std::set<std::string>{"--format", "-o", "--out", "--forward"}));
+  const std::string table =
+      "| option | meaning |\n|---|---|\n| `COMP.json` | file |\n| `--format legacy-csv\\|c-header` | f |\n"
+      "| `-o` | short |\nText mentioning `--other` outside the table.\n";
+  EXPECT_EQ(TableOptions(table), (std::set<std::string>{"--format", "-o"}));
 }
 
 bool HasSubcommand(const std::string& name) {
@@ -194,10 +198,10 @@ TEST(Docs, ReportKeysDocumented) {
   for (auto it = r.begin(); it != r.end(); ++it) {
     EXPECT_TRUE(Mentions(md, it.key())) << "docs/formats.md does not mention REPORT.json key `" << it.key() << "`";
     const bool contract = it.key() == "samples" || it.key() == "uncompensated" || it.key() == "baseline" || it.key() == "final";
-    if (contract && it->is_object())
-      for (auto jt = it->begin(); jt != it->end(); ++jt)
-        EXPECT_TRUE(Mentions(md, jt.key()))
-            << "docs/formats.md does not mention REPORT.json key `" << it.key() << "." << jt.key() << "`";
+    if (!contract || !it->is_object()) continue;
+    for (auto jt = it->begin(); jt != it->end(); ++jt)
+      EXPECT_TRUE(Mentions(md, jt.key()))
+          << "docs/formats.md does not mention REPORT.json key `" << it.key() << "." << jt.key() << "`";
   }
 }
 
