@@ -19,6 +19,7 @@
 #include "libfit/interp/tuner.hpp"
 #include "libfit/io/atomic_file.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/path_file.hpp"
 #ifdef LIBFIT_PLOT_HAS_INTERP
 #include <filesystem>
 
@@ -30,307 +31,6 @@ namespace {
 using nlohmann::json;
 namespace li = libfit::interp;
 using libfit::io::InputError;
-
-// Byte offset of the value at a path of keys / array indices in valid JSON
-// text (nlohmann keeps no positions), std::string::npos if absent.
-class JsonLocator {
- public:
-  explicit JsonLocator(const std::string& text) : t_(text) {}
-  std::size_t Find(const std::vector<std::string>& path) const {
-    std::size_t i = 0, found = std::string::npos;
-    Ws(i);
-    Scan(i, path, 0, &found);
-    return found;
-  }
-
- private:
-  void Ws(std::size_t& i) const {
-    while (i < t_.size() && (t_[i] == ' ' || t_[i] == '\t' || t_[i] == '\n' || t_[i] == '\r')) ++i;
-  }
-  std::string Str(std::size_t& i) const {  // at '"'
-    std::string s;
-    ++i;
-    while (i < t_.size() && t_[i] != '"') {
-      if (t_[i] == '\\' && i + 1 < t_.size()) ++i;
-      s += t_[i++];
-    }
-    ++i;
-    return s;
-  }
-  // match: path[0..depth) matched so far (depth == npos: not on the path).
-  void Scan(std::size_t& i, const std::vector<std::string>& path, std::size_t depth, std::size_t* found) const {
-    if (i >= t_.size()) return;
-    if (depth == path.size()) *found = i;
-    const bool on = depth != std::string::npos && depth < path.size();
-    const char c = t_[i];
-    if (c == '{' || c == '[') {
-      const char close = c == '{' ? '}' : ']';
-      ++i;
-      long index = 0;
-      for (;;) {
-        Ws(i);
-        if (i >= t_.size() || t_[i] == close) break;
-        std::string key;
-        if (c == '{') {
-          key = Str(i);
-          Ws(i);
-          ++i;  // ':'
-          Ws(i);
-        } else {
-          key = std::to_string(index++);
-        }
-        const bool hit = on && key == path[depth];
-        Scan(i, path, hit ? depth + 1 : std::string::npos, found);
-        Ws(i);
-        if (i < t_.size() && t_[i] == ',') ++i;
-      }
-      ++i;
-    } else if (c == '"') {
-      Str(i);
-    } else {
-      while (i < t_.size() && t_[i] != ',' && t_[i] != '}' && t_[i] != ']' && t_[i] != ' ' && t_[i] != '\n' &&
-             t_[i] != '\r' && t_[i] != '\t')
-        ++i;
-    }
-  }
-  const std::string& t_;
-};
-
-void LineColumn(const std::string& text, std::size_t offset, long* line, long* col) {
-  *line = 1;
-  *col = 1;
-  if (offset == std::string::npos) {
-    *line = *col = 0;
-    return;
-  }
-  for (std::size_t i = 0; i < offset && i < text.size(); ++i) {
-    if (text[i] == '\n') {
-      ++*line;
-      *col = 1;
-    } else {
-      ++*col;
-    }
-  }
-}
-
-using Path = std::vector<std::string>;
-
-std::string PointerText(const Path& p) {
-  std::string s;
-  for (const auto& k : p) s += "/" + k;
-  return s.empty() ? "/" : s;
-}
-
-class PathReader {
- public:
-  PathReader(std::string file, std::string text) : file_(std::move(file)), text_(std::move(text)), loc_(text_) {}
-
-  [[noreturn]] void Fail(const Path& at, const std::string& msg) const {
-    // Point at the deepest existing prefix of the path.
-    Path p = at;
-    std::size_t off = std::string::npos;
-    while (true) {
-      off = loc_.Find(p);
-      if (off != std::string::npos || p.empty()) break;
-      p.pop_back();
-    }
-    long line = 0, col = 0;
-    LineColumn(text_, off, &line, &col);
-    throw InputError(file_, line, col, PointerText(at) + ": " + msg);
-  }
-
-  json Parse() const {
-    try {
-      return json::parse(text_);
-    } catch (const json::parse_error& e) {
-      long line = 0, col = 0;
-      const std::size_t off = e.byte > 0 ? e.byte - 1 : 0;
-      LineColumn(text_, std::min(off, text_.size()), &line, &col);
-      std::string what = e.what();
-      const auto pos = what.find("parse error");
-      throw InputError(file_, line, col, "invalid JSON: " + (pos == std::string::npos ? what : what.substr(pos)));
-    }
-  }
-
-  const json* Get(const json& obj, const Path& at, const char* key, bool required) const {
-    if (!obj.is_object()) Fail(at, "expected an object");
-    auto it = obj.find(key);
-    if (it == obj.end()) {
-      if (required) Fail(at, std::string("missing key \"") + key + "\"");
-      return nullptr;
-    }
-    return &*it;
-  }
-  double Num(const json& obj, const Path& at, const char* key, std::optional<double> def) const {
-    const json* v = Get(obj, at, key, !def.has_value());
-    if (!v) return *def;
-    Path p = at;
-    p.push_back(key);
-    if (!v->is_number()) Fail(p, "expected a number");
-    const double d = v->get<double>();
-    if (!std::isfinite(d)) Fail(p, "not a finite number");
-    return d;
-  }
-  std::vector<double> Array(const json& obj, const Path& at, const char* key, std::size_t min_n,
-                            std::size_t max_n) const {
-    const json* v = Get(obj, at, key, true);
-    Path p = at;
-    p.push_back(key);
-    if (!v->is_array() || v->size() < min_n || v->size() > max_n)
-      Fail(p, fmt::format("expected an array of {}{} numbers", min_n, max_n > min_n ? fmt::format("..{}", max_n) : ""));
-    std::vector<double> out;
-    for (std::size_t i = 0; i < v->size(); ++i) {
-      Path pi = p;
-      pi.push_back(std::to_string(i));
-      if (!(*v)[i].is_number()) Fail(pi, "expected a number");
-      out.push_back((*v)[i].get<double>());
-    }
-    return out;
-  }
-  void Keys(const json& obj, const Path& at, std::initializer_list<const char*> allowed) const {
-    for (auto it = obj.begin(); it != obj.end(); ++it) {
-      const std::string& k = it.key();
-      if (!k.empty() && k[0] == '_') continue;  // comments
-      bool ok = false;
-      for (const char* a : allowed) ok = ok || k == a;
-      if (!ok) {
-        Path p = at;
-        p.push_back(k);
-        Fail(p, "unknown key \"" + k + "\"");
-      }
-    }
-  }
-
-  li::Program Read() const {
-    const json j = Parse();
-    li::Program prog;
-    if (!j.is_object()) Fail({}, "expected a JSON object");
-    Keys(j, {}, {"robot", "sample_time_s", "filter_order", "start", "segments", "name", "description"});
-    const json& robot = *Get(j, {}, "robot", true);
-    const Path rp{"robot"};
-    Keys(robot, rp, {"type", "link_mm", "elbow", "joint_max_deg_s", "joint_max", "r0_mm", "e_mm", "x_max_mm",
-                     "singular_margin_deg", "z_max_mm_s"});
-    std::string type = "scara";
-    if (const json* t = Get(robot, rp, "type", false)) {
-      if (!t->is_string()) Fail({"robot", "type"}, "expected \"scara\" or \"cylindrical\"");
-      type = t->get<std::string>();
-    }
-    if (type == "scara") {
-      prog.robot.type = li::RobotType::kScara;
-      const auto l = Array(robot, rp, "link_mm", 3, 3);
-      prog.robot.link_mm = {l[0], l[1], l[2]};
-      const double e = Num(robot, rp, "elbow", 1.0);
-      if (e != 1.0 && e != -1.0) Fail({"robot", "elbow"}, "elbow must be 1 or -1");
-      prog.robot.elbow = static_cast<int>(e);
-      if (robot.contains("joint_max_deg_s")) {
-        const auto w = Array(robot, rp, "joint_max_deg_s", 3, 4);
-        for (std::size_t i = 0; i < w.size(); ++i) prog.robot.joint_max[i] = w[i];
-      }
-      prog.robot.joint_max[3] = Num(robot, rp, "z_max_mm_s", prog.robot.joint_max[3]);
-    } else if (type == "cylindrical") {
-      prog.robot.type = li::RobotType::kCylindrical;
-      prog.robot.r0_mm = Num(robot, rp, "r0_mm", 0.0);
-      prog.robot.e_mm = Num(robot, rp, "e_mm", 0.0);
-      prog.robot.x_max_mm = Num(robot, rp, "x_max_mm", std::nullopt);
-      if (robot.contains("joint_max")) {
-        const auto w = Array(robot, rp, "joint_max", 4, 4);
-        for (std::size_t i = 0; i < 4; ++i) prog.robot.joint_max[i] = w[i];
-      }
-      prog.robot.singular_margin_deg = 5.0;
-    } else {
-      Fail({"robot", "type"}, "unknown robot type \"" + type + "\" (scara, cylindrical)");
-    }
-    prog.robot.singular_margin_deg = Num(robot, rp, "singular_margin_deg", prog.robot.singular_margin_deg);
-    for (int i = 0; i < li::kJoints; ++i)
-      if (prog.robot.joint_max[i] < 0.0) Fail({"robot"}, "joint maxima must be >= 0");
-    prog.sample_time_s = Num(j, {}, "sample_time_s", 0.001);
-    if (!(prog.sample_time_s > 0.0 && prog.sample_time_s <= 1.0)) Fail({"sample_time_s"}, "must be in (0, 1] s");
-    const double order = Num(j, {}, "filter_order", 1.0);
-    if (order != 1.0 && order != 2.0) Fail({"filter_order"}, "must be 1 or 2");
-    prog.filter_order = static_cast<int>(order);
-    const json& start = *Get(j, {}, "start", true);
-    Keys(start, {"start"}, {"x_mm", "y_mm", "phi_deg", "z_mm"});
-    prog.start = {Num(start, {"start"}, "x_mm", std::nullopt), Num(start, {"start"}, "y_mm", std::nullopt),
-                  Num(start, {"start"}, "phi_deg", std::nullopt), Num(start, {"start"}, "z_mm", 0.0)};
-    const json& segs = *Get(j, {}, "segments", true);
-    if (!segs.is_array() || segs.empty()) Fail({"segments"}, "expected a non-empty array of segments");
-    const auto kin = li::MakeKinematics(prog.robot);
-    li::Pose pose = prog.start;
-    double z = prog.start.z_mm;
-    for (std::size_t i = 0; i < segs.size(); ++i) {
-      const Path sp{"segments", std::to_string(i)};
-      const json& s = segs[i];
-      if (!s.is_object()) Fail(sp, "expected an object");
-      li::SegmentSpec seg;
-      const json* t = Get(s, sp, "type", true);
-      const std::string ty = t->is_string() ? t->get<std::string>() : "";
-      Keys(s, sp, {"type", "to", "via", "to_joints_deg", "to_joints", "speed_mm_s", "speed_pct", "acc_s", "dec_s",
-                   "jerk_s", "overlap_s", "overlap_mm", "corner_tol_mm", "name"});
-      if (ty == "LP" || ty == "CP") {
-        seg.type = ty == "LP" ? li::SegmentType::kLp : li::SegmentType::kCp;
-        const json& to = *Get(s, sp, "to", true);
-        Path tp = sp;
-        tp.push_back("to");
-        Keys(to, tp, {"x_mm", "y_mm", "phi_deg", "z_mm"});
-        seg.to = {Num(to, tp, "x_mm", std::nullopt), Num(to, tp, "y_mm", std::nullopt),
-                  Num(to, tp, "phi_deg", pose.phi_deg), Num(to, tp, "z_mm", z)};
-        if (seg.type == li::SegmentType::kCp) {
-          const json& via = *Get(s, sp, "via", true);
-          Path vp = sp;
-          vp.push_back("via");
-          Keys(via, vp, {"x_mm", "y_mm"});
-          seg.via_x_mm = Num(via, vp, "x_mm", std::nullopt);
-          seg.via_y_mm = Num(via, vp, "y_mm", std::nullopt);
-        }
-        seg.speed_mm_s = Num(s, sp, "speed_mm_s", std::nullopt);
-        pose = seg.to;
-      } else if (ty == "PTP") {
-        seg.type = li::SegmentType::kPtp;
-        const char* key = s.contains("to_joints") ? "to_joints" : "to_joints_deg";
-        const auto q = Array(s, sp, key, 3, 4);
-        seg.to_joints = {q[0], q[1], q[2], q.size() > 3 ? q[3] : z};
-        seg.speed_pct = Num(s, sp, "speed_pct", 100.0);
-        kin->Forward(seg.to_joints, &pose);
-      } else {
-        Fail({"segments", std::to_string(i), "type"}, "segment type must be \"LP\", \"CP\" or \"PTP\"");
-      }
-      z = pose.z_mm;
-      seg.acc_s = Num(s, sp, "acc_s", 0.0);
-      seg.dec_s = Num(s, sp, "dec_s", seg.acc_s);
-      seg.jerk_s = Num(s, sp, "jerk_s", -1.0);
-      seg.overlap_s = Num(s, sp, "overlap_s", 0.0);
-      seg.overlap_mm = Num(s, sp, "overlap_mm", -1.0);
-      if (s.contains("overlap_mm") && seg.overlap_mm < 0.0)
-        Fail({"segments", std::to_string(i), "overlap_mm"}, "must be >= 0");
-      if (s.contains("overlap_mm") && s.contains("overlap_s"))
-        Fail({"segments", std::to_string(i), "overlap_mm"}, "give overlap_s or overlap_mm, not both");
-      seg.corner_tol_mm = Num(s, sp, "corner_tol_mm", -1.0);
-      prog.segments.push_back(seg);
-    }
-    return prog;
-  }
-
-  // A planning error of the library, located at the segment (and key) it names.
-  [[noreturn]] void FailPlan(const li::PlanError& e) const {
-    Path p;
-    if (e.segment >= 0) {
-      p = {"segments", std::to_string(e.segment)};
-      if (!e.field.empty()) p.push_back(e.field);
-    } else if (!e.field.empty()) {
-      p = {e.field == "link_mm" || e.field == "elbow" || e.field == "joint_max_deg_s" ? "robot" : e.field};
-      if (p[0] == "robot" && e.field != "robot") p.push_back(e.field);
-    }
-    const li::Program* prog = nullptr;
-    (void)prog;
-    Fail(p, e.Format());
-  }
-
-  const std::string& file() const { return file_; }
-
- private:
-  std::string file_, text_;
-  JsonLocator loc_;
-};
 
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -348,8 +48,8 @@ struct Window {
 
 int Run(const std::string& path_file, const std::string& method_name, const std::string& out_file,
         const std::string& report_file, double tune_tol_mm, const std::string& plot_file) {
-  const PathReader reader(path_file, ReadFile(path_file));
-  li::Program prog = reader.Read();
+  const std::string path_text = ReadFile(path_file);
+  li::Program prog = libfit::io::ReadPathFile(path_text, path_file);
   const li::Method method = method_name == "single" ? li::Method::kSingle : li::Method::kDual;
   json tuned = nullptr;
   if (tune_tol_mm >= 0.0) {
@@ -357,7 +57,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
     opt.default_tol_mm = tune_tol_mm;
     li::TuneSummary ts;
     li::PlanError e;
-    if (!li::TuneOverlaps(&prog, opt, &ts, &e)) reader.FailPlan(e);
+    if (!li::TuneOverlaps(&prog, opt, &ts, &e)) libfit::io::ThrowPlanError(path_text, path_file, e);
     tuned = json::array();
     for (const auto& j : ts.junctions)
       tuned.push_back({{"segment", j.segment + 1}, {"tol_mm", j.tol_mm}, {"overlap_s", j.overlap_s},
@@ -366,7 +66,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   }
   li::Interpolator ip;
   li::PlanError err;
-  if (!ip.Load(prog, method, &err)) reader.FailPlan(err);
+  if (!ip.Load(prog, method, &err)) libfit::io::ThrowPlanError(path_text, path_file, err);
   const auto geo = ip.geometry();
   const int n = static_cast<int>(geo.size());
 

@@ -10,11 +10,37 @@ jobs=$(nproc)
 echo "== unit and integration tests (${build})" >&2
 ctest --test-dir "$build" --output-on-failure -j"$jobs"
 
-echo "== AddressSanitizer + UndefinedBehaviorSanitizer build (build-asan)" >&2
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLIBFIT_SANITIZE=ON -DLIBFIT_BUILD_BENCH=OFF >/dev/null
+# The sanitizer build covers the real-time side (model, runtime, interp: the
+# code a controller runs) within CI's time; the offline parsers (log reader,
+# compensation-file and path-file loaders) run under ASan+UBSan in the fuzz
+# step below. LIBFIT_ASAN_ALL=1 sanitizes the whole toolkit too (slow).
+asan_apps=OFF
+[ "${LIBFIT_ASAN_ALL:-0}" = 1 ] && asan_apps=ON
+echo "== AddressSanitizer + UndefinedBehaviorSanitizer build (build-asan, toolkit: ${asan_apps})" >&2
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLIBFIT_SANITIZE=ON -DLIBFIT_BUILD_BENCH=OFF \
+  -DLIBFIT_BUILD_APPS="$asan_apps" >/dev/null
 cmake --build build-asan -j"$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs"
+
+echo "== libFuzzer smoke runs (build-fuzz, clang; ${LIBFIT_FUZZ_SECONDS:-50} s per target; tests/fuzz/README.md)" >&2
+CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLIBFIT_FUZZ=ON \
+  -DLIBFIT_BUILD_TESTS=OFF -DLIBFIT_BUILD_BENCH=OFF >/dev/null
+cmake --build build-fuzz -j"$jobs" --target fuzz_log_reader fuzz_comp_file fuzz_path_file
+fuzz_work=$(mktemp -d)
+for target in log_reader comp_file path_file; do
+  # New inputs go to a scratch corpus; the seeds in tests/fuzz/corpus stay as committed.
+  # A crash, sanitizer report, leak or per-input timeout makes libFuzzer exit non-zero.
+  mkdir -p "$fuzz_work/$target"
+  echo "-- fuzz_$target" >&2
+  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    "build-fuzz/tests/fuzz/fuzz_$target" -max_total_time="${LIBFIT_FUZZ_SECONDS:-50}" -timeout=25 \
+    -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$fuzz_work/crash-$target-" \
+    "$fuzz_work/$target" "tests/fuzz/corpus/$target" 2>"$fuzz_work/$target.log" ||
+    { tail -n 60 "$fuzz_work/$target.log" >&2; echo "fuzz_$target failed; reproducer: $(ls "$fuzz_work"/crash-$target-* 2>/dev/null)" >&2; exit 1; }
+  grep -E '^stat::number_of_executed_units' "$fuzz_work/$target.log" >&2 || true
+done
+rm -rf "$fuzz_work"
 
 echo "== notebooks (nbconvert --execute, deflect from ${build})" >&2
 case "$build" in /*) deflect_bin="$build/apps/deflect" ;; *) deflect_bin="$root/$build/apps/deflect" ;; esac

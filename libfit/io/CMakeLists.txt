@@ -3,8 +3,7 @@ file(GLOB LIBFIT_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.
 add_library(libfit_io ${LIBFIT_IO_SOURCES})
 add_library(libfit::io ALIAS libfit_io)
 target_include_directories(libfit_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # SHA-256 of logs (provenance)
-target_link_libraries(libfit_io PUBLIC libfit::model PRIVATE OpenSSL::Crypto)
+target_link_libraries(libfit_io PUBLIC libfit::model PRIVATE libfit::runtime)  # runtime: SHA-256
 # Path files (path_file.hpp): the interpolator's Program, parsed with nlohmann-json.
 find_package(fmt REQUIRED)
 find_package(nlohmann_json REQUIRED)

@@ -90,7 +90,7 @@ TEST(RuntimeAllocations, PerCycleCallsAllocateNothing) {
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kOk)], 0);
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kLimited)], 0);
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kNonFinite)], 0);
-    std::printf("%s: %d inverse+forward calls, %ld allocations (ok %d, limited %d, non-finite %d))\n",
+    std::printf("%s: %d inverse+forward calls, %ld allocations (ok %d, limited %d, non-finite %d)\n",
                 general ? "general" : "paper", n, after - before, status_count[4], status_count[5], status_count[2]);
   }
 }

@@ -178,6 +178,7 @@ class PathReader {
     return out;
   }
   void Keys(const json& obj, const Path& at, std::initializer_list<const char*> allowed) const {
+    if (!obj.is_object()) Fail(at, "expected an object");  // it.key() below throws on arrays
     for (auto it = obj.begin(); it != obj.end(); ++it) {
       const std::string& k = it.key();
       if (!k.empty() && k[0] == '_') continue;  // comments

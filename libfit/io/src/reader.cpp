@@ -1,7 +1,6 @@
 #include "libfit/io/reader.hpp"
 
 #include <fcntl.h>
-#include <openssl/evp.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -19,6 +18,7 @@
 #include <vector>
 
 #include "libfit/io/error.hpp"
+#include "libfit/runtime/sha256.hpp"
 
 namespace libfit::io {
 
@@ -42,36 +42,6 @@ bool ReadOptions::IsValid(std::string* error) const {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// Streaming SHA-256 (OpenSSL; uses SHA-NI where the CPU has it).
-class Sha256 {
- public:
-  Sha256() : ctx_(EVP_MD_CTX_new()) {
-    if (ctx_ == nullptr || EVP_DigestInit_ex(ctx_, EVP_sha256(), nullptr) != 1)
-      throw std::runtime_error("SHA-256 init failed");
-  }
-  ~Sha256() { EVP_MD_CTX_free(ctx_); }
-  Sha256(const Sha256&) = delete;
-  Sha256& operator=(const Sha256&) = delete;
-  void Update(const char* p, std::size_t n) {
-    if (n > 0 && EVP_DigestUpdate(ctx_, p, n) != 1) throw std::runtime_error("SHA-256 update failed");
-  }
-  std::string Hex() {
-    unsigned char md[EVP_MAX_MD_SIZE];
-    unsigned int len = 0;
-    if (EVP_DigestFinal_ex(ctx_, md, &len) != 1) throw std::runtime_error("SHA-256 final failed");
-    static const char* digits = "0123456789abcdef";
-    std::string s;
-    for (unsigned i = 0; i < len; ++i) {
-      s += digits[md[i] >> 4];
-      s += digits[md[i] & 15];
-    }
-    return s;
-  }
-
- private:
-  EVP_MD_CTX* ctx_;
-};
 
 enum class Role : std::uint8_t { kT, kZ, kTheta, kX, kTT, kXm, kYm, kZm, kStation, kValid, kComp, kExtra };
 
@@ -486,9 +456,7 @@ Log ParseLog(std::string_view bytes, const std::string& name, const ReadOptions&
   Parser parser(name, options);
   parser.SetSizeHint(bytes.size());
   if (options.compute_sha256) {
-    Sha256 h;
-    h.Update(bytes.data(), bytes.size());
-    parser.log().sha256 = h.Hex();
+    parser.log().sha256 = runtime::Sha256Hex(bytes);
   }
   parser.Consume(bytes.data(), bytes.data() + bytes.size(), true);
   parser.summary().bytes = bytes.size();
@@ -514,8 +482,8 @@ Log ReadLog(const std::string& path, const ReadOptions& options, ReadSummary* su
   // partial last line over to the next block.
   Parser parser(path, options);
   if (S_ISREG(st.st_mode)) parser.SetSizeHint(static_cast<std::size_t>(st.st_size));
-  std::unique_ptr<Sha256> sha;
-  if (options.compute_sha256) sha = std::make_unique<Sha256>();
+  std::unique_ptr<runtime::Sha256> sha;  // the project's one SHA-256 (provenance hashes)
+  if (options.compute_sha256) sha = std::make_unique<runtime::Sha256>();
   std::vector<char> buf(options.block_bytes);
   std::size_t have = 0, total = 0;
   for (;;) {
@@ -537,7 +505,7 @@ Log ReadLog(const std::string& path, const ReadOptions& options, ReadSummary* su
     std::memmove(buf.data(), rest, left);
     have = left;
   }
-  if (sha) parser.log().sha256 = sha->Hex();
+  if (sha) parser.log().sha256 = runtime::ToHex(sha->Final());
   parser.summary().bytes = total;
   return parser.Finish(summary);
 }

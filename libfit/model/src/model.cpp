@@ -3,7 +3,10 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
+
+#include "libfit/model/paper.hpp"
 
 namespace libfit::model {
 namespace {
@@ -34,6 +37,19 @@ void ForEachTerm(const Block& b, Fn&& fn) noexcept {
       idx[f] = 0;
     }
   }
+}
+
+// z' = z_r + a z_r^2 + b z_r + c: A = a, B = 1 + b, C = c - z'.
+ForwardResult SolveQuadratic(double a, double b, double c, double zc) noexcept {
+  const double A = a, B = 1.0 + b, C = c - zc;
+  if (!std::isfinite(A) || !std::isfinite(B) || !std::isfinite(C)) return {ForwardStatus::kNonFinite, kNaN, 1};
+  const double det = B * B - 4.0 * A * C;
+  if (!(B > 0.0) || !(det >= 0.0)) return {ForwardStatus::kNotInvertible, kNaN, 1};
+  const double z_r = -2.0 * C / (B + std::sqrt(det));
+  if (!std::isfinite(z_r)) return {ForwardStatus::kNonFinite, kNaN, 1};
+  const double slope = 1.0 + 2.0 * a * z_r + b;  // dz'/dz_r at the root (= sqrt(Det))
+  if (!(slope > 0.0)) return {ForwardStatus::kNotInvertible, z_r, 1};
+  return {ForwardStatus::kOk, z_r, 1};
 }
 
 }  // namespace
@@ -109,7 +125,9 @@ int Model::AddBlock(Block block) {
   }
   quadratic_in_z_ = quadratic_in_z_ && quadratic;
   coeffs_.resize(coeffs_.size() + block.size, 0.0);
+  PrepareCompiled(block);
   blocks_.push_back(std::move(block));
+  dirty_ = true;
   return static_cast<int>(blocks_.size()) - 1;
 }
 
@@ -119,7 +137,7 @@ bool Model::UsedInputsFinite(const double* in) const noexcept {
   return true;
 }
 
-double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only) const noexcept {
+double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only, bool generic) const noexcept {
   const int nv = num_variables();
   if (J_dz_in)
     for (int k = 0; k < nv; ++k) J_dz_in[k] = 0.0;
@@ -130,8 +148,14 @@ double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable
   }
   double dz = 0.0;
   Values v, dv;
-  for (const Block& b : blocks_) {
+  const bool use_compiled = !generic && !dirty_;
+  for (size_t bi = 0; bi < blocks_.size(); ++bi) {
+    const Block& b = blocks_[bi];
     if (compensable_only && !b.compensable) continue;
+    if (use_compiled && compiled_[bi].ok) {
+      dz += EvaluateCompiledBlock(compiled_[bi], in, J_dz_in);
+      continue;
+    }
     const int nf = static_cast<int>(b.factors.size());
     EvalFactors(b, in, v, J_dz_in ? &dv : nullptr);
     const double* c = coeffs_.data() + b.offset;
@@ -154,10 +178,16 @@ double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable
   return dz;
 }
 
-double Model::Evaluate(const double* in, double* J_dz_in) const noexcept { return EvaluateMasked(in, J_dz_in, false); }
+double Model::Evaluate(const double* in, double* J_dz_in) const noexcept {
+  return EvaluateMasked(in, J_dz_in, false, false);
+}
+
+double Model::EvaluateGeneric(const double* in, double* J_dz_in) const noexcept {
+  return EvaluateMasked(in, J_dz_in, false, true);
+}
 
 double Model::EvaluateCompensable(const double* in, double* J_dz_in) const noexcept {
-  return EvaluateMasked(in, J_dz_in, true);
+  return EvaluateMasked(in, J_dz_in, true, false);
 }
 
 void Model::DesignRow(const double* in, double* row, const bool* block_mask) const noexcept {
@@ -180,6 +210,12 @@ void Model::DesignRow(const double* in, double* row, const bool* block_mask) con
 }
 
 ForwardResult Model::Forward(const double* in) const noexcept {
+  if (!UsedInputsFinite(in) || !std::isfinite(in[kSlotZ])) return {ForwardStatus::kNonFinite, kNaN, 0};
+  if (quadratic_in_z_ && all_compiled_ && !dirty_) return ForwardCompiled(in);
+  return quadratic_in_z_ ? ForwardQuadratic(in) : ForwardBracketed(in);
+}
+
+ForwardResult Model::ForwardGeneric(const double* in) const noexcept {
   if (!UsedInputsFinite(in) || !std::isfinite(in[kSlotZ])) return {ForwardStatus::kNonFinite, kNaN, 0};
   return quadratic_in_z_ ? ForwardQuadratic(in) : ForwardBracketed(in);
 }
@@ -213,15 +249,7 @@ ForwardResult Model::ForwardQuadratic(const double* in) const noexcept {
       }
     });
   }
-  const double A = a, B = 1.0 + b, C = c - in[kSlotZ];
-  if (!std::isfinite(A) || !std::isfinite(B) || !std::isfinite(C)) return {ForwardStatus::kNonFinite, kNaN, 1};
-  const double det = B * B - 4.0 * A * C;
-  if (!(B > 0.0) || !(det >= 0.0)) return {ForwardStatus::kNotInvertible, kNaN, 1};
-  const double z_r = -2.0 * C / (B + std::sqrt(det));
-  if (!std::isfinite(z_r)) return {ForwardStatus::kNonFinite, kNaN, 1};
-  const double slope = 1.0 + 2.0 * a * z_r + b;  // dz'/dz_r at the root (= sqrt(Det))
-  if (!(slope > 0.0)) return {ForwardStatus::kNotInvertible, z_r, 1};
-  return {ForwardStatus::kOk, z_r, 1};
+  return SolveQuadratic(a, b, c, in[kSlotZ]);
 }
 
 // Safeguarded Newton on g(z) = z + dz(z) - z' inside a bracket [lo, hi] with
@@ -307,6 +335,485 @@ ForwardResult Model::ForwardBracketed(const double* in) const noexcept {
   if (!std::isfinite(gz) || !std::isfinite(dg)) return {ForwardStatus::kNonFinite, kNaN, it};
   if (!(dg > 0.0)) return {ForwardStatus::kNotInvertible, z, it};
   return {ForwardStatus::kOk, z, it};
+}
+
+// ------------------------------------------------------------ compiled form
+//
+// A block whose factors are all polynomials in an affine (or wrapped affine)
+// transform t_f of their variable is, with its coefficients, one polynomial
+//   dz_b = sum_p T[p_1..p_n] prod_f t_f^(lo_f + p_f),
+// where T = c x_1 M_1 ... x_n M_n (mode products with the monomial matrices
+// M_f[k][p] of the 1-D bases). Evaluate contracts T from the last axis by
+// Horner, carrying the partial derivatives (nested Horner).
+namespace {
+
+constexpr int kMaxCompiledTerms = 1024;  // bound on T and on the contraction's intermediates
+constexpr int kMaxCompiledAxis = 17;     // monomials per factor (Power up to u^16)
+// Largest row sum |M_f[k][.]| accepted for a change of basis (Chebyshev,
+// Lagrange; |t| <= 1 on the node range): bounds the rounding growth vs the
+// generic recurrence/product forms to ~256 eps.
+constexpr double kMaxMonomialGrowth = 256.0;
+
+// Monomial coefficients (rows: basis functions, cols: powers 0..deg of t) of
+// a 1-D basis, t = (wrap(v) - shift) * mul. False if the basis is not a
+// (well-conditioned) polynomial.
+bool MonomialForm(const Basis& b, bool* wrap, double* shift, double* mul, int* deg, std::vector<double>* m) {
+  const int n = b.size();
+  *wrap = false;
+  *shift = 0.0;
+  *mul = 1.0;
+  auto grow_ok = [&](int cols) {
+    for (int k = 0; k < n; ++k) {
+      double s = 0.0;
+      for (int p = 0; p < cols; ++p) s += std::abs((*m)[static_cast<size_t>(k * cols + p)]);
+      if (!(s <= kMaxMonomialGrowth)) return false;
+    }
+    return true;
+  };
+  switch (b.kind()) {
+    case BasisKind::kPower: {
+      int hi = 0;
+      for (double p : b.params()) hi = std::max(hi, static_cast<int>(p));
+      *deg = hi;
+      *mul = 1.0 / b.scale();
+      m->assign(static_cast<size_t>(n * (hi + 1)), 0.0);
+      for (int k = 0; k < n; ++k) (*m)[static_cast<size_t>(k * (hi + 1) + static_cast<int>(b.params()[k]))] = 1.0;
+      return true;
+    }
+    case BasisKind::kChebyshev: {
+      *deg = n - 1;
+      *shift = 0.5 * (b.lo() + b.hi());
+      *mul = 2.0 / (b.hi() - b.lo());
+      m->assign(static_cast<size_t>(n * n), 0.0);
+      (*m)[0] = 1.0;
+      if (n > 1) (*m)[static_cast<size_t>(n + 1)] = 1.0;
+      for (int k = 2; k < n; ++k)  // T_k = 2 t T_{k-1} - T_{k-2}
+        for (int p = 0; p < n; ++p)
+          (*m)[static_cast<size_t>(k * n + p)] = (p > 0 ? 2.0 * (*m)[static_cast<size_t>((k - 1) * n + p - 1)] : 0.0) -
+                                                 (*m)[static_cast<size_t>((k - 2) * n + p)];
+      return grow_ok(n);
+    }
+    case BasisKind::kLagrange:
+    case BasisKind::kCubicSpline: {
+      if (b.kind() == BasisKind::kCubicSpline && n != 2) return false;  // only the 2-node spline is one line
+      const std::vector<double>& x = b.params();
+      *deg = n - 1;
+      *shift = n > 1 ? 0.5 * (x[0] + x[static_cast<size_t>(n - 1)]) : x[0];
+      *mul = n > 1 ? 2.0 / (x[static_cast<size_t>(n - 1)] - x[0]) : 1.0;
+      std::vector<double> tau(x.size());
+      for (int k = 0; k < n; ++k) tau[static_cast<size_t>(k)] = (x[static_cast<size_t>(k)] - *shift) * *mul;
+      m->assign(static_cast<size_t>(n * n), 0.0);
+      for (int j = 0; j < n; ++j) {
+        std::vector<double> poly(static_cast<size_t>(n), 0.0);
+        poly[0] = 1.0;
+        int d = 0;
+        double w = 1.0;
+        for (int q = 0; q < n; ++q) {
+          if (q == j) continue;
+          w *= tau[static_cast<size_t>(j)] - tau[static_cast<size_t>(q)];
+          for (int p = d + 1; p >= 0; --p)  // poly *= (t - tau_q)
+            poly[static_cast<size_t>(p)] = (p > 0 ? poly[static_cast<size_t>(p - 1)] : 0.0) -
+                                           (p <= d ? tau[static_cast<size_t>(q)] * poly[static_cast<size_t>(p)] : 0.0);
+          ++d;
+        }
+        for (int p = 0; p < n; ++p) (*m)[static_cast<size_t>(j * n + p)] = poly[static_cast<size_t>(p)] / w;
+      }
+      return grow_ok(n);
+    }
+    case BasisKind::kPaperSextic: {
+      *wrap = true;
+      *mul = std::numbers::pi / 180.0;
+      *deg = 6;
+      m->assign(static_cast<size_t>(4 * 7), 0.0);
+      for (int j = 0; j < 4; ++j) {
+        std::array<double, 4> d{};
+        d[static_cast<size_t>(j)] = 1.0;
+        const SexticCoeffs a = PaperSexticCoefficients(d);  // a[k] multiplies theta^(6-k), rad
+        for (int p = 0; p < 7; ++p) (*m)[static_cast<size_t>(j * 7 + p)] = a[static_cast<size_t>(6 - p)];
+      }
+      return true;
+    }
+    default: return false;
+  }
+}
+
+}  // namespace
+
+void Model::PrepareCompiled(const Block& block) {
+  CompiledBlock cb;
+  const int nf = static_cast<int>(block.factors.size());
+  cb.nf = nf;
+  bool ok = true;
+  // Axis order: the z factor first when there is exactly one (Forward
+  // contracts the others and keeps z's polynomial), then block order.
+  int z_count = 0;
+  for (const Factor& fac : block.factors) z_count += fac.variable == kSlotZ ? 1 : 0;
+  cb.z_first = z_count == 1;
+  std::array<int, kMaxFactors> order{};
+  int at = 0;
+  if (cb.z_first)
+    for (int f = 0; f < nf; ++f)
+      if (block.factors[static_cast<size_t>(f)].variable == kSlotZ) order[static_cast<size_t>(at++)] = f;
+  for (int f = 0; f < nf; ++f)
+    if (!(cb.z_first && block.factors[static_cast<size_t>(f)].variable == kSlotZ)) order[static_cast<size_t>(at++)] = f;
+
+  const size_t mono_start = mono_.size();
+  long long size = 1, inter = 1;
+  for (int a = 0; a < nf && ok; ++a) {
+    const Factor& fac = block.factors[static_cast<size_t>(order[static_cast<size_t>(a)])];
+    CompiledFactor& cf = cb.f[a];
+    std::vector<double> m;
+    int deg = 0;
+    if (!MonomialForm(fac.basis, &cf.wrap, &cf.shift, &cf.mul, &deg, &m) || deg + 1 > kMaxCompiledAxis) {
+      ok = false;
+      break;
+    }
+    const int cols = deg + 1, rows = fac.basis.size();
+    int lo = cols, hi = -1;  // trim all-zero leading/trailing powers
+    for (int p = 0; p < cols; ++p)
+      for (int k = 0; k < rows; ++k)
+        if (m[static_cast<size_t>(k * cols + p)] != 0.0) {
+          lo = std::min(lo, p);
+          hi = std::max(hi, p);
+        }
+    if (hi < 0) lo = hi = 0;
+    cf.variable = fac.variable;
+    cf.source = order[static_cast<size_t>(a)];
+    cf.lo = lo;
+    cf.n = hi - lo + 1;
+    cf.mono = static_cast<int>(mono_.size());
+    for (int k = 0; k < rows; ++k)
+      for (int p = lo; p <= hi; ++p) mono_.push_back(m[static_cast<size_t>(k * cols + p)]);
+    size *= cf.n;
+    inter *= std::max(cf.n, rows);
+  }
+  // Only when the dense tensor is not much larger than the coefficients (else generic is cheaper).
+  if (ok && (inter > kMaxCompiledTerms || size > std::max<long long>(64, 4LL * block.size))) ok = false;
+  // Forward uses z powers <= 2 only when QuadraticInZ(), i.e. IsQuadraticPolynomial() of the z factor.
+  if (!ok) {
+    mono_.resize(mono_start);
+    cb = CompiledBlock{};
+    all_compiled_ = false;
+  } else {
+    cb.ok = true;
+    cb.tensor = static_cast<int>(tensor_.size());
+    cb.size = static_cast<int>(size);
+    tensor_.resize(tensor_.size() + static_cast<size_t>(size), 0.0);
+  }
+  compiled_.push_back(cb);
+}
+
+void Model::Compile() noexcept {
+  std::array<double, kMaxCompiledTerms> buf0, buf1;
+  for (size_t bi = 0; bi < blocks_.size(); ++bi) {
+    const CompiledBlock& cb = compiled_[bi];
+    if (!cb.ok) continue;
+    const Block& b = blocks_[bi];
+    const int nf = cb.nf;
+    // Current dims, in compiled axis order: start from c permuted to that order.
+    std::array<int, kMaxFactors> dims{}, src_dims{}, src_stride{};
+    for (int f = 0; f < nf; ++f) src_dims[static_cast<size_t>(f)] = b.factors[static_cast<size_t>(f)].basis.size();
+    int st = 1;
+    for (int f = nf - 1; f >= 0; --f) {
+      src_stride[static_cast<size_t>(f)] = st;
+      st *= src_dims[static_cast<size_t>(f)];
+    }
+    for (int a = 0; a < nf; ++a) dims[static_cast<size_t>(a)] = src_dims[static_cast<size_t>(cb.f[a].source)];
+    // Permute the coefficients (row-major over compiled axes).
+    {
+      std::array<int, kMaxFactors> idx{};
+      for (int t = 0; t < b.size; ++t) {
+        int src = 0;
+        for (int a = 0; a < nf; ++a) src += idx[static_cast<size_t>(a)] * src_stride[static_cast<size_t>(cb.f[a].source)];
+        buf0[static_cast<size_t>(t)] = coeffs_[static_cast<size_t>(b.offset + src)];
+        for (int a = nf - 1; a >= 0; --a) {
+          if (++idx[static_cast<size_t>(a)] < dims[static_cast<size_t>(a)]) break;
+          idx[static_cast<size_t>(a)] = 0;
+        }
+      }
+    }
+    double* x = buf0.data();
+    double* y = buf1.data();
+    for (int a = 0; a < nf; ++a) {  // mode product along axis a: k (rows) -> p (n)
+      const CompiledFactor& cf = cb.f[a];
+      const double* m = mono_.data() + cf.mono;
+      int outer = 1, inner = 1;
+      for (int q = 0; q < a; ++q) outer *= dims[static_cast<size_t>(q)];
+      for (int q = a + 1; q < nf; ++q) inner *= dims[static_cast<size_t>(q)];
+      const int rows = dims[static_cast<size_t>(a)], cols = cf.n;
+      for (int o = 0; o < outer; ++o)
+        for (int p = 0; p < cols; ++p)
+          for (int i = 0; i < inner; ++i) {
+            double s = 0.0;
+            for (int k = 0; k < rows; ++k) s += x[(o * rows + k) * inner + i] * m[k * cols + p];
+            y[(o * cols + p) * inner + i] = s;
+          }
+      dims[static_cast<size_t>(a)] = cols;
+      std::swap(x, y);
+    }
+    for (int t = 0; t < cb.size; ++t) tensor_[static_cast<size_t>(cb.tensor + t)] = x[t];
+  }
+  dirty_ = false;
+}
+
+namespace {
+
+// Contracts axes nf-1 .. first of the dense tensor T (dims n, last fastest)
+// at t by Horner. Leaves R = prod_{a<first} n_a values in val and, when
+// der != null, der[a][0..R) = d/dt_a for each contracted axis a.
+inline void NestedHorner(const double* T, int nf, const int* n, const double* t, int first, double* val,
+                         double (*der)[kMaxCompiledTerms]) noexcept {
+  int R = 1;
+  for (int a = 0; a < nf - 1; ++a) R *= n[a];
+  const int nl = n[nf - 1];
+  const double tl = t[nf - 1];
+  if (der) {
+    for (int r = 0; r < R; ++r) {
+      const double* c = T + r * nl;
+      double f = c[nl - 1], df = 0.0;
+      for (int i = nl - 2; i >= 0; --i) {
+        df = df * tl + f;
+        f = f * tl + c[i];
+      }
+      val[r] = f;
+      der[nf - 1][r] = df;
+    }
+  } else {
+    for (int r = 0; r < R; ++r) {
+      const double* c = T + r * nl;
+      double f = c[nl - 1];
+      for (int i = nl - 2; i >= 0; --i) f = f * tl + c[i];
+      val[r] = f;
+    }
+  }
+  for (int a = nf - 2; a >= first; --a) {
+    const int na = n[a];
+    const double ta = t[a];
+    R /= na;
+    if (na == 1) {
+      if (der) der[a][0] = 0.0;  // (R unchanged in layout: n_a = 1)
+      if (der)
+        for (int r = 1; r < R; ++r) der[a][r] = 0.0;
+      continue;
+    }
+    for (int r = 0; r < R; ++r) {  // in place: reads [r na, r na + na) >= r
+      const double* c = val + r * na;
+      double f = c[na - 1], df = 0.0;
+      if (der) {
+        for (int i = na - 2; i >= 0; --i) {
+          df = df * ta + f;
+          f = f * ta + c[i];
+        }
+        for (int g = a + 1; g < nf; ++g) {
+          const double* d = der[g] + r * na;
+          double h = d[na - 1];
+          for (int i = na - 2; i >= 0; --i) h = h * ta + d[i];
+          der[g][r] = h;
+        }
+        der[a][r] = df;
+      } else {
+        for (int i = na - 2; i >= 0; --i) f = f * ta + c[i];
+      }
+      val[r] = f;
+    }
+  }
+}
+
+// t^lo and d(t^lo)/dt.
+inline void PowLo(double t, int lo, double* p, double* dp) noexcept {
+  double a = 1.0, b = 1.0;
+  for (int i = 0; i < lo; ++i) {
+    b = a;
+    a *= t;
+  }
+  *p = a;
+  *dp = lo == 0 ? 0.0 : lo * b;
+}
+
+}  // namespace
+
+double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const double* in, double* J_dz_in) const noexcept {
+  const int nf = cb.nf;
+  double t[kMaxFactors];
+  int n[kMaxFactors];
+  for (int a = 0; a < nf; ++a) {
+    const CompiledFactor& cf = cb.f[a];
+    const double v = cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable];
+    t[a] = (v - cf.shift) * cf.mul;
+    n[a] = cf.n;
+  }
+  const double* T = tensor_.data() + cb.tensor;
+  double val[kMaxCompiledTerms];
+  if (!J_dz_in) {
+    NestedHorner(T, nf, n, t, 0, val, nullptr);
+    double h = val[0];
+    for (int a = 0; a < nf; ++a)
+      if (cb.f[a].lo > 0) {
+        double p, dp;
+        PowLo(t[a], cb.f[a].lo, &p, &dp);
+        h *= p;
+      }
+    return h;
+  }
+  double der[kMaxFactors][kMaxCompiledTerms];
+  NestedHorner(T, nf, n, t, 0, val, der);
+  // dz_b = P(t) H(t), P = prod t_a^lo_a.
+  double p[kMaxFactors] = {}, dp[kMaxFactors] = {};
+  double pre[kMaxFactors + 1], suf[kMaxFactors + 1];
+  pre[0] = 1.0;
+  for (int a = 0; a < nf; ++a) {
+    PowLo(t[a], cb.f[a].lo, &p[a], &dp[a]);
+    pre[a + 1] = pre[a] * p[a];
+  }
+  suf[nf] = 1.0;
+  for (int a = nf - 1; a >= 0; --a) suf[a] = suf[a + 1] * p[a];
+  const double H = val[0];
+  for (int a = 0; a < nf; ++a) {
+    const double d = pre[a] * suf[a + 1] * (dp[a] * H + p[a] * der[a][0]);
+    J_dz_in[cb.f[a].variable] += d * cb.f[a].mul;  // dt/dv = mul (wrap has unit slope)
+  }
+  return pre[nf] * H;
+}
+
+ForwardResult Model::ForwardCompiled(const double* in) const noexcept {
+  // dz = a z^2 + b z + c summed over blocks; per block the z polynomial in
+  // t = (z - shift) mul is expanded to powers of z.
+  double a2 = 0.0, a1 = 0.0, a0 = 0.0;
+  double val[kMaxCompiledTerms];
+  for (const CompiledBlock& cb : compiled_) {
+    const int nf = cb.nf;
+    double t[kMaxFactors];
+    int n[kMaxFactors];
+    double P = 1.0;
+    for (int a = 0; a < nf; ++a) {
+      const CompiledFactor& cf = cb.f[a];
+      n[a] = cf.n;
+      if (cb.z_first && a == 0) {
+        t[a] = 0.0;
+        continue;
+      }
+      const double v = cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable];
+      t[a] = (v - cf.shift) * cf.mul;
+      double p, dp;
+      PowLo(t[a], cf.lo, &p, &dp);
+      P *= p;
+    }
+    const double* T = tensor_.data() + cb.tensor;
+    if (!cb.z_first) {
+      NestedHorner(T, nf, n, t, 0, val, nullptr);
+      a0 += P * val[0];
+      continue;
+    }
+    if (nf > 1) NestedHorner(T, nf, n, t, 1, val, nullptr);
+    else
+      for (int i = 0; i < n[0]; ++i) val[i] = T[i];
+    // sum_i val[i] t^(lo + i), t = m (z - s), lo + i <= 2.
+    const double m = cb.f[0].mul, s = cb.f[0].shift;
+    for (int i = 0; i < n[0]; ++i) {
+      const double q = P * val[i];
+      switch (cb.f[0].lo + i) {
+        case 0: a0 += q; break;
+        case 1:
+          a1 += q * m;
+          a0 -= q * m * s;
+          break;
+        default: {
+          const double m2 = m * m;
+          a2 += q * m2;
+          a1 -= 2.0 * q * m2 * s;
+          a0 += q * m2 * s * s;
+        }
+      }
+    }
+  }
+  return SolveQuadratic(a2, a1, a0, in[kSlotZ]);
+}
+
+Model::Model(const Model& o)
+    : variables_(o.variables_),
+      blocks_(o.blocks_),
+      coeffs_(o.coeffs_),
+      quadratic_in_z_(o.quadratic_in_z_),
+      z_factor_(o.z_factor_),
+      z_poly_offset_(o.z_poly_offset_),
+      z_poly_(o.z_poly_),
+      used_slots_(o.used_slots_),
+      compiled_(o.compiled_),
+      mono_(o.mono_),
+      tensor_(o.tensor_),
+      all_compiled_(o.all_compiled_),
+      dirty_(o.dirty_) {
+  if (dirty_) Compile();
+}
+
+Model::Model(Model&& o) noexcept
+    : variables_(std::move(o.variables_)),
+      blocks_(std::move(o.blocks_)),
+      coeffs_(std::move(o.coeffs_)),
+      quadratic_in_z_(o.quadratic_in_z_),
+      z_factor_(std::move(o.z_factor_)),
+      z_poly_offset_(std::move(o.z_poly_offset_)),
+      z_poly_(std::move(o.z_poly_)),
+      used_slots_(o.used_slots_),
+      compiled_(std::move(o.compiled_)),
+      mono_(std::move(o.mono_)),
+      tensor_(std::move(o.tensor_)),
+      all_compiled_(o.all_compiled_),
+      dirty_(o.dirty_) {
+  if (dirty_) Compile();
+  // Leave o an empty model (moved-from vectors are only valid-but-unspecified).
+  o.blocks_.clear();
+  o.coeffs_.clear();
+  o.z_factor_.clear();
+  o.z_poly_offset_.clear();
+  o.z_poly_.clear();
+  o.used_slots_ = 0;
+  o.quadratic_in_z_ = true;
+  o.compiled_.clear();
+  o.mono_.clear();
+  o.tensor_.clear();
+  o.all_compiled_ = true;
+  o.dirty_ = true;
+}
+
+Model& Model::operator=(const Model& o) {
+  if (this != &o) {
+    Model tmp(o);
+    *this = std::move(tmp);
+  }
+  return *this;
+}
+
+Model& Model::operator=(Model&& o) noexcept {
+  if (this == &o) return *this;
+  variables_ = std::move(o.variables_);
+  blocks_ = std::move(o.blocks_);
+  coeffs_ = std::move(o.coeffs_);
+  quadratic_in_z_ = o.quadratic_in_z_;
+  z_factor_ = std::move(o.z_factor_);
+  z_poly_offset_ = std::move(o.z_poly_offset_);
+  z_poly_ = std::move(o.z_poly_);
+  used_slots_ = o.used_slots_;
+  compiled_ = std::move(o.compiled_);
+  mono_ = std::move(o.mono_);
+  tensor_ = std::move(o.tensor_);
+  all_compiled_ = o.all_compiled_;
+  dirty_ = o.dirty_;
+  if (dirty_) Compile();
+  // Leave o an empty model (moved-from vectors are only valid-but-unspecified).
+  o.blocks_.clear();
+  o.coeffs_.clear();
+  o.z_factor_.clear();
+  o.z_poly_offset_.clear();
+  o.z_poly_.clear();
+  o.used_slots_ = 0;
+  o.quadratic_in_z_ = true;
+  o.compiled_.clear();
+  o.mono_.clear();
+  o.tensor_.clear();
+  o.all_compiled_ = true;
+  o.dirty_ = true;
+  return *this;
 }
 
 }  // namespace libfit::model

@@ -55,6 +55,14 @@ struct ForwardResult {
 class Model {
  public:
   Model() = default;
+  // Copies and moves recompile the destination (Compile()): it has no
+  // outstanding coefficients() references. Write through a reference taken
+  // before an assignment to the model only after calling coefficients() again.
+  Model(const Model& other);
+  Model(Model&& other) noexcept;
+  Model& operator=(const Model& other);
+  Model& operator=(Model&& other) noexcept;
+  ~Model() = default;
   // Default: the slots z_mm, x_mm, theta_deg and no blocks.
   // variables: names of the slots; the first three must be z_mm, x_mm, theta_deg.
   explicit Model(std::vector<std::string> variables);
@@ -68,7 +76,12 @@ class Model {
 
   const std::vector<std::string>& variables() const noexcept { return variables_; }
   const std::vector<Block>& blocks() const noexcept { return blocks_; }
-  std::vector<double>& coefficients() noexcept { return coeffs_; }
+  // The mutable overload marks the compiled form stale (Evaluate/Forward use
+  // the generic path until Compile()).
+  std::vector<double>& coefficients() noexcept {
+    dirty_ = true;
+    return coeffs_;
+  }
   const std::vector<double>& coefficients() const noexcept { return coeffs_; }
   int num_coefficients() const noexcept { return static_cast<int>(coeffs_.size()); }
   int num_variables() const noexcept { return static_cast<int>(variables_.size()); }
@@ -103,8 +116,42 @@ class Model {
   // True when every block has at most one z factor and it IsQuadraticPolynomial.
   bool QuadraticInZ() const noexcept { return quadratic_in_z_; }
 
+  // Configuration time: contracts each polynomial block (factors Power,
+  // Chebyshev <= 8, Lagrange, PaperSextic, 2-node CubicSpline) with its
+  // coefficients into a dense monomial tensor, evaluated by nested Horner
+  // (value and Jacobian in one pass). Allocation-free; call after the last
+  // coefficient change (copies do it themselves). Results agree with the
+  // generic path to rounding (tests/model/compiled_test.cpp).
+  void Compile() noexcept;
+  // True when Compile() ran after the last mutation (some blocks may still
+  // be generic: those that are not polynomial).
+  bool IsCompiled() const noexcept { return !dirty_; }
+  // Evaluate/Forward through the generic tensor-product path (reference for tests).
+  double EvaluateGeneric(const double* in, double* J_dz_in = nullptr) const noexcept;
+  ForwardResult ForwardGeneric(const double* in) const noexcept;
+
  private:
-  double EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only) const noexcept;
+  // Compiled block: monomials of t_f = (wrap(v) - shift) * mul, exponents
+  // lo..lo+n-1, dense tensor (z factor first when present, last fastest).
+  struct CompiledFactor {
+    int variable = 0;
+    bool wrap = false;  // theta: WrapDeg first
+    double shift = 0.0, mul = 1.0;
+    int lo = 0, n = 1;
+    int mono = 0;  // offset in mono_ of the size x n monomial matrix
+    int source = 0;  // index of the factor in the block
+  };
+  struct CompiledBlock {
+    bool ok = false;
+    int nf = 0;
+    bool z_first = false;  // factor 0 is the z factor
+    CompiledFactor f[kMaxFactors];
+    int tensor = 0, size = 0;  // offset/size in tensor_
+  };
+  void PrepareCompiled(const Block& block);
+  double EvaluateCompiledBlock(const CompiledBlock& cb, const double* in, double* J_dz_in) const noexcept;
+  ForwardResult ForwardCompiled(const double* in) const noexcept;
+  double EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only, bool generic) const noexcept;
   bool UsedInputsFinite(const double* in) const noexcept;
   ForwardResult ForwardQuadratic(const double* in) const noexcept;
   ForwardResult ForwardBracketed(const double* in) const noexcept;
@@ -117,6 +164,10 @@ class Model {
   std::vector<int> z_factor_, z_poly_offset_;
   std::vector<double> z_poly_;
   unsigned used_slots_ = 0;  // bit k: some factor reads slot k
+  std::vector<CompiledBlock> compiled_;  // per block
+  std::vector<double> mono_, tensor_;
+  bool all_compiled_ = true;  // every block has a compiled form
+  bool dirty_ = true;         // coefficients may differ from tensor_
 };
 
 }  // namespace libfit::model

@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# Speed table (issue 9): builds the bench targets in Release and prints ONE
+# table of ratios, each figure against a baseline measured in the same run:
+#   log parse MB/s            vs getline+strtod over the same bytes (io_bench)
+#   fit time vs rows 10k..1M  vs the 10k-row fit (deflect fit end to end on deflect simulate logs)
+#   runtime ns per call       vs a plain polynomial of the same function (runtime_bench)
+#   interpolator ns per tick  vs Orocos KDL path sample + IK (interp_bench)
+#   deflect fit               vs numpy/scipy least_squares of the same model (scripts/bench_scipy_fit.py)
+# Not part of scripts/test.sh (slow, noisy). Usage: bash scripts/bench.sh [BUILD_DIR]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+build=${1:-build-rel}
+jobs=$(nproc)
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DLIBFIT_BUILD_BENCH=ON >/dev/null
+cmake --build "$build" -j"$jobs" --target deflect io_bench runtime_bench interp_bench >&2
+bench="$build/tests/bench"
+deflect="$build/apps/deflect"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+run_bench() {  # name: Google Benchmark JSON into $work/name.json
+  echo "-- $1" >&2
+  "$bench/$1" --benchmark_format=json --benchmark_out="$work/$1.json" --benchmark_repetitions=3 \
+    --benchmark_report_aggregates_only=true >/dev/null
+}
+run_bench io_bench
+run_bench runtime_bench
+run_bench interp_bench
+
+# Fit scaling: data/clean's scenario with the sample rate scaled to the row count.
+base_rows=$(grep -vc '^#' data/clean/log.csv)
+: > "$work/fit_times.txt"
+for rows in 10000 100000 1000000; do
+  /usr/bin/python3 - "$rows" "$base_rows" "$work/scenario_$rows.json" <<'PY'
+import json, sys
+rows, base, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+s = json.load(open('data/clean/scenario.json'))
+s['program']['sample_rate_hz'] = s['program'].get('sample_rate_hz', 10) * rows / base
+json.dump(s, open(out, 'w'))
+PY
+  echo "-- deflect simulate + fit, ~$rows rows" >&2
+  "$deflect" simulate "$work/scenario_$rows.json" --seed 1001 --out "$work/log_$rows.csv" --truth "$work/truth_$rows.json" 2>/dev/null
+  n=$(grep -vc '^#' "$work/log_$rows.csv")
+  t0=$(date +%s.%N)
+  "$deflect" fit "$work/log_$rows.csv" --out "$work/comp_$rows.json" --report "$work/report_$rows.json" --quiet 2>/dev/null
+  t1=$(date +%s.%N)
+  echo "$rows $((n - 1)) $(echo "$t1 - $t0" | bc -l)" >> "$work/fit_times.txt"
+done
+
+echo "-- scipy least_squares vs deflect fit (100k rows)" >&2
+/usr/bin/python3 scripts/bench_scipy_fit.py "$work/log_100000.csv" --deflect "$deflect" > "$work/scipy.txt"
+
+/usr/bin/python3 - "$work" <<'PY'
+import json, re, sys
+w = sys.argv[1]
+def bm(name):
+    d = json.load(open(f'{w}/{name}.json'))
+    out = {}
+    for b in d['benchmarks']:
+        if b.get('aggregate_name', 'median') == 'median':
+            out[b['run_name']] = b
+    return out
+def ns(b):
+    scale = {'ns': 1, 'us': 1e3, 'ms': 1e6, 's': 1e9}[b['time_unit']]
+    return b['real_time'] * scale
+rows = []
+io = bm('io_bench')
+for k, b in io.items():
+    if k.startswith('BM_ParseLog') or k.startswith('BM_ReadLogFile'):
+        rows.append((f'log parse {k[3:]}', f"{b['MB_s']:.0f} MB/s", 'getline+strtod', f"{b['x_getline']:.2f}x faster"))
+rt = bm('runtime_bench')
+for op in ['PaperInverse', 'PaperForward', 'GeneralInverse', 'GeneralForward']:
+    a, base = rt.get('BM_' + op), rt.get('BM_' + op + 'Baseline')
+    if a and base:
+        rows.append((f'runtime {op}', f'{ns(a):.1f} ns/call', f'plain polynomial {ns(base):.1f} ns',
+                     f'{ns(a) / ns(base):.2f}x the baseline time'))
+ip = bm('interp_bench')
+kdl = ip.get('BM_KdlSamplePlusIk')
+for op in ['BM_TickDual', 'BM_TickSingle']:
+    if op in ip and kdl:
+        rows.append((f'interpolator {op[3:]}', f'{ns(ip[op]):.1f} ns/tick', f'KDL sample+IK {ns(kdl):.1f} ns',
+                     f'{ns(ip[op]) / ns(kdl):.2f}x the baseline time'))
+fit = [l.split() for l in open(f'{w}/fit_times.txt')]
+r0, t0 = float(fit[0][1]), float(fit[0][2])
+for _, n, t in fit:
+    n, t = float(n), float(t)
+    rows.append((f'deflect fit {n / 1e3:.0f}k rows', f'{t:.2f} s', f'fit of {r0 / 1e3:.0f}k rows {t0:.2f} s',
+                 f'{t / t0:.1f}x time for {n / r0:.1f}x rows'))
+sc = open(f'{w}/scipy.txt').read()
+ts = re.search(r'total ([\d.]+) s', sc); td = re.search(r'deflect fit \(end to end[^:]*: ([\d.]+) s', sc)
+if ts and td:
+    rows.append(('deflect fit 100k rows (paper model)', f'{float(td.group(1)):.2f} s',
+                 f'scipy least_squares {float(ts.group(1)):.2f} s', f'{float(ts.group(1)) / float(td.group(1)):.1f}x faster'))
+hdr = ('measurement', 'figure', 'baseline (same run)', 'ratio')
+wd = [max(len(str(r[i])) for r in rows + [hdr]) for i in range(4)]
+line = lambda r: '| ' + ' | '.join(str(r[i]).ljust(wd[i]) for i in range(4)) + ' |'
+print(line(hdr)); print('|' + '|'.join('-' * (x + 2) for x in wd) + '|')
+for r in rows: print(line(r))
+print()
+print(sc.strip().replace('\n', '\n    ').join(['    ', '']))
+PY
