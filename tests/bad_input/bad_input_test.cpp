@@ -31,6 +31,8 @@ struct Case {
   int exit = 2;
 };
 
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
 std::string Slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::ostringstream ss;
@@ -66,7 +68,7 @@ struct Result {
 };
 
 // Runs deflect with stdin from /dev/null, stdout/stderr to files; kills it after timeout_s.
-Result Run(const std::vector<std::string>& args, const fs::path& scratch, double timeout_s) {
+Result RunDeflect(const std::vector<std::string>& args, const fs::path& scratch, double timeout_s) {
   std::vector<std::string> argv_s{LIBFIT_BINARY_DIR "/apps/deflect"};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -141,13 +143,14 @@ TEST_P(BadInput, RefusedWithLocationAndNoOutput) {
     std::vector<std::string> args;
     for (const auto& a : c.args)
       args.push_back(Replace(Replace(Replace(a, "{dir}", dir), "{out}", out.string()), "{out2}", out2.string()));
-    const Result r = Run(args, scratch, kTimeoutS);
+    const Result r = RunDeflect(args, scratch, kTimeoutS);
     ASSERT_FALSE(r.timed_out) << "deflect did not finish within " << kTimeoutS << " s";
     EXPECT_EQ(r.status, c.exit) << "stderr: " << r.err;
     EXPECT_NE(r.err.find(c.message), std::string::npos) << "expected message \"" << c.message << "\"; stderr: " << r.err;
-    if (!c.location.empty())
+    if (!c.location.empty()) {
       EXPECT_NE(r.err.find(c.location), std::string::npos)
           << "expected location \"" << c.location << "\"; stderr: " << r.err;
+    }
     EXPECT_EQ(r.err.find("terminate called"), std::string::npos) << r.err;
     // No output created, no temporary left behind, existing outputs untouched.
     EXPECT_EQ(Listing(outdir), before);

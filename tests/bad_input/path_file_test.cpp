@@ -39,6 +39,12 @@ TEST(PathFile, NonObjectValuesAreLocatedErrors) {
   ExpectLocated("regress_to_array.json", 1, 144, "/segments/0/to: expected an object");
 }
 
+// 300 nested arrays: JsonLocator::Scan (recursive) overflowed the stack on a
+// 100000-deep file (segfault); the reader refuses nesting > 256 first.
+TEST(PathFile, DeepNestingIsALocatedError) {
+  ExpectLocated("regress_deep_nesting.json", 1, 266, "JSON nested deeper than 256 levels");
+}
+
 TEST(PathFile, BundledPathsParse) {
   for (const char* f : {"paper_lp_cp.json", "glass_transfer.json"}) {
     const std::string path = std::string(LIBFIT_SOURCE_DIR "/data/paths/") + f;

@@ -129,7 +129,33 @@ class PathReader {
     throw InputError(file_, line, col, PointerText(at) + ": " + msg);
   }
 
+  // JsonLocator::Scan recurses once per nesting level: refuse absurd nesting
+  // (checked iteratively) before anything can recurse on it.
+  static constexpr int kMaxDepth = 256;
+  void CheckDepth() const {
+    int depth = 0;
+    bool in_string = false;
+    for (std::size_t i = 0; i < text_.size(); ++i) {
+      const char c = text_[i];
+      if (in_string) {
+        if (c == '\\') ++i;
+        else if (c == '"') in_string = false;
+      } else if (c == '"') {
+        in_string = true;
+      } else if (c == '[' || c == '{') {
+        if (++depth > kMaxDepth) {
+          long line = 0, col = 0;
+          LineColumn(text_, i, &line, &col);
+          throw InputError(file_, line, col, fmt::format("JSON nested deeper than {} levels", kMaxDepth));
+        }
+      } else if (c == ']' || c == '}') {
+        --depth;
+      }
+    }
+  }
+
   json Parse() const {
+    CheckDepth();
     try {
       return json::parse(text_);
     } catch (const json::parse_error& e) {

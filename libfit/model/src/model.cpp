@@ -141,6 +141,20 @@ double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable
   const int nv = num_variables();
   if (J_dz_in)
     for (int k = 0; k < nv; ++k) J_dz_in[k] = 0.0;
+  const bool use_compiled = !generic && !dirty_;
+  if (use_compiled && all_compiled_) {
+    // Polynomials carry NaN/inf through; check the inputs only when the result is not finite.
+    double dz = 0.0;
+    for (size_t bi = 0; bi < blocks_.size(); ++bi)
+      if (!compensable_only || blocks_[bi].compensable) dz += EvaluateCompiledBlock(compiled_[bi], in, J_dz_in);
+    bool finite = std::isfinite(dz);
+    if (J_dz_in)
+      for (int k = 0; k < nv; ++k) finite = finite && std::isfinite(J_dz_in[k]);
+    if (finite || UsedInputsFinite(in)) return dz;
+    if (J_dz_in)
+      for (int k = 0; k < nv; ++k) J_dz_in[k] = kNaN;
+    return kNaN;
+  }
   if (!UsedInputsFinite(in)) {
     if (J_dz_in)
       for (int k = 0; k < nv; ++k) J_dz_in[k] = kNaN;
@@ -148,7 +162,6 @@ double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable
   }
   double dz = 0.0;
   Values v, dv;
-  const bool use_compiled = !generic && !dirty_;
   for (size_t bi = 0; bi < blocks_.size(); ++bi) {
     const Block& b = blocks_[bi];
     if (compensable_only && !b.compensable) continue;
@@ -347,12 +360,13 @@ ForwardResult Model::ForwardBracketed(const double* in) const noexcept {
 // Horner, carrying the partial derivatives (nested Horner).
 namespace {
 
-constexpr int kMaxCompiledTerms = 1024;  // bound on T and on the contraction's intermediates
+constexpr int kMaxCompiledTerms = 1024;  // bound on the contraction's intermediates (Compile)
+constexpr int kMaxTensor = 256;          // bound on T (evaluation scratch per partial)
 constexpr int kMaxCompiledAxis = 17;     // monomials per factor (Power up to u^16)
 // Largest row sum |M_f[k][.]| accepted for a change of basis (Chebyshev,
 // Lagrange; |t| <= 1 on the node range): bounds the rounding growth vs the
-// generic recurrence/product forms to ~256 eps.
-constexpr double kMaxMonomialGrowth = 256.0;
+// generic recurrence/product forms to ~64 eps (Chebyshev up to T_5).
+constexpr double kMaxMonomialGrowth = 64.0;
 
 // Monomial coefficients (rows: basis functions, cols: powers 0..deg of t) of
 // a 1-D basis, t = (wrap(v) - shift) * mul. False if the basis is not a
@@ -488,7 +502,7 @@ void Model::PrepareCompiled(const Block& block) {
     inter *= std::max(cf.n, rows);
   }
   // Only when the dense tensor is not much larger than the coefficients (else generic is cheaper).
-  if (ok && (inter > kMaxCompiledTerms || size > std::max<long long>(64, 4LL * block.size))) ok = false;
+  if (ok && (inter > kMaxCompiledTerms || size > kMaxTensor || size > std::max<long long>(64, 4LL * block.size))) ok = false;
   // Forward uses z powers <= 2 only when QuadraticInZ(), i.e. IsQuadraticPolynomial() of the z factor.
   if (!ok) {
     mono_.resize(mono_start);
@@ -561,13 +575,16 @@ namespace {
 // Contracts axes nf-1 .. first of the dense tensor T (dims n, last fastest)
 // at t by Horner. Leaves R = prod_{a<first} n_a values in val and, when
 // der != null, der[a][0..R) = d/dt_a for each contracted axis a.
-inline void NestedHorner(const double* T, int nf, const int* n, const double* t, int first, double* val,
-                         double (*der)[kMaxCompiledTerms]) noexcept {
+// NL > 0: the innermost axis length as a constant (its Horner unrolls).
+template <int NF, bool kDer, int NL>
+inline void NestedHornerT(const double* T, const int* n, const double* t, int first, double* val,
+                          double (*der)[kMaxTensor]) noexcept {
+  constexpr int nf = NF;
   int R = 1;
   for (int a = 0; a < nf - 1; ++a) R *= n[a];
-  const int nl = n[nf - 1];
+  const int nl = NL > 0 ? NL : n[nf - 1];
   const double tl = t[nf - 1];
-  if (der) {
+  if constexpr (kDer) {
     for (int r = 0; r < R; ++r) {
       const double* c = T + r * nl;
       double f = c[nl - 1], df = 0.0;
@@ -591,15 +608,14 @@ inline void NestedHorner(const double* T, int nf, const int* n, const double* t,
     const double ta = t[a];
     R /= na;
     if (na == 1) {
-      if (der) der[a][0] = 0.0;  // (R unchanged in layout: n_a = 1)
-      if (der)
-        for (int r = 1; r < R; ++r) der[a][r] = 0.0;
+      if constexpr (kDer)
+        for (int r = 0; r < R; ++r) der[a][r] = 0.0;  // n_a = 1: layout unchanged
       continue;
     }
     for (int r = 0; r < R; ++r) {  // in place: reads [r na, r na + na) >= r
       const double* c = val + r * na;
       double f = c[na - 1], df = 0.0;
-      if (der) {
+      if constexpr (kDer) {
         for (int i = na - 2; i >= 0; --i) {
           df = df * ta + f;
           f = f * ta + c[i];
@@ -619,6 +635,40 @@ inline void NestedHorner(const double* T, int nf, const int* n, const double* t,
   }
 }
 
+// Dispatch on the factor count and the innermost length so the loops unroll.
+template <int NF, bool kDer>
+inline void NestedHornerNL(const double* T, const int* n, const double* t, int first, double* val,
+                           double (*der)[kMaxTensor]) noexcept {
+  switch (n[NF - 1]) {
+    case 1: return NestedHornerT<NF, kDer, 1>(T, n, t, first, val, der);
+    case 2: return NestedHornerT<NF, kDer, 2>(T, n, t, first, val, der);
+    case 3: return NestedHornerT<NF, kDer, 3>(T, n, t, first, val, der);
+    case 4: return NestedHornerT<NF, kDer, 4>(T, n, t, first, val, der);
+    case 5: return NestedHornerT<NF, kDer, 5>(T, n, t, first, val, der);
+    case 6: return NestedHornerT<NF, kDer, 6>(T, n, t, first, val, der);
+    case 7: return NestedHornerT<NF, kDer, 7>(T, n, t, first, val, der);
+    default: return NestedHornerT<NF, kDer, 0>(T, n, t, first, val, der);
+  }
+}
+
+inline void NestedHorner(const double* T, int nf, const int* n, const double* t, int first, double* val,
+                         double (*der)[kMaxTensor]) noexcept {
+  if (der) {
+    switch (nf) {
+      case 1: return NestedHornerNL<1, true>(T, n, t, first, val, der);
+      case 2: return NestedHornerNL<2, true>(T, n, t, first, val, der);
+      case 3: return NestedHornerNL<3, true>(T, n, t, first, val, der);
+      default: return NestedHornerNL<4, true>(T, n, t, first, val, der);
+    }
+  }
+  switch (nf) {
+    case 1: return NestedHornerNL<1, false>(T, n, t, first, val, nullptr);
+    case 2: return NestedHornerNL<2, false>(T, n, t, first, val, nullptr);
+    case 3: return NestedHornerNL<3, false>(T, n, t, first, val, nullptr);
+    default: return NestedHornerNL<4, false>(T, n, t, first, val, nullptr);
+  }
+}
+
 // t^lo and d(t^lo)/dt.
 inline void PowLo(double t, int lo, double* p, double* dp) noexcept {
   double a = 1.0, b = 1.0;
@@ -633,20 +683,31 @@ inline void PowLo(double t, int lo, double* p, double* dp) noexcept {
 }  // namespace
 
 double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const double* in, double* J_dz_in) const noexcept {
+  // Axes of length 1 (one power, t^lo) are plain factors: only the others
+  // enter the nested Horner.
   const int nf = cb.nf;
-  double t[kMaxFactors];
-  int n[kMaxFactors];
+  double t[kMaxFactors], tt[kMaxFactors];
+  int nn[kMaxFactors], pos[kMaxFactors];
+  int nt = 0;
   for (int a = 0; a < nf; ++a) {
     const CompiledFactor& cf = cb.f[a];
     const double v = cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable];
     t[a] = (v - cf.shift) * cf.mul;
-    n[a] = cf.n;
+    pos[a] = -1;
+    if (cf.n > 1) {
+      pos[a] = nt;
+      tt[nt] = t[a];
+      nn[nt++] = cf.n;
+    }
   }
   const double* T = tensor_.data() + cb.tensor;
-  double val[kMaxCompiledTerms];
+  double val[kMaxTensor];
   if (!J_dz_in) {
-    NestedHorner(T, nf, n, t, 0, val, nullptr);
-    double h = val[0];
+    double h = T[0];
+    if (nt > 0) {
+      NestedHorner(T, nt, nn, tt, 0, val, nullptr);
+      h = val[0];
+    }
     for (int a = 0; a < nf; ++a)
       if (cb.f[a].lo > 0) {
         double p, dp;
@@ -655,8 +716,12 @@ double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const double* in, d
       }
     return h;
   }
-  double der[kMaxFactors][kMaxCompiledTerms];
-  NestedHorner(T, nf, n, t, 0, val, der);
+  double der[kMaxFactors][kMaxTensor];
+  double H = T[0];
+  if (nt > 0) {
+    NestedHorner(T, nt, nn, tt, 0, val, der);
+    H = val[0];
+  }
   // dz_b = P(t) H(t), P = prod t_a^lo_a.
   double p[kMaxFactors] = {}, dp[kMaxFactors] = {};
   double pre[kMaxFactors + 1], suf[kMaxFactors + 1];
@@ -667,9 +732,9 @@ double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const double* in, d
   }
   suf[nf] = 1.0;
   for (int a = nf - 1; a >= 0; --a) suf[a] = suf[a + 1] * p[a];
-  const double H = val[0];
   for (int a = 0; a < nf; ++a) {
-    const double d = pre[a] * suf[a + 1] * (dp[a] * H + p[a] * der[a][0]);
+    const double dH = pos[a] >= 0 ? der[pos[a]][0] : 0.0;
+    const double d = pre[a] * suf[a + 1] * (dp[a] * H + p[a] * dH);
     J_dz_in[cb.f[a].variable] += d * cb.f[a].mul;  // dt/dv = mul (wrap has unit slope)
   }
   return pre[nf] * H;
@@ -679,37 +744,44 @@ ForwardResult Model::ForwardCompiled(const double* in) const noexcept {
   // dz = a z^2 + b z + c summed over blocks; per block the z polynomial in
   // t = (z - shift) mul is expanded to powers of z.
   double a2 = 0.0, a1 = 0.0, a0 = 0.0;
-  double val[kMaxCompiledTerms];
+  double val[kMaxTensor];
   for (const CompiledBlock& cb : compiled_) {
     const int nf = cb.nf;
-    double t[kMaxFactors];
-    int n[kMaxFactors];
+    double tt[kMaxFactors];
+    int nn[kMaxFactors];
+    int nt = 0;
     double P = 1.0;
-    for (int a = 0; a < nf; ++a) {
+    // z (axis 0 when z_first) stays symbolic; it leads the Horner axes when n_z > 1.
+    const bool z_axis = cb.z_first && cb.f[0].n > 1;
+    if (z_axis) {
+      tt[0] = 0.0;
+      nn[0] = cb.f[0].n;
+      nt = 1;
+    }
+    for (int a = cb.z_first ? 1 : 0; a < nf; ++a) {
       const CompiledFactor& cf = cb.f[a];
-      n[a] = cf.n;
-      if (cb.z_first && a == 0) {
-        t[a] = 0.0;
-        continue;
-      }
       const double v = cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable];
-      t[a] = (v - cf.shift) * cf.mul;
+      const double t = (v - cf.shift) * cf.mul;
       double p, dp;
-      PowLo(t[a], cf.lo, &p, &dp);
+      PowLo(t, cf.lo, &p, &dp);
       P *= p;
+      if (cf.n > 1) {
+        tt[nt] = t;
+        nn[nt++] = cf.n;
+      }
     }
     const double* T = tensor_.data() + cb.tensor;
+    const int first = z_axis ? 1 : 0;
+    if (nt > first) NestedHorner(T, nt, nn, tt, first, val, nullptr);
+    else
+      for (int i = 0; i < cb.size; ++i) val[i] = T[i];
     if (!cb.z_first) {
-      NestedHorner(T, nf, n, t, 0, val, nullptr);
       a0 += P * val[0];
       continue;
     }
-    if (nf > 1) NestedHorner(T, nf, n, t, 1, val, nullptr);
-    else
-      for (int i = 0; i < n[0]; ++i) val[i] = T[i];
     // sum_i val[i] t^(lo + i), t = m (z - s), lo + i <= 2.
     const double m = cb.f[0].mul, s = cb.f[0].shift;
-    for (int i = 0; i < n[0]; ++i) {
+    for (int i = 0; i < cb.f[0].n; ++i) {
       const double q = P * val[i];
       switch (cb.f[0].lo + i) {
         case 0: a0 += q; break;
