@@ -139,6 +139,55 @@ TEST(ReaderErrors, ColumnsCountCharactersAfterBomAndUtf8) {
   EXPECT_INPUT_ERROR("\xC2\xB0,t_s,\xC2\xB0\n", 1, 7, "duplicate column '\xC2\xB0' (first at column 1)");
 }
 
+TEST(ReaderErrors, InvalidUtf8InHeaderAndComments) {
+  const std::string cols = "t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm,";  // 39 characters
+  const std::string row = "0,1,2,3,4,5,6,7\n";
+  // 0xC3 must be followed by a continuation byte; '(' is not one.
+  EXPECT_INPUT_ERROR(cols + "temp_\xC3\x28" "C\n" + row, 1, 45,
+                     "invalid UTF-8 (byte 0xC3) in the header line; the log must be UTF-8");
+  // After comment lines and a valid two-byte character, the column counts characters.
+  EXPECT_INPUT_ERROR("# a\n# b: c\n" + cols + "\xC2\xB0_\xFF\n" + row, 3, 42,
+                     "invalid UTF-8 (byte 0xFF) in the header line; the log must be UTF-8");
+  // Truncated sequence at the end of the line, also before a CR.
+  EXPECT_INPUT_ERROR(cols + "temp_\xE2\x82\n" + row, 1, 45,
+                     "invalid UTF-8 (byte 0xE2) in the header line; the log must be UTF-8");
+  EXPECT_INPUT_ERROR(cols + "temp_\xE2\x82\r\n" + row, 1, 45,
+                     "invalid UTF-8 (byte 0xE2) in the header line; the log must be UTF-8");
+  // Overlong form, UTF-16 surrogate, above U+10FFFF, lone continuation byte.
+  for (const std::string bad : {"\xC0\xAF", "\xE0\x80\xAF", "\xED\xA0\x80", "\xF4\x90\x80\x80", "\xF5\x80\x80\x80", "\x80"}) {
+    const std::string hex = [&] {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "0x%02X", static_cast<unsigned char>(bad[0]));
+      return std::string(buf);
+    }();
+    EXPECT_INPUT_ERROR(cols + "c" + bad + "\n" + row, 1, 41,
+                       "invalid UTF-8 (byte " + hex + ") in the header line; the log must be UTF-8");
+  }
+  // Metadata value and key, and a plain comment.
+  EXPECT_INPUT_ERROR("# robot_id: R\xFF\n" + kHeader + "0,1,2,3,4,5,6\n", 1, 14,
+                     "invalid UTF-8 (byte 0xFF) in a comment line; the log must be UTF-8");
+  EXPECT_INPUT_ERROR("# note: ok\n# r\xC3\x28: 1\n" + kHeader + "0,1,2,3,4,5,6\n", 2, 4,
+                     "invalid UTF-8 (byte 0xC3) in a comment line; the log must be UTF-8");
+  EXPECT_INPUT_ERROR(kHeader + "0,1,2,3,4,5,6\n# free text \xE9t\xE9\n", 3, 13,
+                     "invalid UTF-8 (byte 0xE9) in a comment line; the log must be UTF-8");
+  // Numeric cells are not UTF-8 checked: bad bytes there are non-numeric values.
+  EXPECT_INPUT_ERROR(kHeader + "0,1,\xFF,3,4,5,6\n", 2, 5, "non-numeric value '\xFF' in column 'theta_deg'");
+}
+
+TEST(Reader, ValidUtf8IsKeptVerbatim) {
+  // 2-, 3- and 4-byte characters, the largest code point, and U+FEFF mid-line.
+  const std::string name = "temp_\xC2\xB0" "C_\xE2\x82\xAC_\xF0\x9D\x84\x9E_\xF4\x8F\xBF\xBF_\xEF\xBB\xBF";
+  const std::string text = "# site: K\xC3\xB6ln \xE2\x80\x93 hall 2\n# plain \xF0\x9F\x98\x80 comment\n" +
+                           kHeader.substr(0, kHeader.size() - 1) + "," + name + "\n0,1,2,3,4,5,6,21.5\n";
+  const Log log = ParseLog(text, "log.csv", ReadOptions{});
+  ASSERT_EQ(log.extra.size(), 1u);
+  EXPECT_EQ(log.extra[0].name, name);
+  EXPECT_EQ(log.header.back(), name);
+  ASSERT_EQ(log.extra[0].values.size(), 1u);
+  EXPECT_EQ(log.extra[0].values[0], 21.5);
+  EXPECT_EQ(log.metadata.at("site"), "K\xC3\xB6ln \xE2\x80\x93 hall 2");
+}
+
 TEST(ReaderErrors, KindsRequireTheirColumns) {
   ReadOptions tr;
   tr.kind = LogKind::kTracker;

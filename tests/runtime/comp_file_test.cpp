@@ -2,6 +2,8 @@
 // load error kind with its exact message, random corruptions, legacy table.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -213,6 +215,39 @@ TEST(CompFileErrors, EveryKindExactMessage) {
                                        ": \"model.blocks[0].coefficients_mm\" has 2 values, the factors need 12");
     EXPECT_EQ(st, LoadStatus::kInvalidValue);
   }
+}
+
+// Value checks of the loader name the offending value's line:column.
+TEST(CompFileErrors, ValueErrorsCarryPosition) {
+  const std::string good = SerializeCompFile(GeneralComp());
+  LoadStatus st;
+  auto at = [](const std::string& t, std::size_t off) {
+    long line, col;
+    LineColumn(t, off, &line, &col);
+    return std::to_string(line) + ":" + std::to_string(col) + ": ";
+  };
+  for (const char* key : {"x_max_mm", "z_max_mm"}) {
+    for (double v : {0.0, -1500.0}) {
+      Json d = Parsed(good);
+      d.Set(key, v);
+      const std::string t = Sign(d);
+      const std::size_t off = t.find(std::string("\"") + key + "\": ") + std::strlen(key) + 4;
+      EXPECT_EQ(LoadMessage(t, &st), at(t, off) + key + " must be a finite number > 0, got " + (v == 0.0 ? "0" : "-1500"));
+      EXPECT_EQ(st, LoadStatus::kInvalidValue);
+    }
+  }
+  {
+    Json d = Parsed(good);
+    M(d, "envelope").Erase("payload_kg");
+    const std::string t = Sign(d);
+    EXPECT_EQ(LoadMessage(t, &st), at(t, t.find("{", t.find("\"envelope\""))) + "envelope lacks model variable \"payload_kg\"");
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+  }
+  // Format() with a file name keeps it in front of the position.
+  LoadError e{LoadStatus::kInvalidValue, 4, 15, "x_max_mm must be a finite number > 0, got 0", "comp.json"};
+  EXPECT_EQ(e.Format(), "comp.json:4:15: x_max_mm must be a finite number > 0, got 0");
+  e.line = e.column = 0;
+  EXPECT_EQ(e.Format(), "comp.json: x_max_mm must be a finite number > 0, got 0");
 }
 
 TEST(CompFileErrors, NonMonotonicRejected) {

@@ -14,6 +14,7 @@
 
 #include "libfit/interp/kinematics.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/json_locator.hpp"
 
 namespace libfit::io {
 namespace {
@@ -21,89 +22,7 @@ namespace {
 using nlohmann::json;
 namespace li = libfit::interp;
 
-// Byte offset of the value at a path of keys / array indices in valid JSON
-// text (nlohmann keeps no positions), std::string::npos if absent.
-class JsonLocator {
- public:
-  explicit JsonLocator(const std::string& text) : t_(text) {}
-  std::size_t Find(const std::vector<std::string>& path) const {
-    std::size_t i = 0, found = std::string::npos;
-    Ws(i);
-    Scan(i, path, 0, &found);
-    return found;
-  }
-
- private:
-  void Ws(std::size_t& i) const {
-    while (i < t_.size() && (t_[i] == ' ' || t_[i] == '\t' || t_[i] == '\n' || t_[i] == '\r')) ++i;
-  }
-  std::string Str(std::size_t& i) const {  // at '"'
-    std::string s;
-    ++i;
-    while (i < t_.size() && t_[i] != '"') {
-      if (t_[i] == '\\' && i + 1 < t_.size()) ++i;
-      s += t_[i++];
-    }
-    ++i;
-    return s;
-  }
-  // match: path[0..depth) matched so far (depth == npos: not on the path).
-  void Scan(std::size_t& i, const std::vector<std::string>& path, std::size_t depth, std::size_t* found) const {
-    if (i >= t_.size()) return;
-    if (depth == path.size()) *found = i;
-    const bool on = depth != std::string::npos && depth < path.size();
-    const char c = t_[i];
-    if (c == '{' || c == '[') {
-      const char close = c == '{' ? '}' : ']';
-      ++i;
-      long index = 0;
-      for (;;) {
-        Ws(i);
-        if (i >= t_.size() || t_[i] == close) break;
-        std::string key;
-        if (c == '{') {
-          key = Str(i);
-          Ws(i);
-          ++i;  // ':'
-          Ws(i);
-        } else {
-          key = std::to_string(index++);
-        }
-        const bool hit = on && key == path[depth];
-        Scan(i, path, hit ? depth + 1 : std::string::npos, found);
-        Ws(i);
-        if (i < t_.size() && t_[i] == ',') ++i;
-      }
-      ++i;
-    } else if (c == '"') {
-      Str(i);
-    } else {
-      while (i < t_.size() && t_[i] != ',' && t_[i] != '}' && t_[i] != ']' && t_[i] != ' ' && t_[i] != '\n' &&
-             t_[i] != '\r' && t_[i] != '\t')
-        ++i;
-    }
-  }
-  const std::string& t_;
-};
-
-void LineColumn(const std::string& text, std::size_t offset, long* line, long* col) {
-  *line = 1;
-  *col = 1;
-  if (offset == std::string::npos) {
-    *line = *col = 0;
-    return;
-  }
-  for (std::size_t i = 0; i < offset && i < text.size(); ++i) {
-    if (text[i] == '\n') {
-      ++*line;
-      *col = 1;
-    } else {
-      ++*col;
-    }
-  }
-}
-
-using Path = std::vector<std::string>;
+using Path = JsonPath;
 
 std::string PointerText(const Path& p) {
   std::string s;
@@ -117,51 +36,19 @@ class PathReader {
 
   [[noreturn]] void Fail(const Path& at, const std::string& msg) const {
     // Point at the deepest existing prefix of the path.
-    Path p = at;
-    std::size_t off = std::string::npos;
-    while (true) {
-      off = loc_.Find(p);
-      if (off != std::string::npos || p.empty()) break;
-      p.pop_back();
-    }
     long line = 0, col = 0;
-    LineColumn(text_, off, &line, &col);
+    loc_.LineColumn(loc_.FindNearest(at), &line, &col);
     throw InputError(file_, line, col, PointerText(at) + ": " + msg);
   }
 
-  // JsonLocator::Scan recurses once per nesting level: refuse absurd nesting
-  // (checked iteratively) before anything can recurse on it.
-  static constexpr int kMaxDepth = 256;
-  void CheckDepth() const {
-    int depth = 0;
-    bool in_string = false;
-    for (std::size_t i = 0; i < text_.size(); ++i) {
-      const char c = text_[i];
-      if (in_string) {
-        if (c == '\\') ++i;
-        else if (c == '"') in_string = false;
-      } else if (c == '"') {
-        in_string = true;
-      } else if (c == '[' || c == '{') {
-        if (++depth > kMaxDepth) {
-          long line = 0, col = 0;
-          LineColumn(text_, i, &line, &col);
-          throw InputError(file_, line, col, fmt::format("JSON nested deeper than {} levels", kMaxDepth));
-        }
-      } else if (c == ']' || c == '}') {
-        --depth;
-      }
-    }
-  }
-
   json Parse() const {
-    CheckDepth();
+    loc_.CheckDepth(file_);  // before anything can recurse on it
     try {
       return json::parse(text_);
     } catch (const json::parse_error& e) {
       long line = 0, col = 0;
       const std::size_t off = e.byte > 0 ? e.byte - 1 : 0;
-      LineColumn(text_, std::min(off, text_.size()), &line, &col);
+      loc_.LineColumn(std::min(off, text_.size()), &line, &col);
       std::string what = e.what();
       const auto pos = what.find("parse error");
       throw InputError(file_, line, col, "invalid JSON: " + (pos == std::string::npos ? what : what.substr(pos)));

@@ -63,6 +63,47 @@ void HugePages(const void* p, std::size_t bytes) {
 
 inline bool IsSpace(char c) { return c == ' ' || c == '\t'; }
 
+// First byte of [p, e) that does not start a well-formed UTF-8 sequence
+// (RFC 3629: no overlong forms, no surrogates, nothing above U+10FFFF), or
+// nullptr if the whole range is valid. Used on text the reader keeps (header,
+// comments/metadata), not on numeric cells.
+const char* InvalidUtf8(const char* p, const char* e) {
+  const auto* s = reinterpret_cast<const unsigned char*>(p);
+  const auto* end = reinterpret_cast<const unsigned char*>(e);
+  while (s < end) {
+    const unsigned c = *s;
+    if (c < 0x80) {
+      ++s;
+      continue;
+    }
+    int n;
+    unsigned lo = 0x80, hi = 0xBF;  // allowed range of the second byte
+    if (c >= 0xC2 && c <= 0xDF) {
+      n = 1;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      n = 2;
+      if (c == 0xE0) lo = 0xA0;
+      if (c == 0xED) hi = 0x9F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      n = 3;
+      if (c == 0xF0) lo = 0x90;
+      if (c == 0xF4) hi = 0x8F;
+    } else {
+      return reinterpret_cast<const char*>(s);
+    }
+    if (end - s <= n || s[1] < lo || s[1] > hi) return reinterpret_cast<const char*>(s);
+    for (int k = 2; k <= n; ++k)
+      if ((s[k] & 0xC0) != 0x80) return reinterpret_cast<const char*>(s);
+    s += n + 1;
+  }
+  return nullptr;
+}
+
+std::string Hex(unsigned char c) {
+  const char* d = "0123456789ABCDEF";
+  return std::string("0x") + d[c >> 4] + d[c & 15];
+}
+
 std::string Shortest(double v) {
   char buf[64];
   auto r = std::to_chars(buf, buf + sizeof buf, v);
@@ -159,8 +200,16 @@ class Parser {
     Row(b, e);
   }
 
+  // Rejects invalid UTF-8 in [b, e) (a whole header or comment line).
+  void CheckUtf8(const char* b, const char* e, const char* what) const {
+    if (const char* bad = InvalidUtf8(b, e))
+      FailAt(b, bad, std::string("invalid UTF-8 (byte ") + Hex(static_cast<unsigned char>(*bad)) + ") in " + what +
+                         "; the log must be UTF-8");
+  }
+
   void Comment(const char* b, const char* p, const char* e) {
     ++sum_.comment_lines;
+    CheckUtf8(b, e, "a comment line");
     while (p < e && IsSpace(*p)) ++p;
     const char* k = p;
     while (p < e && (std::isalnum(static_cast<unsigned char>(*p)) || *p == '_' || *p == '-' || *p == '.')) ++p;
@@ -220,6 +269,7 @@ class Parser {
   }
 
   void Header(const char* b, const char* e) {
+    CheckUtf8(b, e, "the header line");
     header_done_ = true;
     header_line_ = line_no_;
     std::vector<long> first_col;

@@ -44,7 +44,7 @@ const char* ToString(LoadStatus status) noexcept {
 std::string LoadError::Format() const {
   std::string s = file.empty() ? std::string() : file + ":";
   if (line > 0) {
-    s = std::to_string(line);
+    s += std::to_string(line);
     if (column > 0) s += ":" + std::to_string(column);
     s += ":";
   }
@@ -422,6 +422,15 @@ class Reader {
     *out = v->number();
     return true;
   }
+  // A top-level stroke: a finite number > 0 (same message as ValidateContent,
+  // with the value's position).
+  bool Stroke(const Json& root, const char* key, double* out) {
+    if (!Number(root, "", key, out)) return false;
+    if (!Finite(*out) || !(*out > 0.0))
+      return Fail(LoadStatus::kInvalidValue, root.Find(key),
+                  std::string(key) + " must be a finite number > 0, got " + Num(*out));
+    return true;
+  }
   bool Integer(const Json& obj, const std::string& path, const char* key, long* out) {
     const Json* v = Get(obj, path, key, Json::Type::kNumber);
     if (v == nullptr) return false;
@@ -617,6 +626,8 @@ class Reader {
       if (!mem.second.is_object())
         return Fail(LoadStatus::kWrongType, &mem.second, "\"" + path + "\" must be an object, found " + TypeName(mem.second.type()));
       if (!OnlyKeys(mem.second, path, {"min", "max"})) return false;
+      if (mem.first.empty())
+        return Fail(LoadStatus::kInvalidValue, &mem.second, "envelope channel with an empty name");
       ChannelRange r;
       r.name = mem.first;
       if (!Number(mem.second, path, "min", &r.min) || !Number(mem.second, path, "max", &r.max)) return false;
@@ -626,6 +637,8 @@ class Reader {
     }
     for (const char* v : {"z_mm", "x_mm", "theta_deg"})
       if (je->Find(v) == nullptr) return Fail(LoadStatus::kMissingKey, je, std::string("missing key \"envelope.") + v + "\"");
+    for (const auto& v : f->model.variables())  // ReadModel ran first
+      if (je->Find(v) == nullptr) return Fail(LoadStatus::kInvalidValue, je, "envelope lacks model variable \"" + v + "\"");
     return true;
   }
 
@@ -758,7 +771,7 @@ LoadStatus LoadImpl(std::string_view text, CompFile* out, LoadError* e) {
     }
   }
   CompFile f;
-  if (!r.Number(root, "", "x_max_mm", &f.x_max_mm) || !r.Number(root, "", "z_max_mm", &f.z_max_mm)) return e->status;
+  if (!r.Stroke(root, "x_max_mm", &f.x_max_mm) || !r.Stroke(root, "z_max_mm", &f.z_max_mm)) return e->status;
   if (!r.ReadModel(root, &f) || !r.ReadEnvelope(root, &f) || !r.ReadLegacy(root, &f) || !r.ReadProvenance(root, &f))
     return e->status;
   if (ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "libfit/io/error.hpp"
+#include "libfit/io/json_locator.hpp"
 #include "libfit/model/basis.hpp"
 
 namespace libfit::sim {
@@ -18,13 +19,18 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 // Strict reader of one JSON object: typed fields with ranges, unknown keys rejected.
+// loc (may be null: no source text): errors name the line and column of the
+// offending value, or of its nearest existing parent.
 class Obj {
  public:
-  Obj(const json& j, std::string ptr, const std::string& file) : j_(j), ptr_(std::move(ptr)), file_(file) {
+  Obj(const json& j, std::string ptr, const std::string& file, const io::JsonLocator* loc)
+      : j_(j), ptr_(std::move(ptr)), file_(file), loc_(loc) {
     if (!j_.is_object()) Fail(ptr_, "must be an object");
   }
   [[noreturn]] void Fail(const std::string& ptr, const std::string& msg) const {
-    throw io::InputError(file_, 0, 0, (ptr.empty() ? std::string("/") : ptr) + ": " + msg);
+    long line = 0, col = 0;
+    if (loc_) loc_->LineColumn(loc_->FindNearest(io::SplitJsonPointer(ptr)), &line, &col);
+    throw io::InputError(file_, line, col, (ptr.empty() ? std::string("/") : ptr) + ": " + msg);
   }
   std::string Key(const std::string& k) const { return ptr_ + "/" + k; }
   const json* Get(const std::string& k) {
@@ -76,7 +82,7 @@ class Obj {
   template <class F>
   void Sub(const std::string& k, F f) {
     if (const json* v = Get(k)) {
-      Obj o(*v, Key(k), file_);
+      Obj o(*v, Key(k), file_, loc_);
       f(o);
       o.Done();
     }
@@ -87,7 +93,7 @@ class Obj {
       if (!v->is_array()) Fail(Key(k), "must be an array");
       if (v->size() < min_n) Fail(Key(k), "must have at least " + std::to_string(min_n) + " entries");
       for (std::size_t i = 0; i < v->size(); ++i) {
-        Obj o((*v)[i], Key(k) + "/" + std::to_string(i), file_);
+        Obj o((*v)[i], Key(k) + "/" + std::to_string(i), file_, loc_);
         f(o, i);
         o.Done();
       }
@@ -108,6 +114,7 @@ class Obj {
   const json& j_;
   std::string ptr_;
   const std::string& file_;
+  const io::JsonLocator* loc_;
   std::set<std::string> used_;
 };
 
@@ -205,10 +212,12 @@ bool Scenario::WritesTemperature() const {
   return false;
 }
 
-Scenario ParseScenario(const json& j, const std::string& file) {
+namespace {
+
+Scenario ParseScenario(const json& j, const std::string& file, const io::JsonLocator* loc) {
   Scenario s;
   s.stations = DefaultStations();
-  Obj root(j, "", file);
+  Obj root(j, "", file, loc);
   std::string format = "deflect-scenario/1";
   root.Str("format", &format);
   if (format != "deflect-scenario/1") root.Fail("/format", "expected \"deflect-scenario/1\", got \"" + format + "\"");
@@ -414,32 +423,30 @@ Scenario ParseScenario(const json& j, const std::string& file) {
   return s;
 }
 
+}  // namespace
+
+Scenario ParseScenario(const json& j, const std::string& file) { return ParseScenario(j, file, nullptr); }
+
 Scenario ReadScenarioFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw io::InputError(path, 0, 0, "cannot open scenario file");
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string text = ss.str();
+  const io::JsonLocator loc(text);
+  loc.CheckDepth(path);  // before the locator can recurse on it
   json j;
   try {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
-    // Byte position -> line and column (1-based).
     const std::size_t pos = e.byte == 0 ? 0 : std::min<std::size_t>(e.byte - 1, text.size());
-    long line = 1, col = 1;
-    for (std::size_t i = 0; i < pos; ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
+    long line = 0, col = 0;
+    loc.LineColumn(pos, &line, &col);
     std::string msg = e.what();
     const auto k = msg.find("parse error");
     throw io::InputError(path, line, col, "invalid JSON: " + (k == std::string::npos ? msg : msg.substr(k)));
   }
-  return ParseScenario(j, path);
+  return ParseScenario(j, path, &loc);
 }
 
 json ToJson(const Scenario& s) {

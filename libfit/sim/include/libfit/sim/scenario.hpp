@@ -156,8 +156,9 @@ struct Scenario {
 std::vector<Station> DefaultStations();
 
 // Parses a scenario; `file` names the source in errors (InputError with the
-// JSON pointer of the offending key in the message).
+// JSON pointer of the offending key in the message; no line/column: no text).
 Scenario ParseScenario(const nlohmann::json& j, const std::string& file);
+// As ParseScenario, errors also carry the line:column of the offending value.
 Scenario ReadScenarioFile(const std::string& path);
 // Every field, defaults included (echoed in the truth file); parses back to the same scenario.
 nlohmann::json ToJson(const Scenario& s);

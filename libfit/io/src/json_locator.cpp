@@ -1,0 +1,126 @@
+// JSON source positions; moved from path_file.cpp so the scenario reader
+// (libfit/sim) locates its errors the same way.
+#include "libfit/io/json_locator.hpp"
+
+#include <fmt/format.h>
+
+#include "libfit/io/error.hpp"
+#include "libfit/runtime/json.hpp"
+
+namespace libfit::io {
+
+JsonPath SplitJsonPointer(const std::string& pointer) {
+  JsonPath path;
+  std::size_t i = pointer.empty() || pointer[0] != '/' ? 0 : 1;
+  if (i >= pointer.size()) return path;
+  std::string key;
+  for (; i <= pointer.size(); ++i) {
+    if (i == pointer.size() || pointer[i] == '/') {
+      path.push_back(key);
+      key.clear();
+    } else if (pointer[i] == '~' && i + 1 < pointer.size() && (pointer[i + 1] == '0' || pointer[i + 1] == '1')) {
+      key += pointer[++i] == '0' ? '~' : '/';
+    } else {
+      key += pointer[i];
+    }
+  }
+  return path;
+}
+
+void JsonLocator::CheckDepth(const std::string& file) const {
+  int depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < t_.size(); ++i) {
+    const char c = t_[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxDepth) {
+        long line = 0, col = 0;
+        LineColumn(i, &line, &col);
+        throw InputError(file, line, col, fmt::format("JSON nested deeper than {} levels", kMaxDepth));
+      }
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+}
+
+std::size_t JsonLocator::Find(const JsonPath& path) const {
+  std::size_t i = 0, found = std::string::npos;
+  Ws(i);
+  Scan(i, path, 0, &found);
+  return found;
+}
+
+std::size_t JsonLocator::FindNearest(JsonPath path) const {
+  for (;;) {
+    const std::size_t off = Find(path);
+    if (off != std::string::npos || path.empty()) return off;
+    path.pop_back();
+  }
+}
+
+void JsonLocator::LineColumn(std::size_t offset, long* line, long* col) const {
+  if (offset == std::string::npos) {
+    *line = *col = 0;
+    return;
+  }
+  runtime::LineColumn(t_, offset, line, col);
+}
+
+void JsonLocator::Ws(std::size_t& i) const {
+  while (i < t_.size() && (t_[i] == ' ' || t_[i] == '\t' || t_[i] == '\n' || t_[i] == '\r')) ++i;
+}
+
+void JsonLocator::SkipString(std::size_t& i, std::string* out) const {  // at '"'
+  ++i;
+  while (i < t_.size() && t_[i] != '"') {
+    if (t_[i] == '\\' && i + 1 < t_.size()) ++i;
+    if (out) *out += t_[i];
+    ++i;
+  }
+  ++i;
+}
+
+// depth: path[0..depth) matched so far (npos: not on the path).
+void JsonLocator::Scan(std::size_t& i, const JsonPath& path, std::size_t depth, std::size_t* found) const {
+  if (i >= t_.size()) return;
+  if (depth == path.size()) *found = i;
+  const bool on = depth != std::string::npos && depth < path.size();
+  const char c = t_[i];
+  if (c == '{' || c == '[') {
+    const char close = c == '{' ? '}' : ']';
+    ++i;
+    long index = 0;
+    for (;;) {
+      Ws(i);
+      if (i >= t_.size() || t_[i] == close) break;
+      std::string key;
+      if (c == '{') {
+        SkipString(i, &key);
+        Ws(i);
+        ++i;  // ':'
+        Ws(i);
+      } else {
+        key = std::to_string(index++);
+      }
+      const bool hit = on && key == path[depth];
+      Scan(i, path, hit ? depth + 1 : std::string::npos, found);
+      Ws(i);
+      if (i < t_.size() && t_[i] == ',') ++i;
+    }
+    ++i;
+  } else if (c == '"') {
+    SkipString(i, nullptr);
+  } else {
+    while (i < t_.size() && t_[i] != ',' && t_[i] != '}' && t_[i] != ']' && t_[i] != ' ' && t_[i] != '\n' &&
+           t_[i] != '\r' && t_[i] != '\t')
+      ++i;
+  }
+}
+
+}  // namespace libfit::io
