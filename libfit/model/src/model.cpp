@@ -576,6 +576,10 @@ namespace {
 // at t by Horner. Leaves R = prod_{a<first} n_a values in val and, when
 // der != null, der[a][0..R) = d/dt_a for each contracted axis a.
 // NL > 0: the innermost axis length as a constant (its Horner unrolls).
+// GCC 12 reports val[] as maybe-uninitialised: each val[r], r < R, is written
+// by the innermost pass before any outer pass reads it (false positive).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 template <int NF, bool kDer, int NL>
 inline void NestedHornerT(const double* T, const int* n, const double* t, int first, double* val,
                           double (*der)[kMaxTensor]) noexcept {
@@ -634,6 +638,7 @@ inline void NestedHornerT(const double* T, const int* n, const double* t, int fi
     }
   }
 }
+#pragma GCC diagnostic pop
 
 // Dispatch on the factor count and the innermost length so the loops unroll.
 template <int NF, bool kDer>
@@ -833,19 +838,23 @@ Model::Model(Model&& o) noexcept
       all_compiled_(o.all_compiled_),
       dirty_(o.dirty_) {
   if (dirty_) Compile();
-  // Leave o an empty model (moved-from vectors are only valid-but-unspecified).
-  o.blocks_.clear();
-  o.coeffs_.clear();
-  o.z_factor_.clear();
-  o.z_poly_offset_.clear();
-  o.z_poly_.clear();
-  o.used_slots_ = 0;
-  o.quadratic_in_z_ = true;
-  o.compiled_.clear();
-  o.mono_.clear();
-  o.tensor_.clear();
-  o.all_compiled_ = true;
-  o.dirty_ = true;
+  o.ClearMovedFrom();
+}
+
+// Leaves a moved-from model empty (moved-from vectors are only valid-but-unspecified).
+void Model::ClearMovedFrom() noexcept {
+  blocks_.clear();
+  coeffs_.clear();
+  z_factor_.clear();
+  z_poly_offset_.clear();
+  z_poly_.clear();
+  used_slots_ = 0;
+  quadratic_in_z_ = true;
+  compiled_.clear();
+  mono_.clear();
+  tensor_.clear();
+  all_compiled_ = true;
+  dirty_ = true;
 }
 
 Model& Model::operator=(const Model& o) {
@@ -872,19 +881,7 @@ Model& Model::operator=(Model&& o) noexcept {
   all_compiled_ = o.all_compiled_;
   dirty_ = o.dirty_;
   if (dirty_) Compile();
-  // Leave o an empty model (moved-from vectors are only valid-but-unspecified).
-  o.blocks_.clear();
-  o.coeffs_.clear();
-  o.z_factor_.clear();
-  o.z_poly_offset_.clear();
-  o.z_poly_.clear();
-  o.used_slots_ = 0;
-  o.quadratic_in_z_ = true;
-  o.compiled_.clear();
-  o.mono_.clear();
-  o.tensor_.clear();
-  o.all_compiled_ = true;
-  o.dirty_ = true;
+  o.ClearMovedFrom();
   return *this;
 }
 

@@ -131,6 +131,7 @@ class Model {
   ForwardResult ForwardGeneric(const double* in) const noexcept;
 
  private:
+  void ClearMovedFrom() noexcept;
   // Compiled block: monomials of t_f = (wrap(v) - shift) * mul, exponents
   // lo..lo+n-1, dense tensor (z factor first when present, last fastest).
   struct CompiledFactor {
