@@ -193,6 +193,9 @@ bool Interpolator::Plan(PlanError* err) {
   for (int i = 0; i < n; ++i) {
     SegmentPlan& sp = plan_.segments[i];
     const SegmentSpec& s = p.segments[i];
+    // Refuse a hopelessly slow segment before simulating its samples.
+    if (!(sp.geometry.length / sp.rate < 1e8))
+      return Fail(err, i, "speed_mm_s", "segment is too slow (more than 1e8 samples)");
     for (int attempt = 0;; ++attempt) {
       probe.gen.Reset(sp.geometry.length, sp.acc, sp.dec);
       probe.filt.Reset(sp.acc, sp.dec);
