@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -64,6 +65,36 @@ TEST(Basis, WrapDegRangeAndPeriod) {
     EXPECT_EQ(w, WrapDeg(v + 360.0 * k));
     EXPECT_NEAR(std::remainder(w - v, 360.0), 0.0, 1e-9);
   }
+}
+
+// The inline one-turn shortcuts must give what std::remainder gives (the
+// reference definition; equal as doubles, so -0 == +0), at every branch edge
+// and on random doubles of every magnitude.
+TEST(Basis, WrapDegShortcutsMatchRemainder) {
+  auto reference = [](double v) {
+    double r = std::remainder(v, 360.0);
+    if (r >= 180.0) r -= 360.0;
+    return r;
+  };
+  std::vector<double> edges = {-540.0, -180.0, 180.0, 540.0, 0.0, -0.0, 360.0, -360.0, 720.0};
+  for (double e : std::vector<double>(edges))
+    for (int k = -3; k <= 3; ++k) {
+      double v = e;
+      for (int s = 0; s < std::abs(k); ++s) v = std::nextafter(v, k > 0 ? 1e9 : -1e9);
+      edges.push_back(v);
+    }
+  std::mt19937_64 rng(libfit::test::Seed());
+  std::uniform_real_distribution<double> turn(-600.0, 600.0), expo(-20.0, 20.0);
+  for (int s = 0; s < libfit::test::Sweeps(); ++s) {
+    edges.push_back(turn(rng));
+    edges.push_back(std::ldexp(turn(rng), static_cast<int>(expo(rng))));
+  }
+  for (double v : edges) {
+    const double w = WrapDeg(v), r = reference(v);
+    EXPECT_EQ(w, r) << v;
+  }
+  EXPECT_TRUE(std::isnan(WrapDeg(std::numeric_limits<double>::quiet_NaN())));
+  EXPECT_TRUE(std::isnan(WrapDeg(std::numeric_limits<double>::infinity())));
 }
 
 TEST(Basis, FactoriesRejectBadInput) {

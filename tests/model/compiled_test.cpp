@@ -2,7 +2,7 @@
 // 1-D bases) evaluation: value, Jacobian and Forward on random polynomial
 // models and the paper model, incl. theta near +-180 deg where wrapping
 // happens; and that mutation through coefficients() falls back to the
-// generic path until Compile().
+// generic path until Compile(); non-polynomial factors as dot axes.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -263,7 +263,76 @@ TEST(Compiled, MutationFallsBackUntilCompile) {
   EXPECT_NEAR(moved.Evaluate(in), copy.EvaluateGeneric(in), 1e-12 * std::abs(before));
 }
 
-TEST(Compiled, NonPolynomialBlocksStayGenericAndNonFinitePropagates) {
+// Non-polynomial factors (one per block) compile as a "dot" axis: their
+// basis values are contracted directly. Random blocks mixing them with
+// polynomial factors, both fixed-shape (<= 2 contraction axes) and generic
+// (3-4) kernels, against the generic path; Forward too (dot axis off z).
+Basis NonPolyBasis(int slot, std::mt19937_64& rng) {
+  auto pick = [&](int n) { return std::uniform_int_distribution<int>(0, n - 1)(rng); };
+  if (slot == kSlotTheta) {
+    switch (pick(3)) {
+      case 0: return Basis::Fourier(1 + pick(3));
+      case 1: return Basis::PeriodicSpline(4 + pick(5));
+      default: return Basis::PaperSextic();  // polynomial: the block may have no dot axis
+    }
+  }
+  const double top = slot == kSlotX ? kXm : slot == kSlotZ ? kZm : 100.0;
+  if (slot == 3 && pick(2) == 0) return Basis::Indicator({0.0, 25.0, 50.0, 75.0});
+  return Basis::CubicSpline({0.0, 0.25 * top, 0.6 * top, top});
+}
+
+Model RandomMixedModel(std::mt19937_64& rng, bool z_quadratic) {
+  Model m;
+  m.AddVariable("T_mm");
+  const int nblocks = std::uniform_int_distribution<int>(1, 3)(rng);
+  for (int b = 0; b < nblocks; ++b) {
+    Block blk;
+    blk.name = "b" + std::to_string(b);
+    const int nf = std::uniform_int_distribution<int>(1, 4)(rng);
+    std::vector<int> slots = {0, 1, 2, 3};
+    std::shuffle(slots.begin(), slots.end(), rng);
+    const int dot = std::uniform_int_distribution<int>(0, nf - 1)(rng);
+    for (int f = 0; f < nf; ++f) {
+      const bool z_poly = slots[f] == kSlotZ && z_quadratic;
+      blk.factors.push_back({slots[f], f == dot && !z_poly ? NonPolyBasis(slots[f], rng) : PolyBasis(slots[f], z_quadratic, rng)});
+    }
+    m.AddBlock(std::move(blk));
+  }
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (double& c : m.coefficients()) c = 0.01 * N(rng);
+  return m;
+}
+
+TEST(Compiled, DotAxisModelsMatchGeneric) {
+  std::mt19937_64 rng(libfit::test::Seed() + 3);
+  const int models = std::max(1, libfit::test::Sweeps() / 20);
+  double worst = 0.0, worst_fwd = 0.0;
+  int fwd_ok = 0;
+  for (int i = 0; i < models; ++i) {
+    const bool zq = i % 2 == 0;
+    Model m = RandomMixedModel(rng, zq);
+    m.Compile();
+    ASSERT_TRUE(m.IsCompiled());
+    for (int s = 0; s < 20; ++s) {
+      double in[4];
+      Draw(rng, in);
+      if (s % 5 == 0) in[3] = 25.0 * std::uniform_int_distribution<int>(0, 3)(rng);  // on an indicator level
+      worst = std::max(worst, CompareAt(m, in));
+      if (!m.QuadraticInZ()) continue;
+      in[kSlotZ] += m.EvaluateGeneric(in);
+      const ForwardResult a = m.Forward(in), b = m.ForwardGeneric(in);
+      ASSERT_EQ(a.status, b.status);
+      if (b.status != ForwardStatus::kOk) continue;
+      ++fwd_ok;
+      worst_fwd = std::max(worst_fwd, ForwardError(m, in, a, b));
+    }
+  }
+  EXPECT_GT(fwd_ok, 0);
+  EXPECT_LT(worst, kRelTol);
+  EXPECT_LT(worst_fwd, kRelTol);
+}
+
+TEST(Compiled, NonPolynomialBlocksCompileAndNonFinitePropagates) {
   Model m = PaperModel(kXm, kZm, {{{1, 2, 3, 4}, {5, 6, 7, 8}, {9, 10, 11, 12}}});
   Block f;
   f.name = "fourier";
@@ -279,6 +348,14 @@ TEST(Compiled, NonPolynomialBlocksStayGenericAndNonFinitePropagates) {
     worst = std::max(worst, CompareAt(m, in));
   }
   EXPECT_LT(worst, kRelTol);
+  // The compiled (dot axis) path is the one taken: it rounds differently.
+  int differ = 0;
+  for (int s = 0; s < 200; ++s) {
+    double in4[4];
+    Draw(rng, in4);
+    differ += m.Evaluate(in4) != m.EvaluateGeneric(in4) ? 1 : 0;
+  }
+  EXPECT_GT(differ, 0);
   double in[3] = {1.0, std::nan(""), 0.0}, J[3];
   EXPECT_TRUE(std::isnan(m.Evaluate(in, J)));
   EXPECT_TRUE(std::isnan(J[0]));

@@ -107,13 +107,6 @@ bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept {
   return false;
 }
 
-double WrapDeg(double theta_deg) noexcept {
-  // std::remainder is exact: r in [-180, 180]; map +180 to -180.
-  double r = std::remainder(theta_deg, 360.0);
-  if (r >= 180.0) r -= 360.0;
-  return r;
-}
-
 bool Basis::periodic() const noexcept {
   return kind_ == BasisKind::kPaperSextic || kind_ == BasisKind::kPeriodicSpline || kind_ == BasisKind::kFourier;
 }

@@ -1,10 +1,12 @@
 #include "libfit/model/model.hpp"
 
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
 
 #include "libfit/model/paper.hpp"
 
@@ -131,30 +133,63 @@ int Model::AddBlock(Block block) {
   return static_cast<int>(blocks_.size()) - 1;
 }
 
-bool Model::UsedInputsFinite(const double* in) const noexcept {
-  for (int k = 0; k < num_variables(); ++k)
-    if ((used_slots_ >> k & 1u) && !std::isfinite(in[k])) return false;
+namespace {
+inline bool SlotsFinite(unsigned used_slots, const double* in) noexcept {
+  for (unsigned m = used_slots; m != 0; m &= m - 1)
+    if (!std::isfinite(in[std::countr_zero(m)])) return false;
   return true;
 }
+}  // namespace
 
-double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only, bool generic) const noexcept {
+bool Model::UsedInputsFinite(const double* in) const noexcept { return SlotsFinite(used_slots_, in); }
+
+// Zeroes J[0..n) with plain stores. GCC turns the obvious loop into a
+// memset call, whose AVX-512 masked stores the blocks' J[k] += cannot
+// store-forward from: that stall was 17 ns of a 31 ns paper-model Evaluate
+// with Jacobian (AMD EPYC, runtime_bench).
+inline void ZeroSmall(double* J, int n) noexcept {
+  switch (n) {
+    case 8: J[7] = 0.0; [[fallthrough]];
+    case 7: J[6] = 0.0; [[fallthrough]];
+    case 6: J[5] = 0.0; [[fallthrough]];
+    case 5: J[4] = 0.0; [[fallthrough]];
+    case 4: J[3] = 0.0; [[fallthrough]];
+    case 3: J[2] = 0.0; [[fallthrough]];
+    case 2: J[1] = 0.0; [[fallthrough]];
+    case 1: J[0] = 0.0; [[fallthrough]];
+    case 0: return;
+    default:
+      for (int k = 0; k < n; ++k) J[k] = 0.0;
+  }
+}
+
+double Model::EvaluateFixed(const double* in, double* J_dz_in, bool compensable_only) const noexcept {
   const int nv = num_variables();
-  if (J_dz_in)
-    for (int k = 0; k < nv; ++k) J_dz_in[k] = 0.0;
-  const bool use_compiled = !generic && !dirty_;
-  if (use_compiled && all_compiled_) {
-    // Polynomials carry NaN/inf through; check the inputs only when the result is not finite.
-    double dz = 0.0;
-    for (size_t bi = 0; bi < blocks_.size(); ++bi)
-      if (!compensable_only || blocks_[bi].compensable) dz += EvaluateCompiledBlock(compiled_[bi], in, J_dz_in);
-    bool finite = std::isfinite(dz);
-    if (J_dz_in)
-      for (int k = 0; k < nv; ++k) finite = finite && std::isfinite(J_dz_in[k]);
-    if (finite || UsedInputsFinite(in)) return dz;
+  if (!SlotsFinite(used_slots_, in)) {
     if (J_dz_in)
       for (int k = 0; k < nv; ++k) J_dz_in[k] = kNaN;
     return kNaN;
   }
+  const double* T = tensor_.data();
+  double dz = 0.0;
+  if (J_dz_in) {
+    ZeroSmall(J_dz_in, nv);
+    for (size_t bi = 0; bi < compiled_.size(); ++bi)
+      if (!compensable_only || blocks_[bi].compensable)
+        dz += compiled_[bi].fixed_der(T + compiled_[bi].tensor, compiled_[bi], blocks_[bi], in, J_dz_in);
+    return dz;
+  }
+  for (size_t bi = 0; bi < compiled_.size(); ++bi)
+    if (!compensable_only || blocks_[bi].compensable)
+      dz += compiled_[bi].fixed_val(T + compiled_[bi].tensor, compiled_[bi], blocks_[bi], in, nullptr);
+  return dz;
+}
+
+double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only, bool generic) const noexcept {
+  if (!generic && !dirty_ && all_fixed_) return EvaluateFixed(in, J_dz_in, compensable_only);
+  const int nv = num_variables();
+  if (J_dz_in) ZeroSmall(J_dz_in, nv);
+  const bool use_compiled = !generic && !dirty_;
   if (!UsedInputsFinite(in)) {
     if (J_dz_in)
       for (int k = 0; k < nv; ++k) J_dz_in[k] = kNaN;
@@ -166,7 +201,7 @@ double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable
     const Block& b = blocks_[bi];
     if (compensable_only && !b.compensable) continue;
     if (use_compiled && compiled_[bi].ok) {
-      dz += EvaluateCompiledBlock(compiled_[bi], in, J_dz_in);
+      dz += EvaluateCompiledBlock(compiled_[bi], blocks_[bi], in, J_dz_in);
       continue;
     }
     const int nf = static_cast<int>(b.factors.size());
@@ -189,10 +224,6 @@ double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable
       for (int f = 0; f < nf; ++f) J_dz_in[b.factors[f].variable] += g[f];
   }
   return dz;
-}
-
-double Model::Evaluate(const double* in, double* J_dz_in) const noexcept {
-  return EvaluateMasked(in, J_dz_in, false, false);
 }
 
 double Model::EvaluateGeneric(const double* in, double* J_dz_in) const noexcept {
@@ -224,6 +255,7 @@ void Model::DesignRow(const double* in, double* row, const bool* block_mask) con
 
 ForwardResult Model::Forward(const double* in) const noexcept {
   if (!UsedInputsFinite(in) || !std::isfinite(in[kSlotZ])) return {ForwardStatus::kNonFinite, kNaN, 0};
+  if (quadratic_in_z_ && forward_fixed_ && !dirty_) return ForwardFixed(in);
   if (quadratic_in_z_ && all_compiled_ && !dirty_) return ForwardCompiled(in);
   return quadratic_in_z_ ? ForwardQuadratic(in) : ForwardBracketed(in);
 }
@@ -458,48 +490,81 @@ void Model::PrepareCompiled(const Block& block) {
   const int nf = static_cast<int>(block.factors.size());
   cb.nf = nf;
   bool ok = true;
-  // Axis order: the z factor first when there is exactly one (Forward
-  // contracts the others and keeps z's polynomial), then block order.
+  // Monomial form of every factor; a factor without one becomes the dot axis
+  // (at most one per block, else the block stays generic).
+  struct Form {
+    bool poly = false, wrap = false;
+    double shift = 0.0, mul = 1.0;
+    int deg = 0;
+    std::vector<double> m;
+  };
+  std::array<Form, kMaxFactors> form;
+  int dot_factor = -1;
+  for (int f = 0; f < nf && ok; ++f) {
+    Form& fm = form[static_cast<size_t>(f)];
+    const Basis& basis = block.factors[static_cast<size_t>(f)].basis;
+    fm.poly = MonomialForm(basis, &fm.wrap, &fm.shift, &fm.mul, &fm.deg, &fm.m) && fm.deg + 1 <= kMaxCompiledAxis;
+    if (fm.poly) continue;
+    if (dot_factor >= 0) ok = false;
+    dot_factor = f;
+    const int n = basis.size();  // identity: the values themselves
+    fm = Form{};
+    fm.deg = n - 1;
+    fm.m.assign(static_cast<size_t>(n * n), 0.0);
+    for (int k = 0; k < n; ++k) fm.m[static_cast<size_t>(k * n + k)] = 1.0;
+  }
+  // Axis order: the polynomial z factor first when there is exactly one
+  // (Forward contracts the others and keeps z's polynomial), then block
+  // order, the dot factor last.
   int z_count = 0;
   for (const Factor& fac : block.factors) z_count += fac.variable == kSlotZ ? 1 : 0;
-  cb.z_first = z_count == 1;
   std::array<int, kMaxFactors> order{};
   int at = 0;
-  if (cb.z_first)
-    for (int f = 0; f < nf; ++f)
-      if (block.factors[static_cast<size_t>(f)].variable == kSlotZ) order[static_cast<size_t>(at++)] = f;
   for (int f = 0; f < nf; ++f)
-    if (!(cb.z_first && block.factors[static_cast<size_t>(f)].variable == kSlotZ)) order[static_cast<size_t>(at++)] = f;
+    if (z_count == 1 && f != dot_factor && block.factors[static_cast<size_t>(f)].variable == kSlotZ) order[static_cast<size_t>(at++)] = f;
+  cb.z_first = at == 1;
+  for (int f = 0; f < nf; ++f)
+    if (f != dot_factor && !(cb.z_first && f == order[0])) order[static_cast<size_t>(at++)] = f;
+  if (dot_factor >= 0) order[static_cast<size_t>(at++)] = dot_factor;
 
   const size_t mono_start = mono_.size();
   long long size = 1, inter = 1;
   for (int a = 0; a < nf && ok; ++a) {
-    const Factor& fac = block.factors[static_cast<size_t>(order[static_cast<size_t>(a)])];
+    const int src = order[static_cast<size_t>(a)];
+    const Factor& fac = block.factors[static_cast<size_t>(src)];
+    const Form& fm = form[static_cast<size_t>(src)];
     CompiledFactor& cf = cb.f[a];
-    std::vector<double> m;
-    int deg = 0;
-    if (!MonomialForm(fac.basis, &cf.wrap, &cf.shift, &cf.mul, &deg, &m) || deg + 1 > kMaxCompiledAxis) {
-      ok = false;
-      break;
+    const int cols = fm.deg + 1, rows = fac.basis.size();
+    int lo = cols, hi = -1;  // trim all-zero leading/trailing powers (not for the dot axis)
+    if (src == dot_factor) {
+      lo = 0;
+      hi = cols - 1;
+    } else {
+      for (int p = 0; p < cols; ++p)
+        for (int k = 0; k < rows; ++k)
+          if (fm.m[static_cast<size_t>(k * cols + p)] != 0.0) {
+            lo = std::min(lo, p);
+            hi = std::max(hi, p);
+          }
+      if (hi < 0) lo = hi = 0;
+      // A multi-power axis keeps its leading zero powers (lo = 0): then only
+      // single-power (plain) axes carry a t^lo factor.
+      if (hi > lo) lo = 0;
     }
-    const int cols = deg + 1, rows = fac.basis.size();
-    int lo = cols, hi = -1;  // trim all-zero leading/trailing powers
-    for (int p = 0; p < cols; ++p)
-      for (int k = 0; k < rows; ++k)
-        if (m[static_cast<size_t>(k * cols + p)] != 0.0) {
-          lo = std::min(lo, p);
-          hi = std::max(hi, p);
-        }
-    if (hi < 0) lo = hi = 0;
     cf.variable = fac.variable;
-    cf.source = order[static_cast<size_t>(a)];
+    cf.source = src;
+    cf.dot = src == dot_factor;
+    cf.wrap = fm.wrap;
+    cf.shift = fm.shift;
+    cf.mul = fm.mul;
     cf.lo = lo;
     cf.n = hi - lo + 1;
     cf.mono = static_cast<int>(mono_.size());
     for (int k = 0; k < rows; ++k)
-      for (int p = lo; p <= hi; ++p) mono_.push_back(m[static_cast<size_t>(k * cols + p)]);
+      for (int p = lo; p <= hi; ++p) mono_.push_back(fm.m[static_cast<size_t>(k * cols + p)]);
     size *= cf.n;
     inter *= std::max(cf.n, rows);
+    if (cf.n > 1 || cf.dot) cb.cax[cb.ncax++] = a;
   }
   // Only when the dense tensor is not much larger than the coefficients (else generic is cheaper).
   if (ok && (inter > kMaxCompiledTerms || size > kMaxTensor || size > std::max<long long>(64, 4LL * block.size))) ok = false;
@@ -513,6 +578,7 @@ void Model::PrepareCompiled(const Block& block) {
     cb.tensor = static_cast<int>(tensor_.size());
     cb.size = static_cast<int>(size);
     tensor_.resize(tensor_.size() + static_cast<size_t>(size), 0.0);
+    SelectFixedKernels(&cb);
   }
   compiled_.push_back(cb);
 }
@@ -567,45 +633,56 @@ void Model::Compile() noexcept {
     }
     for (int t = 0; t < cb.size; ++t) tensor_[static_cast<size_t>(cb.tensor + t)] = x[t];
   }
+  all_fixed_ = !compiled_.empty();
+  forward_fixed_ = quadratic_in_z_;
+  for (size_t bi = 0; bi < compiled_.size(); ++bi) {
+    const CompiledBlock& cb = compiled_[bi];
+    all_fixed_ = all_fixed_ && cb.ok && cb.fixed_der != nullptr;
+    const bool has_z = z_factor_[bi] >= 0;
+    const bool z_only_axis = cb.ncax == 1 && cb.z_first && cb.cax[0] == 0;
+    forward_fixed_ = forward_fixed_ && (!has_z || cb.fixed_rows != nullptr || z_only_axis);
+  }
+  forward_fixed_ = forward_fixed_ && all_fixed_;
   dirty_ = false;
 }
 
 namespace {
 
 // Contracts axes nf-1 .. first of the dense tensor T (dims n, last fastest)
-// at t by Horner. Leaves R = prod_{a<first} n_a values in val and, when
-// der != null, der[a][0..R) = d/dt_a for each contracted axis a.
-// NL > 0: the innermost axis length as a constant (its Horner unrolls).
+// at t by Horner; when kDot the last axis is instead a dot product with the
+// basis values w (derivatives dw). Leaves R = prod_{a<first} n_a values in
+// val and, when der != null, der[a][0..R) = d/dt_a for each contracted axis
+// a (the dot axis: d/dv). NL > 0: the innermost axis length as a constant.
 // GCC 12 reports val[] as maybe-uninitialised: each val[r], r < R, is written
 // by the innermost pass before any outer pass reads it (false positive).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-template <int NF, bool kDer, int NL>
-inline void NestedHornerT(const double* T, const int* n, const double* t, int first, double* val,
-                          double (*der)[kMaxTensor]) noexcept {
+template <int NF, bool kDer, bool kDot, int NL>
+inline void NestedHornerT(const double* T, const int* n, const double* t, int first, const double* w,
+                          const double* dw, double* val, double (*der)[kMaxTensor]) noexcept {
   constexpr int nf = NF;
   int R = 1;
   for (int a = 0; a < nf - 1; ++a) R *= n[a];
   const int nl = NL > 0 ? NL : n[nf - 1];
   const double tl = t[nf - 1];
-  if constexpr (kDer) {
-    for (int r = 0; r < R; ++r) {
-      const double* c = T + r * nl;
-      double f = c[nl - 1], df = 0.0;
+  for (int r = 0; r < R; ++r) {
+    const double* c = T + r * nl;
+    double f, df = 0.0;
+    if constexpr (kDot) {
+      f = 0.0;
+      for (int i = 0; i < nl; ++i) {
+        f += c[i] * w[i];
+        if constexpr (kDer) df += c[i] * dw[i];
+      }
+    } else {
+      f = c[nl - 1];
       for (int i = nl - 2; i >= 0; --i) {
-        df = df * tl + f;
+        if constexpr (kDer) df = df * tl + f;
         f = f * tl + c[i];
       }
-      val[r] = f;
-      der[nf - 1][r] = df;
     }
-  } else {
-    for (int r = 0; r < R; ++r) {
-      const double* c = T + r * nl;
-      double f = c[nl - 1];
-      for (int i = nl - 2; i >= 0; --i) f = f * tl + c[i];
-      val[r] = f;
-    }
+    val[r] = f;
+    if constexpr (kDer) der[nf - 1][r] = df;
   }
   for (int a = nf - 2; a >= first; --a) {
     const int na = n[a];
@@ -641,38 +718,72 @@ inline void NestedHornerT(const double* T, const int* n, const double* t, int fi
 #pragma GCC diagnostic pop
 
 // Dispatch on the factor count and the innermost length so the loops unroll.
-template <int NF, bool kDer>
-inline void NestedHornerNL(const double* T, const int* n, const double* t, int first, double* val,
-                           double (*der)[kMaxTensor]) noexcept {
+template <int NF, bool kDer, bool kDot>
+inline void NestedHornerNL(const double* T, const int* n, const double* t, int first, const double* w,
+                           const double* dw, double* val, double (*der)[kMaxTensor]) noexcept {
   switch (n[NF - 1]) {
-    case 1: return NestedHornerT<NF, kDer, 1>(T, n, t, first, val, der);
-    case 2: return NestedHornerT<NF, kDer, 2>(T, n, t, first, val, der);
-    case 3: return NestedHornerT<NF, kDer, 3>(T, n, t, first, val, der);
-    case 4: return NestedHornerT<NF, kDer, 4>(T, n, t, first, val, der);
-    case 5: return NestedHornerT<NF, kDer, 5>(T, n, t, first, val, der);
-    case 6: return NestedHornerT<NF, kDer, 6>(T, n, t, first, val, der);
-    case 7: return NestedHornerT<NF, kDer, 7>(T, n, t, first, val, der);
-    default: return NestedHornerT<NF, kDer, 0>(T, n, t, first, val, der);
+    case 1: return NestedHornerT<NF, kDer, kDot, 1>(T, n, t, first, w, dw, val, der);
+    case 2: return NestedHornerT<NF, kDer, kDot, 2>(T, n, t, first, w, dw, val, der);
+    case 3: return NestedHornerT<NF, kDer, kDot, 3>(T, n, t, first, w, dw, val, der);
+    case 4: return NestedHornerT<NF, kDer, kDot, 4>(T, n, t, first, w, dw, val, der);
+    case 5: return NestedHornerT<NF, kDer, kDot, 5>(T, n, t, first, w, dw, val, der);
+    case 6: return NestedHornerT<NF, kDer, kDot, 6>(T, n, t, first, w, dw, val, der);
+    case 7: return NestedHornerT<NF, kDer, kDot, 7>(T, n, t, first, w, dw, val, der);
+    default: return NestedHornerT<NF, kDer, kDot, 0>(T, n, t, first, w, dw, val, der);
   }
 }
 
-inline void NestedHorner(const double* T, int nf, const int* n, const double* t, int first, double* val,
-                         double (*der)[kMaxTensor]) noexcept {
-  if (der) {
-    switch (nf) {
-      case 1: return NestedHornerNL<1, true>(T, n, t, first, val, der);
-      case 2: return NestedHornerNL<2, true>(T, n, t, first, val, der);
-      case 3: return NestedHornerNL<3, true>(T, n, t, first, val, der);
-      default: return NestedHornerNL<4, true>(T, n, t, first, val, der);
-    }
-  }
+template <bool kDer, bool kDot>
+inline void NestedHornerNF(const double* T, int nf, const int* n, const double* t, int first, const double* w,
+                           const double* dw, double* val, double (*der)[kMaxTensor]) noexcept {
   switch (nf) {
-    case 1: return NestedHornerNL<1, false>(T, n, t, first, val, nullptr);
-    case 2: return NestedHornerNL<2, false>(T, n, t, first, val, nullptr);
-    case 3: return NestedHornerNL<3, false>(T, n, t, first, val, nullptr);
-    default: return NestedHornerNL<4, false>(T, n, t, first, val, nullptr);
+    case 1: return NestedHornerNL<1, kDer, kDot>(T, n, t, first, w, dw, val, der);
+    case 2: return NestedHornerNL<2, kDer, kDot>(T, n, t, first, w, dw, val, der);
+    case 3: return NestedHornerNL<3, kDer, kDot>(T, n, t, first, w, dw, val, der);
+    default: return NestedHornerNL<4, kDer, kDot>(T, n, t, first, w, dw, val, der);
   }
 }
+
+// der == null: values only. dot: the last axis is a dot axis (w, dw).
+inline void NestedHorner(const double* T, int nf, const int* n, const double* t, int first, bool dot,
+                         const double* w, const double* dw, double* val, double (*der)[kMaxTensor]) noexcept {
+  if (der) {
+    if (dot) return NestedHornerNF<true, true>(T, nf, n, t, first, w, dw, val, der);
+    return NestedHornerNF<true, false>(T, nf, n, t, first, w, dw, val, der);
+  }
+  if (dot) return NestedHornerNF<false, true>(T, nf, n, t, first, w, dw, val, nullptr);
+  return NestedHornerNF<false, false>(T, nf, n, t, first, w, dw, val, nullptr);
+}
+
+// Fixed-shape rows for Forward: rows[r] = row r of T (N0 x N1) contracted
+// along the last axis (Horner in t1, or dot with w).
+template <int N0, int N1, bool kDot>
+void FixedRowsT(const double* T, double t1, const double* w, double* rows) noexcept {
+  for (int r = 0; r < N0; ++r) {
+    const double* c = T + r * N1;
+    double f;
+    if constexpr (kDot) {
+      f = 0.0;
+      for (int i = 0; i < N1; ++i) f += c[i] * w[i];
+    } else {
+      f = c[N1 - 1];
+      for (int i = N1 - 2; i >= 0; --i) f = f * t1 + c[i];
+    }
+    rows[r] = f;
+  }
+}
+
+constexpr int kFixedMaxN0 = 4;  // outer axis (z quadratic: 3, x cubic: 4)
+constexpr int kFixedMaxN1 = 8;  // last axis (paper sextic: 7)
+using FixedRowsFn = void (*)(const double*, double, const double*, double*) noexcept;
+
+template <bool kDot, int... I>
+constexpr std::array<FixedRowsFn, sizeof...(I)> FixedRowsTable(std::integer_sequence<int, I...>) {
+  return {&FixedRowsT<I / kFixedMaxN1 + 1, I % kFixedMaxN1 + 1, kDot>...};
+}
+using FixedSeq = std::make_integer_sequence<int, kFixedMaxN0 * kFixedMaxN1>;
+constexpr std::array<FixedRowsFn, kFixedMaxN0 * kFixedMaxN1> kFixedRows[2] = {FixedRowsTable<false>(FixedSeq{}),
+                                                                              FixedRowsTable<true>(FixedSeq{})};
 
 // t^lo and d(t^lo)/dt.
 inline void PowLo(double t, int lo, double* p, double* dp) noexcept {
@@ -687,62 +798,315 @@ inline void PowLo(double t, int lo, double* p, double* dp) noexcept {
 
 }  // namespace
 
-double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const double* in, double* J_dz_in) const noexcept {
-  // Axes of length 1 (one power, t^lo) are plain factors: only the others
-  // enter the nested Horner.
-  const int nf = cb.nf;
-  double t[kMaxFactors], tt[kMaxFactors];
-  int nn[kMaxFactors], pos[kMaxFactors];
-  int nt = 0;
-  for (int a = 0; a < nf; ++a) {
+// The whole block with both contraction lengths compile-time constants, so
+// the Horner loops unroll and t, H and its partials stay in registers (the
+// paper block is x^2 times a 3 x 7 tensor: z by theta). N0 == 1: a single
+// contraction axis (the last).
+template <int NF, int N0, int N1, bool kDot, bool kDer>
+double Model::FixedBlock(const double* T, const CompiledBlock& cb, const Block& b, const double* in,
+                         double* J_dz_in) noexcept {
+  // cb.fx: [0] the last contraction axis, [1] the outer one when N0 > 1, then
+  // the plain (single-power, t^lo) factors. Contraction axes have lo = 0
+  // (PrepareCompiled), so they contribute H only.
+  constexpr int kFirstPlain = N0 > 1 ? 2 : 1;
+  double w[kDot ? kMaxBasisSize : 1], dw[kDot && kDer ? kMaxBasisSize : 1];
+  auto axis_t = [in](const CompiledFactor& cf) noexcept {
+    return ((cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable]) - cf.shift) * cf.mul;
+  };
+  double t1 = 0.0, t0 = 0.0;
+  if constexpr (kDot) {
+    const CompiledFactor& cf = cb.fx[0];
+    b.factors[static_cast<size_t>(cf.source)].basis.Evaluate(in[cf.variable], w, kDer ? dw : nullptr);
+  } else {
+    t1 = axis_t(cb.fx[0]);
+  }
+  if constexpr (N0 > 1 && NF > 1) t0 = axis_t(cb.fx[1]);
+  // Contract the outer axis first (its powers e_r = t0^r, de_r = r t0^(r-1)),
+  // then one Horner along the last axis: three independent chains (H,
+  // dH/dt0, dH/dt1), so the latency is one Horner of length N1.
+  double e[N0], de[N0];
+  e[0] = 1.0;
+  de[0] = 0.0;
+  for (int r = 1; r < N0; ++r) {
+    e[r] = e[r - 1] * t0;
+    de[r] = r * e[r - 1];
+  }
+  double c[N1];
+  [[maybe_unused]] double cd[N1];
+  for (int i = 0; i < N1; ++i) {
+    double sc = T[i], sd = 0.0;
+    for (int r = 1; r < N0; ++r) {
+      sc += T[r * N1 + i] * e[r];
+      if constexpr (kDer) sd += T[r * N1 + i] * de[r];
+    }
+    c[i] = sc;
+    if constexpr (kDer) cd[i] = sd;
+  }
+  double H;
+  [[maybe_unused]] double dH0 = 0.0, dH1 = 0.0;
+  if constexpr (kDot) {
+    H = 0.0;
+    for (int i = 0; i < N1; ++i) {
+      H += c[i] * w[i];
+      if constexpr (kDer) {
+        dH1 += c[i] * dw[i];
+        dH0 += cd[i] * w[i];
+      }
+    }
+  } else {
+    H = c[N1 - 1];
+    if constexpr (kDer) dH0 = cd[N1 - 1];
+    for (int i = N1 - 2; i >= 0; --i) {
+      if constexpr (kDer) {
+        dH1 = dH1 * t1 + H;
+        dH0 = dH0 * t1 + cd[i];
+      }
+      H = H * t1 + c[i];
+    }
+  }
+  // Plain factors: P = prod t_k^lo_k.
+  constexpr int kPlain = NF > kFirstPlain ? NF - kFirstPlain : 0;
+  [[maybe_unused]] double p[kPlain > 0 ? kPlain : 1], dp[kPlain > 0 ? kPlain : 1];
+  double P = 1.0;
+#pragma GCC unroll 4
+  for (int k = 0; k < kPlain; ++k) {
+    const CompiledFactor& cf = cb.fx[kFirstPlain + k];
+    const double ta = axis_t(cf);
+    switch (cf.lo) {  // t^lo, d(t^lo)/dt
+      case 0: p[k] = 1.0, dp[k] = 0.0; break;
+      case 1: p[k] = ta, dp[k] = 1.0; break;
+      case 2: p[k] = ta * ta, dp[k] = 2.0 * ta; break;
+      default: PowLo(ta, cf.lo, &p[k], &dp[k]);
+    }
+    P *= p[k];
+  }
+  if constexpr (kDer) {
+    // dt/dv = mul (wrap has unit slope; a dot axis has mul = 1)
+    const double g1 = P * dH1 * cb.fx[0].mul;
+    [[maybe_unused]] double g0 = 0.0;
+    if constexpr (N0 > 1 && NF > 1) g0 = P * dH0 * cb.fx[1].mul;
+    double gp[kPlain > 0 ? kPlain : 1];
+#pragma GCC unroll 4
+    for (int k = 0; k < kPlain; ++k) {
+      double others = H;  // H prod_{j != k} p_j
+#pragma GCC unroll 4
+      for (int j = 0; j < kPlain; ++j)
+        if (j != k) others *= p[j];
+      gp[k] = others * dp[k] * cb.fx[kFirstPlain + k].mul;
+    }
+    J_dz_in[cb.fx[0].variable] += g1;
+    if constexpr (N0 > 1 && NF > 1) J_dz_in[cb.fx[1].variable] += g0;
+#pragma GCC unroll 4
+    for (int k = 0; k < kPlain; ++k) J_dz_in[cb.fx[kFirstPlain + k].variable] += gp[k];
+  }
+  return P * H;
+}
+
+template <bool kDot, bool kDer, int... I>
+constexpr std::array<Model::FixedKernel, sizeof...(I)> Model::FixedBlockTable(std::integer_sequence<int, I...>) {
+  return {&FixedBlock<I / (kFixedMaxN0 * kFixedMaxN1) + 1, I / kFixedMaxN1 % kFixedMaxN0 + 1, I % kFixedMaxN1 + 1, kDot,
+                     kDer>...};
+}
+
+template <int NF, bool kDer>
+double Model::FixedPlain(const double* T, const CompiledBlock& cb, const Block&, const double* in,
+                         double* J_dz_in) noexcept {
+  double p[NF], dp[NF];
+  double P = T[0];
+#pragma GCC unroll 4
+  for (int k = 0; k < NF; ++k) {
+    const CompiledFactor& cf = cb.fx[k];
+    const double t = ((cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable]) - cf.shift) * cf.mul;
+    PowLo(t, cf.lo, &p[k], &dp[k]);
+    P *= p[k];
+  }
+  if constexpr (kDer) {
+    double g[NF];
+#pragma GCC unroll 4
+    for (int k = 0; k < NF; ++k) {
+      double others = T[0];
+#pragma GCC unroll 4
+      for (int j = 0; j < NF; ++j)
+        if (j != k) others *= p[j];
+      g[k] = others * dp[k] * cb.fx[k].mul;
+    }
+#pragma GCC unroll 4
+    for (int k = 0; k < NF; ++k) J_dz_in[cb.fx[k].variable] += g[k];
+  }
+  return P;
+}
+
+void Model::SelectFixedKernels(CompiledBlock* cb) noexcept {
+  // [dot][der]
+  using BlockSeq = std::make_integer_sequence<int, kMaxFactors * kFixedMaxN0 * kFixedMaxN1>;
+  static constexpr std::array<FixedKernel, kMaxFactors * kFixedMaxN0 * kFixedMaxN1> kFixedKernels[2][2] = {
+      {FixedBlockTable<false, false>(BlockSeq{}), FixedBlockTable<false, true>(BlockSeq{})},
+      {FixedBlockTable<true, false>(BlockSeq{}), FixedBlockTable<true, true>(BlockSeq{})}};
+  cb->fixed_val = cb->fixed_der = nullptr;
+  cb->fixed_rows = nullptr;
+  if (cb->ncax == 0) {  // a product of single powers
+    static constexpr FixedKernel kPlain[kMaxFactors][2] = {{&FixedPlain<1, false>, &FixedPlain<1, true>},
+                                                           {&FixedPlain<2, false>, &FixedPlain<2, true>},
+                                                           {&FixedPlain<3, false>, &FixedPlain<3, true>},
+                                                           {&FixedPlain<4, false>, &FixedPlain<4, true>}};
+    for (int a = 0; a < cb->nf; ++a) cb->fx[a] = cb->f[a];
+    cb->fixed_val = kPlain[cb->nf - 1][0];
+    cb->fixed_der = kPlain[cb->nf - 1][1];
+    return;
+  }
+  if (cb->ncax > 2) return;
+  const int n0 = cb->ncax == 2 ? cb->f[cb->cax[0]].n : 1;
+  const CompiledFactor& last = cb->f[cb->cax[cb->ncax - 1]];
+  const int n1 = last.n;
+  if (n0 > kFixedMaxN0 || n1 > kFixedMaxN1) return;
+  const int i = (n0 - 1) * kFixedMaxN1 + (n1 - 1);
+  const int k = (cb->nf - 1) * kFixedMaxN0 * kFixedMaxN1 + i;
+  const int dot = last.dot ? 1 : 0;
+  int at = 0;
+  cb->fx[at++] = last;
+  if (cb->ncax == 2) cb->fx[at++] = cb->f[cb->cax[0]];
+  for (int a = 0; a < cb->nf; ++a)
+    if (a != cb->cax[0] && a != cb->cax[cb->ncax - 1]) cb->fx[at++] = cb->f[a];
+  cb->fixed_val = kFixedKernels[dot][0][static_cast<size_t>(k)];
+  cb->fixed_der = kFixedKernels[dot][1][static_cast<size_t>(k)];
+  // Forward keeps z symbolic: rows over z when z is the outer contraction axis.
+  if (cb->ncax == 2 && cb->z_first && cb->cax[0] == 0) cb->fixed_rows = kFixedRows[dot][static_cast<size_t>(i)];
+}
+
+inline void Model::CompiledInputs(const CompiledBlock& cb, const Block& b, const double* in, int from, double* t, double* p,
+                           double* dp, double* w, double* dw) const noexcept {
+  for (int a = from; a < cb.nf; ++a) {
     const CompiledFactor& cf = cb.f[a];
+    if (cf.dot) {
+      b.factors[static_cast<size_t>(cf.source)].basis.Evaluate(in[cf.variable], w, dw);
+      t[a] = 0.0;
+      p[a] = 1.0;
+      dp[a] = 0.0;
+      continue;
+    }
     const double v = cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable];
     t[a] = (v - cf.shift) * cf.mul;
-    pos[a] = -1;
-    if (cf.n > 1) {
-      pos[a] = nt;
-      tt[nt] = t[a];
-      nn[nt++] = cf.n;
+    if (cf.lo == 0) {
+      p[a] = 1.0;
+      dp[a] = 0.0;
+    } else {
+      PowLo(t[a], cf.lo, &p[a], &dp[a]);
     }
   }
+}
+
+// H(t) = the contraction of T over every contraction axis; dH[a] (when
+// dH != null) = dH/dt_a per compiled axis a (0 for plain axes).
+inline double Model::ContractBlock(const CompiledBlock& cb, const double* t, const double* w, const double* dw,
+                            double* dH) const noexcept {
   const double* T = tensor_.data() + cb.tensor;
+  if (dH)
+    for (int a = 0; a < cb.nf; ++a) dH[a] = 0.0;
+  if (cb.ncax == 0) return T[0];
+  const int last = cb.cax[cb.ncax - 1];
+  double tt[kMaxFactors];
+  int nn[kMaxFactors];
+  for (int i = 0; i < cb.ncax; ++i) {
+    tt[i] = t[cb.cax[i]];
+    nn[i] = cb.f[cb.cax[i]].n;
+  }
+  const bool dot = cb.f[last].dot;
   double val[kMaxTensor];
-  if (!J_dz_in) {
-    double h = T[0];
-    if (nt > 0) {
-      NestedHorner(T, nt, nn, tt, 0, val, nullptr);
-      h = val[0];
-    }
-    for (int a = 0; a < nf; ++a)
-      if (cb.f[a].lo > 0) {
-        double p, dp;
-        PowLo(t[a], cb.f[a].lo, &p, &dp);
-        h *= p;
-      }
-    return h;
+  if (!dH) {
+    NestedHorner(T, cb.ncax, nn, tt, 0, dot, w, dw, val, nullptr);
+    return val[0];
   }
   double der[kMaxFactors][kMaxTensor];
-  double H = T[0];
-  if (nt > 0) {
-    NestedHorner(T, nt, nn, tt, 0, val, der);
-    H = val[0];
+  NestedHorner(T, cb.ncax, nn, tt, 0, dot, w, dw, val, der);
+  for (int i = 0; i < cb.ncax; ++i) dH[cb.cax[i]] = der[i][0];
+  return val[0];
+}
+
+// dz_b = P(t) H(t), P = prod_a t_a^lo_a (axes of one power are plain
+// factors), H the contraction over the others. NF: the factor count, so the
+// per-axis loops unroll.
+template <int NF>
+double Model::EvaluateCompiledBlockNF(const CompiledBlock& cb, const Block& b, const double* in,
+                                      double* J_dz_in) const noexcept {
+  double t[kMaxFactors], p[kMaxFactors], dp[kMaxFactors];
+  double w[kMaxBasisSize], dw[kMaxBasisSize];
+  CompiledInputs(cb, b, in, 0, t, p, dp, w, J_dz_in ? dw : nullptr);
+  if (!J_dz_in) {
+    double h = ContractBlock(cb, t, w, nullptr, nullptr);
+    for (int a = 0; a < NF; ++a) h *= p[a];
+    return h;
   }
-  // dz_b = P(t) H(t), P = prod t_a^lo_a.
-  double p[kMaxFactors] = {}, dp[kMaxFactors] = {};
-  double pre[kMaxFactors + 1], suf[kMaxFactors + 1];
-  pre[0] = 1.0;
-  for (int a = 0; a < nf; ++a) {
-    PowLo(t[a], cb.f[a].lo, &p[a], &dp[a]);
-    pre[a + 1] = pre[a] * p[a];
+  double dH[kMaxFactors];
+  const double H = ContractBlock(cb, t, w, dw, dH);
+  double P = 1.0;
+  for (int a = 0; a < NF; ++a) P *= p[a];
+  for (int a = 0; a < NF; ++a) {
+    double others = 1.0;  // prod_{c != a} p_c
+    for (int c = 0; c < NF; ++c)
+      if (c != a) others *= p[c];
+    const double d = others * (dp[a] * H + p[a] * dH[a]);
+    J_dz_in[cb.f[a].variable] += d * cb.f[a].mul;  // dt/dv = mul (wrap has unit slope; dot axes: mul = 1)
   }
-  suf[nf] = 1.0;
-  for (int a = nf - 1; a >= 0; --a) suf[a] = suf[a + 1] * p[a];
-  for (int a = 0; a < nf; ++a) {
-    const double dH = pos[a] >= 0 ? der[pos[a]][0] : 0.0;
-    const double d = pre[a] * suf[a + 1] * (dp[a] * H + p[a] * dH);
-    J_dz_in[cb.f[a].variable] += d * cb.f[a].mul;  // dt/dv = mul (wrap has unit slope)
+  return P * H;
+}
+
+double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const Block& b, const double* in,
+                                    double* J_dz_in) const noexcept {
+  if (cb.fixed_der != nullptr)
+    return J_dz_in ? cb.fixed_der(tensor_.data() + cb.tensor, cb, b, in, J_dz_in)
+                   : cb.fixed_val(tensor_.data() + cb.tensor, cb, b, in, nullptr);
+  switch (cb.nf) {
+    case 1: return EvaluateCompiledBlockNF<1>(cb, b, in, J_dz_in);
+    case 2: return EvaluateCompiledBlockNF<2>(cb, b, in, J_dz_in);
+    case 3: return EvaluateCompiledBlockNF<3>(cb, b, in, J_dz_in);
+    default: return EvaluateCompiledBlockNF<4>(cb, b, in, J_dz_in);
   }
-  return pre[nf] * H;
+}
+
+// Forward through the fixed kernels: a z-free block adds its value to c; a
+// block with z as the outer contraction axis (lo = 0, n_z <= 3) gives its z
+// rows, P times the last axis contracted, expanded from t = m (z - s) to z.
+ForwardResult Model::ForwardFixed(const double* in) const noexcept {
+  double a2 = 0.0, a1 = 0.0, a0 = 0.0;
+  const double* T = tensor_.data();
+  for (size_t bi = 0; bi < compiled_.size(); ++bi) {
+    const CompiledBlock& cb = compiled_[bi];
+    if (z_factor_[bi] < 0) {
+      a0 += cb.fixed_val(T + cb.tensor, cb, blocks_[bi], in, nullptr);
+      continue;
+    }
+    // z the outer of two contraction axes (fixed_rows), or the only one (rows = T).
+    const bool two = cb.fixed_rows != nullptr;
+    double rows[kFixedMaxN0];
+    if (two) {
+      const CompiledFactor& last = cb.fx[0];
+      double w[kMaxBasisSize];
+      double t1 = 0.0;
+      if (last.dot)
+        blocks_[bi].factors[static_cast<size_t>(last.source)].basis.Evaluate(in[last.variable], w, nullptr);
+      else
+        t1 = ((last.wrap ? WrapDeg(in[last.variable]) : in[last.variable]) - last.shift) * last.mul;
+      cb.fixed_rows(T + cb.tensor, t1, w, rows);
+    } else {
+      for (int i = 0; i < cb.size; ++i) rows[i] = T[cb.tensor + i];
+    }
+    double P = 1.0;
+    for (int k = two ? 2 : 1; k < cb.nf; ++k) {
+      const CompiledFactor& cf = cb.fx[k];
+      const double t = ((cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable]) - cf.shift) * cf.mul;
+      double p, dp;
+      PowLo(t, cf.lo, &p, &dp);
+      P *= p;
+    }
+    const CompiledFactor& zf = cb.fx[two ? 1 : 0];
+    const double m = zf.mul, s = zf.shift;
+    // sum_i P rows[i] t^i, i <= 2
+    const double q0 = P * rows[0], q1 = zf.n > 1 ? P * rows[1] : 0.0, q2 = zf.n > 2 ? P * rows[2] : 0.0;
+    a0 += q0 - q1 * m * s + q2 * m * m * s * s;
+    a1 += q1 * m - 2.0 * q2 * m * m * s;
+    a2 += q2 * m * m;
+  }
+  return SolveQuadratic(a2, a1, a0, in[kSlotZ]);
 }
 
 ForwardResult Model::ForwardCompiled(const double* in) const noexcept {
@@ -750,36 +1114,33 @@ ForwardResult Model::ForwardCompiled(const double* in) const noexcept {
   // t = (z - shift) mul is expanded to powers of z.
   double a2 = 0.0, a1 = 0.0, a0 = 0.0;
   double val[kMaxTensor];
-  for (const CompiledBlock& cb : compiled_) {
+  for (size_t bi = 0; bi < compiled_.size(); ++bi) {
+    const CompiledBlock& cb = compiled_[bi];
     const int nf = cb.nf;
-    double tt[kMaxFactors];
-    int nn[kMaxFactors];
-    int nt = 0;
+    double t[kMaxFactors] = {}, p[kMaxFactors], dp[kMaxFactors], w[kMaxBasisSize];
+    const int from = cb.z_first ? 1 : 0;  // z stays symbolic
+    CompiledInputs(cb, blocks_[bi], in, from, t, p, dp, w, nullptr);
     double P = 1.0;
-    // z (axis 0 when z_first) stays symbolic; it leads the Horner axes when n_z > 1.
+    for (int a = from; a < nf; ++a) P *= p[a];
+    // z (axis 0 when z_first) leads the contraction axes when n_z > 1.
     const bool z_axis = cb.z_first && cb.f[0].n > 1;
-    if (z_axis) {
-      tt[0] = 0.0;
-      nn[0] = cb.f[0].n;
-      nt = 1;
-    }
-    for (int a = cb.z_first ? 1 : 0; a < nf; ++a) {
-      const CompiledFactor& cf = cb.f[a];
-      const double v = cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable];
-      const double t = (v - cf.shift) * cf.mul;
-      double p, dp;
-      PowLo(t, cf.lo, &p, &dp);
-      P *= p;
-      if (cf.n > 1) {
-        tt[nt] = t;
-        nn[nt++] = cf.n;
-      }
-    }
-    const double* T = tensor_.data() + cb.tensor;
-    const int first = z_axis ? 1 : 0;
-    if (nt > first) NestedHorner(T, nt, nn, tt, first, val, nullptr);
-    else
+    if (!z_axis) {
+      val[0] = ContractBlock(cb, t, w, nullptr, nullptr);
+    } else if (cb.ncax == 1) {
+      const double* T = tensor_.data() + cb.tensor;
       for (int i = 0; i < cb.size; ++i) val[i] = T[i];
+    } else if (cb.fixed_rows != nullptr) {
+      cb.fixed_rows(tensor_.data() + cb.tensor, t[cb.cax[1]], w, val);
+    } else {
+      double tt[kMaxFactors];
+      int nn[kMaxFactors];
+      for (int i = 0; i < cb.ncax; ++i) {
+        tt[i] = t[cb.cax[i]];
+        nn[i] = cb.f[cb.cax[i]].n;
+      }
+      NestedHorner(tensor_.data() + cb.tensor, cb.ncax, nn, tt, 1, cb.f[cb.cax[cb.ncax - 1]].dot, w, nullptr, val,
+                   nullptr);
+    }
     if (!cb.z_first) {
       a0 += P * val[0];
       continue;
@@ -819,6 +1180,8 @@ Model::Model(const Model& o)
       mono_(o.mono_),
       tensor_(o.tensor_),
       all_compiled_(o.all_compiled_),
+      all_fixed_(o.all_fixed_),
+      forward_fixed_(o.forward_fixed_),
       dirty_(o.dirty_) {
   if (dirty_) Compile();
 }
@@ -836,6 +1199,8 @@ Model::Model(Model&& o) noexcept
       mono_(std::move(o.mono_)),
       tensor_(std::move(o.tensor_)),
       all_compiled_(o.all_compiled_),
+      all_fixed_(o.all_fixed_),
+      forward_fixed_(o.forward_fixed_),
       dirty_(o.dirty_) {
   if (dirty_) Compile();
   o.ClearMovedFrom();
@@ -854,6 +1219,8 @@ void Model::ClearMovedFrom() noexcept {
   mono_.clear();
   tensor_.clear();
   all_compiled_ = true;
+  all_fixed_ = false;
+  forward_fixed_ = false;
   dirty_ = true;
 }
 
@@ -879,6 +1246,8 @@ Model& Model::operator=(Model&& o) noexcept {
   mono_ = std::move(o.mono_);
   tensor_ = std::move(o.tensor_);
   all_compiled_ = o.all_compiled_;
+  all_fixed_ = o.all_fixed_;
+  forward_fixed_ = o.forward_fixed_;
   dirty_ = o.dirty_;
   if (dirty_) Compile();
   o.ClearMovedFrom();

@@ -6,6 +6,7 @@
 // runtime module calls it every control cycle.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -77,7 +78,17 @@ class Basis {
   std::vector<double> aux_;
 };
 
-// Wraps an angle in degrees to [-180, 180).
-double WrapDeg(double theta_deg) noexcept;
+// Wraps an angle in degrees to [-180, 180), exactly. Inline: it runs in every
+// control cycle. The usual one-turn cases need no library call: for v in
+// [180, 540) v - 360 is exact (Sterbenz), likewise v + 360 on [-540, -180);
+// otherwise std::remainder (exact) with +180 mapped to -180.
+inline double WrapDeg(double theta_deg) noexcept {
+  if (theta_deg >= -180.0 && theta_deg < 180.0) return theta_deg;
+  if (theta_deg >= 180.0 && theta_deg < 540.0) return theta_deg - 360.0;
+  if (theta_deg >= -540.0 && theta_deg < -180.0) return theta_deg + 360.0;
+  double r = std::remainder(theta_deg, 360.0);  // NaN/inf stay NaN
+  if (r >= 180.0) r -= 360.0;
+  return r;
+}
 
 }  // namespace libfit::model

@@ -13,7 +13,9 @@
 // (T_mm, payload_kg, ...). Evaluation is noexcept and allocation-free.
 #pragma once
 
+#include <array>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "libfit/model/basis.hpp"
@@ -89,7 +91,10 @@ class Model {
   // dz in mm at the input in[0..num_variables()). J_dz_in (may be null,
   // num_variables() entries) receives d(dz)/d(in[k]) per unit of slot k
   // (mm/mm, mm/deg, ...). Non-finite input gives a non-finite result.
-  double Evaluate(const double* in, double* J_dz_in = nullptr) const noexcept;
+  double Evaluate(const double* in, double* J_dz_in = nullptr) const noexcept {
+    // Inline dispatch: the per-cycle path reaches the fixed kernels directly.
+    return all_fixed_ && !dirty_ ? EvaluateFixed(in, J_dz_in, false) : EvaluateMasked(in, J_dz_in, false, false);
+  }
 
   // The design row: row[k] = d(dz)/d(c_k), so dz = row . c (num_coefficients()).
   // Blocks not in mask (mask may be null = all) get zeros.
@@ -116,10 +121,13 @@ class Model {
   // True when every block has at most one z factor and it IsQuadraticPolynomial.
   bool QuadraticInZ() const noexcept { return quadratic_in_z_; }
 
-  // Configuration time: contracts each polynomial block (factors Power,
-  // Chebyshev <= 8, Lagrange, PaperSextic, 2-node CubicSpline) with its
-  // coefficients into a dense monomial tensor, evaluated by nested Horner
-  // (value and Jacobian in one pass). Allocation-free; call after the last
+  // Configuration time: contracts each block with its coefficients into a
+  // dense tensor over the monomials of its polynomial factors (Power,
+  // Chebyshev <= 8, Lagrange, PaperSextic, 2-node CubicSpline), at most one
+  // other factor (Fourier, splines, indicator) kept as its basis values (a
+  // "dot" axis), evaluated by nested Horner (value and Jacobian in one pass).
+  // Blocks with <= 2 contraction axes (the paper block: x^2 times 3 x 7 in
+  // z, theta) get fixed-shape kernels. Allocation-free; call after the last
   // coefficient change (copies do it themselves). Results agree with the
   // generic path to rounding (tests/model/compiled_test.cpp).
   void Compile() noexcept;
@@ -134,25 +142,68 @@ class Model {
   void ClearMovedFrom() noexcept;
   // Compiled block: monomials of t_f = (wrap(v) - shift) * mul, exponents
   // lo..lo+n-1, dense tensor (z factor first when present, last fastest).
+  // A non-polynomial factor (Fourier, splines, indicator; at most one per
+  // block) is a "dot" axis: its basis values are evaluated and contracted
+  // directly (identity monomial matrix, t = v, mul = 1); it is the last axis.
   struct CompiledFactor {
     int variable = 0;
     bool wrap = false;  // theta: WrapDeg first
+    bool dot = false;   // values from the block's basis, not monomials
     double shift = 0.0, mul = 1.0;
     int lo = 0, n = 1;
     int mono = 0;  // offset in mono_ of the size x n monomial matrix
     int source = 0;  // index of the factor in the block
   };
+  struct CompiledBlock;
+  // Fixed-shape block evaluation (model.cpp) for blocks with <= 2
+  // contraction axes (T is N0 x N1): dz_b, and J_dz_in += its partials.
+  using FixedKernel = double (*)(const double* T, const CompiledBlock& cb, const Block& b, const double* in,
+                                 double* J_dz_in) noexcept;
+  template <int NF, int N0, int N1, bool kDot, bool kDer>
+  static double FixedBlock(const double* T, const CompiledBlock& cb, const Block& b, const double* in,
+                           double* J_dz_in) noexcept;
+  template <bool kDot, bool kDer, int... I>
+  static constexpr std::array<FixedKernel, sizeof...(I)> FixedBlockTable(std::integer_sequence<int, I...>);
+  // No contraction axis: dz_b = T[0] prod_k t_k^lo_k.
+  template <int NF, bool kDer>
+  static double FixedPlain(const double* T, const CompiledBlock& cb, const Block& b, const double* in,
+                           double* J_dz_in) noexcept;
+  // rows[r] = row r of T contracted along the last axis (Forward's z rows).
+  using FixedRows = void (*)(const double* T, double t1, const double* w, double* rows) noexcept;
   struct CompiledBlock {
     bool ok = false;
     int nf = 0;
     bool z_first = false;  // factor 0 is the z factor
     CompiledFactor f[kMaxFactors];
     int tensor = 0, size = 0;  // offset/size in tensor_
+    // Contraction axes: compiled axes with n > 1 or dot, in axis order.
+    int ncax = 0;
+    int cax[kMaxFactors] = {};
+    FixedKernel fixed_val = nullptr, fixed_der = nullptr;  // null: generic nested Horner
+    // The fixed kernels' axis order: the last contraction axis, the outer
+    // one (N0 > 1), then the plain factors (copies of f[], contiguous).
+    CompiledFactor fx[kMaxFactors];
+    FixedRows fixed_rows = nullptr;  // z_first with 2 contraction axes
   };
   void PrepareCompiled(const Block& block);
-  double EvaluateCompiledBlock(const CompiledBlock& cb, const double* in, double* J_dz_in) const noexcept;
+  static void SelectFixedKernels(CompiledBlock* cb) noexcept;
+  // Axes from..nf-1: t (0 for the dot axis), plain powers p = t^lo with dp,
+  // and the dot axis' basis values w (dw when not null).
+  void CompiledInputs(const CompiledBlock& cb, const Block& b, const double* in, int from, double* t, double* p,
+                      double* dp, double* w, double* dw) const noexcept;
+  double ContractBlock(const CompiledBlock& cb, const double* t, const double* w, const double* dw,
+                       double* dH) const noexcept;
+  double EvaluateCompiledBlock(const CompiledBlock& cb, const Block& b, const double* in,
+                               double* J_dz_in) const noexcept;
+  template <int NF>
+  double EvaluateCompiledBlockNF(const CompiledBlock& cb, const Block& b, const double* in,
+                                 double* J_dz_in) const noexcept;
   ForwardResult ForwardCompiled(const double* in) const noexcept;
+  // forward_fixed_: every block is z-free or has z as the outer axis of a fixed kernel.
+  ForwardResult ForwardFixed(const double* in) const noexcept;
   double EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only, bool generic) const noexcept;
+  // Every block has a fixed kernel (all_fixed_): a short path, no generic frame.
+  double EvaluateFixed(const double* in, double* J_dz_in, bool compensable_only) const noexcept;
   bool UsedInputsFinite(const double* in) const noexcept;
   ForwardResult ForwardQuadratic(const double* in) const noexcept;
   ForwardResult ForwardBracketed(const double* in) const noexcept;
@@ -168,6 +219,8 @@ class Model {
   std::vector<CompiledBlock> compiled_;  // per block
   std::vector<double> mono_, tensor_;
   bool all_compiled_ = true;  // every block has a compiled form
+  bool all_fixed_ = false;    // ... and a fixed kernel (set by Compile)
+  bool forward_fixed_ = false;  // ForwardFixed applies (set by Compile)
   bool dirty_ = true;         // coefficients may differ from tensor_
 };
 
