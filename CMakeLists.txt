@@ -20,6 +20,30 @@ function(libfit_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
 endfunction()
 
+# The controller-side modules (model, runtime, interp): libfit_<name> with
+# alias libfit::<name>, headers in include/, exported in libfitTargets.
+function(libfit_installed_module name)
+  set(t libfit_${name})
+  add_library(libfit::${name} ALIAS ${t})
+  set_target_properties(${t} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME ${t} POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(${t} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(${t} PUBLIC cxx_std_20)
+  libfit_warnings(${t})
+  install(TARGETS ${t} EXPORT libfitTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endfunction()
+
+# Under ASan, Eigen stops trusting glibc's 16-byte malloc alignment
+# (__SANITIZE_ADDRESS__) and frees with handmade_aligned_free, while the
+# uninstrumented Debian libceres allocates Eigen objects with plain malloc:
+# a false heap-buffer-overflow when ours frees theirs. Keep Eigen's glibc
+# default (ASan's malloc is 16-byte aligned on x86-64 too).
+if(LIBFIT_SANITIZE OR LIBFIT_FUZZ)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 if(LIBFIT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

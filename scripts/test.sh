@@ -10,12 +10,12 @@ jobs=$(nproc)
 echo "== unit and integration tests (${build})" >&2
 ctest --test-dir "$build" --output-on-failure -j"$jobs"
 
-# The sanitizer build covers the real-time side (model, runtime, interp: the
-# code a controller runs) within CI's time; the offline parsers (log reader,
-# compensation-file and path-file loaders) run under ASan+UBSan in the fuzz
-# step below. LIBFIT_ASAN_ALL=1 sanitizes the whole toolkit too (slow).
-asan_apps=OFF
-[ "${LIBFIT_ASAN_ALL:-0}" = 1 ] && asan_apps=ON
+# The whole suite again under ASan+UBSan: the real-time side, the fitter,
+# the CLI and the bad-input corpus (about 20 min of build on 2 cores; the
+# first full run found a dangling reference in a test). LIBFIT_ASAN_ALL=0
+# limits it to the real-time side (model, runtime, interp) for a quick local run.
+asan_apps=ON
+[ "${LIBFIT_ASAN_ALL:-1}" = 0 ] && asan_apps=OFF
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer build (build-asan, toolkit: ${asan_apps})" >&2
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLIBFIT_SANITIZE=ON -DLIBFIT_BUILD_BENCH=OFF \
   -DLIBFIT_BUILD_APPS="$asan_apps" >/dev/null
