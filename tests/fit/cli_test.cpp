@@ -3,14 +3,18 @@
 // the check of a verification run recorded with compensation on.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "libfit/io/log_writer.hpp"
+#include "libfit/runtime/compensator.hpp"
 #include "sim_case.hpp"
 #include "sweep.hpp"
 
@@ -59,6 +63,35 @@ TEST_F(FitCli, FitWritesContractReportAndCheckGates) {
   EXPECT_TRUE(r["effects"].is_array());
   for (const char* k : {"holdout_rms_mm", "rms_mm", "max_abs_mm"}) EXPECT_TRUE(r["final"][k].is_number()) << k;
   EXPECT_TRUE(fs::exists(comp));
+  // Eq. 9's second-order error, a second way: the first-order estimate
+  // dz d(dz)/dz from the runtime (its Jacobian) at the settled rows, whose
+  // poses are the dwell groups' (same max to the second-order term).
+  {
+    libfit::runtime::Compensator c;
+    libfit::runtime::LoadError e;
+    ASSERT_EQ(c.LoadPath(comp, libfit::runtime::CompensatorOptions{}, &e), libfit::runtime::LoadStatus::kOk) << e.Format();
+    double first_order_max = 0.0;
+    const auto& lg = out_->log;
+    std::vector<const std::vector<double>*> cols;
+    for (const std::string& name : c.channel_names()) {
+      cols.push_back(lg.Find(name));
+      ASSERT_NE(cols.back(), nullptr) << name;
+    }
+    std::vector<double> ch(cols.size());
+    for (std::size_t i = 0; i < lg.size(); ++i) {
+      if (out_->rows[i].sample_class != libfit::io::SampleClass::kSettled) continue;
+      for (std::size_t k = 0; k < cols.size(); ++k) ch[k] = (*cols[k])[i];
+      const libfit::runtime::InverseResult q = c.Inverse(lg.z_mm[i], lg.x_mm[i], lg.theta_deg[i], ch.data());
+      c.Reset();
+      // Rows a hair past the envelope (it spans the groups' mean poses) are
+      // clamped there; the z Jacobian is still the model's.
+      if (q.status != libfit::runtime::Status::kOk && q.flags != libfit::runtime::kFlagClamped) continue;
+      first_order_max = std::max(first_order_max, std::abs(q.dz_mm * q.J_dz_in[0]));
+    }
+    const double reported = r["final"]["eq9_second_order"]["max_abs_mm"].get<double>();
+    EXPECT_GT(first_order_max, 0.01);  // the test robot's sag varies with z
+    EXPECT_NEAR(reported, first_order_max, 0.05 * first_order_max);
+  }
   // The compensation checked against the same log (fresh-log mode): gates.
   EXPECT_EQ(Deflect("check " + comp + " " + log + " --max-rms 0.02 --max-abs 0.2"), 0);
   EXPECT_EQ(Deflect("check " + comp + " " + log + " --max-rms 0.0001"), 1);
@@ -91,9 +124,11 @@ TEST_F(FitCli, CheckVerificationRun) {
     }
     // The fork rises by comp with the motor (the sag itself is kept as
     // simulated at z): the measured point moves by R_s (0, 0, comp).
+    // (The scenario is a value: a reference into a temporary one dangled; ASan found it.)
+    const auto scenario = libfit::fit::test::TestScenario(libfit::test::Seed() + 77);
     for (std::size_t i = 0; i < v.size(); ++i) {
       if (!std::isfinite(v.X_mm[i])) continue;
-      const auto& st = libfit::fit::test::TestScenario(libfit::test::Seed() + 77).stations[static_cast<std::size_t>(v.station.empty() ? 0 : v.station[i])];
+      const auto& st = scenario.stations[static_cast<std::size_t>(v.station.empty() ? 0 : v.station[i])];
       const Eigen::Matrix3d R = libfit::fit::test::TruthRotation(st);
       const Eigen::Vector3d d = R * Eigen::Vector3d(0, 0, v.comp_mm[i]);
       v.X_mm[i] += d.x();

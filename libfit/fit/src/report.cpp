@@ -67,6 +67,26 @@ json ResidualStats(const std::vector<double>& v) {
           {"p95_abs_mm", a[static_cast<std::size_t>(std::min<double>(n - 1, std::ceil(0.95 * n) - 1))]}};
 }
 
+// What z' = z_r + dz(z_r) (contract section 2, paper Eq. 9) leaves when the
+// exported sag model is, as fitted, the sag at the motor z: the fork then
+// sags dz(z') instead of dz(z_r), a height error of dz(z_r + dz) - dz(z_r)
+// (~ dz d(dz)/dz). Evaluated at the fit's active groups, z_r = their z.
+static json Eq9SecondOrder(const FitProblem& problem, const FitResult& r) {
+  const model::Model& m = r.model;
+  const std::vector<int> chmap = ModelChannelMap(problem, m);
+  const int nv = m.num_variables();
+  std::vector<double> in(static_cast<std::size_t>(nv)), e;
+  for (std::size_t g = 0; g < problem.groups.size() && g < r.residuals.size(); ++g) {
+    if (!r.residuals[g].active) continue;
+    for (int k = 0; k < nv; ++k) in[static_cast<std::size_t>(k)] = problem.channel(static_cast<int>(g), chmap[static_cast<std::size_t>(k)]);
+    const double dz = m.EvaluateCompensable(in.data());
+    in[model::kSlotZ] += dz;
+    const double err = m.EvaluateCompensable(in.data()) - dz;
+    if (std::isfinite(err)) e.push_back(err);
+  }
+  return ResidualStats(e);
+}
+
 json FitToJson(const FitProblem& problem, const FitResult& r, bool with_groups) {
   json j;
   const auto& s = r.summary;
@@ -207,6 +227,7 @@ json BuildReport(const ReportInput& in) {
   fin["rms_mm"] = Num(in.final_fit.fit.rms_vertical_mm);
   fin["max_abs_mm"] = Num(in.final_fit.fit.max_abs_vertical_mm);
   fin["notes"] = in.final_fit.notes;
+  fin["eq9_second_order"] = Eq9SecondOrder(p, in.final_fit.fit);
   j["final"] = fin;
   j["strokes"] = {{"x_max_mm", p.x_max_mm}, {"z_max_mm", p.z_max_mm}};
   j["inputs"] = in.inputs;
@@ -237,7 +258,12 @@ std::string FormatTextReport(const json& r) {
   line(("final (" + r["final"].value("name", std::string("?")) + ")").substr(0, 26).c_str(), r["final"]["rms_mm"],
        r["final"]["max_abs_mm"], r["final"]["holdout_rms_mm"]);
   os << "  hold-out folds by " << r["final"]["holdout"]["folds_by"].get<std::string>() << " ("
-     << r["final"]["holdout"]["folds"] << " folds)\n\n";
+     << r["final"]["holdout"]["folds"] << " folds)\n";
+  if (r["final"].contains("eq9_second_order"))
+    os << "  z' = z_r + dz(z_r) (Eq. 9) with the sag fitted at the motor z leaves max "
+       << F(r["final"]["eq9_second_order"]["max_abs_mm"]) << " mm (rms " << F(r["final"]["eq9_second_order"]["rms_mm"])
+       << " mm) at these poses\n";
+  os << "\n";
   os << "  effects added by the diagnosis: " << (r["effects"].empty() ? "none" : "") << "\n";
   for (const auto& e : r["effects"])
     os << "    " << e.value("name", std::string("?")) << " [" << (e.value("compensable", false) ? "compensable" : "nuisance")
