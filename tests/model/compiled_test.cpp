@@ -44,7 +44,27 @@ Basis PolyBasis(int slot, bool z_quadratic, std::mt19937_64& rng) {
   }
 }
 
-Model RandomPolyModel(std::mt19937_64& rng, bool z_quadratic) {
+// Non-polynomial factors (one per block) compile as a "dot" axis: their
+// basis values are contracted directly. Random blocks mixing them with
+// polynomial factors, both fixed-shape (<= 2 contraction axes) and generic
+// (3-4) kernels, against the generic path; Forward too (dot axis off z).
+Basis NonPolyBasis(int slot, std::mt19937_64& rng) {
+  auto pick = [&](int n) { return std::uniform_int_distribution<int>(0, n - 1)(rng); };
+  if (slot == kSlotTheta) {
+    switch (pick(3)) {
+      case 0: return Basis::Fourier(1 + pick(3));
+      case 1: return Basis::PeriodicSpline(4 + pick(5));
+      default: return Basis::PaperSextic();  // polynomial: the block may have no dot axis
+    }
+  }
+  const double top = slot == kSlotX ? kXm : slot == kSlotZ ? kZm : 100.0;
+  if (slot == 3 && pick(2) == 0) return Basis::Indicator({0.0, 25.0, 50.0, 75.0});
+  return Basis::CubicSpline({0.0, 0.25 * top, 0.6 * top, top});
+}
+
+// Random blocks of 1-4 factors over z, x, theta, T_mm; mixed: one factor per
+// block may be non-polynomial (never a quadratic z factor).
+Model RandomPolyModel(std::mt19937_64& rng, bool z_quadratic, bool mixed = false) {
   Model m;
   m.AddVariable("T_mm");
   const int nblocks = std::uniform_int_distribution<int>(1, 3)(rng);
@@ -54,7 +74,12 @@ Model RandomPolyModel(std::mt19937_64& rng, bool z_quadratic) {
     const int nf = std::uniform_int_distribution<int>(1, 4)(rng);
     std::vector<int> slots = {0, 1, 2, 3};
     std::shuffle(slots.begin(), slots.end(), rng);
-    for (int f = 0; f < nf; ++f) blk.factors.push_back({slots[f], PolyBasis(slots[f], z_quadratic, rng)});
+    const int dot = mixed ? std::uniform_int_distribution<int>(0, nf - 1)(rng) : -1;
+    for (int f = 0; f < nf; ++f) {
+      const bool z_poly = slots[f] == kSlotZ && z_quadratic;
+      blk.factors.push_back(
+          {slots[f], f == dot && !z_poly ? NonPolyBasis(slots[f], rng) : PolyBasis(slots[f], z_quadratic, rng)});
+    }
     m.AddBlock(std::move(blk));
   }
   std::normal_distribution<double> N(0.0, 1.0);
@@ -263,46 +288,6 @@ TEST(Compiled, MutationFallsBackUntilCompile) {
   EXPECT_NEAR(moved.Evaluate(in), copy.EvaluateGeneric(in), 1e-12 * std::abs(before));
 }
 
-// Non-polynomial factors (one per block) compile as a "dot" axis: their
-// basis values are contracted directly. Random blocks mixing them with
-// polynomial factors, both fixed-shape (<= 2 contraction axes) and generic
-// (3-4) kernels, against the generic path; Forward too (dot axis off z).
-Basis NonPolyBasis(int slot, std::mt19937_64& rng) {
-  auto pick = [&](int n) { return std::uniform_int_distribution<int>(0, n - 1)(rng); };
-  if (slot == kSlotTheta) {
-    switch (pick(3)) {
-      case 0: return Basis::Fourier(1 + pick(3));
-      case 1: return Basis::PeriodicSpline(4 + pick(5));
-      default: return Basis::PaperSextic();  // polynomial: the block may have no dot axis
-    }
-  }
-  const double top = slot == kSlotX ? kXm : slot == kSlotZ ? kZm : 100.0;
-  if (slot == 3 && pick(2) == 0) return Basis::Indicator({0.0, 25.0, 50.0, 75.0});
-  return Basis::CubicSpline({0.0, 0.25 * top, 0.6 * top, top});
-}
-
-Model RandomMixedModel(std::mt19937_64& rng, bool z_quadratic) {
-  Model m;
-  m.AddVariable("T_mm");
-  const int nblocks = std::uniform_int_distribution<int>(1, 3)(rng);
-  for (int b = 0; b < nblocks; ++b) {
-    Block blk;
-    blk.name = "b" + std::to_string(b);
-    const int nf = std::uniform_int_distribution<int>(1, 4)(rng);
-    std::vector<int> slots = {0, 1, 2, 3};
-    std::shuffle(slots.begin(), slots.end(), rng);
-    const int dot = std::uniform_int_distribution<int>(0, nf - 1)(rng);
-    for (int f = 0; f < nf; ++f) {
-      const bool z_poly = slots[f] == kSlotZ && z_quadratic;
-      blk.factors.push_back({slots[f], f == dot && !z_poly ? NonPolyBasis(slots[f], rng) : PolyBasis(slots[f], z_quadratic, rng)});
-    }
-    m.AddBlock(std::move(blk));
-  }
-  std::normal_distribution<double> N(0.0, 1.0);
-  for (double& c : m.coefficients()) c = 0.01 * N(rng);
-  return m;
-}
-
 TEST(Compiled, DotAxisModelsMatchGeneric) {
   std::mt19937_64 rng(libfit::test::Seed() + 3);
   const int models = std::max(1, libfit::test::Sweeps() / 20);
@@ -310,7 +295,7 @@ TEST(Compiled, DotAxisModelsMatchGeneric) {
   int fwd_ok = 0;
   for (int i = 0; i < models; ++i) {
     const bool zq = i % 2 == 0;
-    Model m = RandomMixedModel(rng, zq);
+    Model m = RandomPolyModel(rng, zq, true);
     m.Compile();
     ASSERT_TRUE(m.IsCompiled());
     for (int s = 0; s < 20; ++s) {
