@@ -28,6 +28,7 @@ struct Args {
   std::string comp, in, out;
   bool forward = false;
   bool refuse = false;
+  bool exact = false;
   double max_dz_mm = rt::CompensatorOptions{}.max_abs_dz_mm;
 };
 
@@ -41,6 +42,7 @@ int Run(const Args& a) {
   rt::CompensatorOptions options;
   options.envelope_policy = a.refuse ? rt::EnvelopePolicy::kRefuse : rt::EnvelopePolicy::kClamp;
   options.max_abs_dz_mm = a.max_dz_mm;
+  options.exact_motor_sag = a.exact;
   std::string why;
   if (!options.IsValid(&why)) throw InputError("", 0, 0, "invalid option: " + why);
   rt::Compensator comp;
@@ -131,5 +133,7 @@ DEFLECT_COMMAND("compensate", "Apply a compensation file to poses (z' = z + dz, 
   sub.add_flag("--forward", a->forward, "Input has z_cmd_mm; output adds z_mm (forward kinematics)");
   sub.add_flag("--refuse", a->refuse, "A pose outside the envelope is an error (default: clamp and warn)");
   sub.add_option("--max-dz-mm", a->max_dz_mm, "Safety cap on |dz| in mm (default 50)");
+  sub.add_flag("--exact", a->exact,
+               "Invert the sag at the motor z exactly: z' - dz(z') = z_r (default: paper Eq. 9, z' = z_r + dz(z_r))");
   return std::function<int()>([a] { return Run(*a); });
 });

@@ -144,9 +144,15 @@ struct GeneralBaseline {
   }
 };
 
+rt::CompensatorOptions ExactOptions() {
+  rt::CompensatorOptions o;
+  o.exact_motor_sag = true;
+  return o;
+}
+
 struct Setup {
   std::vector<Pose> poses = Poses();
-  rt::Compensator paper, general;
+  rt::Compensator paper, general, paper_exact;  // paper_exact: CompensatorOptions::exact_motor_sag
   PaperBaseline paper_base{rt::testing::PaperDeltasExample()};
   GeneralBaseline general_base;
   std::vector<double> paper_zc, general_zc;  // z' of each pose, for Forward
@@ -154,7 +160,8 @@ struct Setup {
     rt::LoadError e;
     // Through the file, as a controller would.
     if (paper.Load(rt::SerializeCompFile(rt::testing::PaperComp()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk ||
-        general.Load(rt::SerializeCompFile(BenchGeneral()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk) {
+        general.Load(rt::SerializeCompFile(BenchGeneral()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk ||
+        paper_exact.Load(rt::SerializeCompFile(rt::testing::PaperComp()), ExactOptions(), &e) != rt::LoadStatus::kOk) {
       std::fprintf(stderr, "load failed: %s\n", e.Format().c_str());
       std::exit(1);
     }
@@ -221,6 +228,24 @@ void BM_PaperModelEvaluate(benchmark::State& st) {  // libfit::model alone, with
     benchmark::DoNotOptimize(J);
   }
 }
+// The exact motor-z inverse (z' - dz(z') = z_r, closed form) and its forward (one evaluation).
+void BM_PaperInverseExact(benchmark::State& st) {
+  Setup& s = S();
+  std::size_t i = 0;
+  for (auto _ : st) {
+    const Pose& p = s.poses[i++ & (kPoses - 1)];
+    benchmark::DoNotOptimize(s.paper_exact.Inverse(p.z, p.x, p.theta, nullptr));
+  }
+}
+void BM_PaperForwardExact(benchmark::State& st) {
+  Setup& s = S();
+  std::size_t i = 0;
+  for (auto _ : st) {
+    const std::size_t k = i++ & (kPoses - 1);
+    const Pose& p = s.poses[k];
+    benchmark::DoNotOptimize(s.paper_exact.Forward(s.paper_zc[k], p.x, p.theta, nullptr));
+  }
+}
 void BM_PaperForward(benchmark::State& st) {
   Setup& s = S();
   std::size_t i = 0;
@@ -281,6 +306,8 @@ BENCHMARK(BM_PaperInverseBaseline);
 BENCHMARK(BM_PaperModelEvaluate);
 BENCHMARK(BM_PaperForward);
 BENCHMARK(BM_PaperForwardBaseline);
+BENCHMARK(BM_PaperInverseExact);
+BENCHMARK(BM_PaperForwardExact);
 BENCHMARK(BM_GeneralInverse);
 BENCHMARK(BM_GeneralInverseBaseline);
 BENCHMARK(BM_GeneralForward);

@@ -232,6 +232,36 @@ void ForwardSweep(bool z_quadratic_only, int seed_offset) {
 TEST(Model, ForwardInvertsInverseQuadraticInZ) { ForwardSweep(true, 12); }
 TEST(Model, ForwardInvertsInverseGeneral) { ForwardSweep(false, 13); }
 
+// SolveMotorZ: z' - dz(z') = z_r, checked by evaluating dz at the returned
+// z' (closed form for quadratic-in-z models, bracketed Newton otherwise).
+void MotorSweep(bool z_quadratic_only, int seed_offset) {
+  std::mt19937_64 rng(libfit::test::Seed() + seed_offset);
+  const int models = std::max(1, libfit::test::Sweeps() / 20);
+  double worst = 0.0;
+  int cases = 0;
+  for (int s = 0; s < models; ++s) {
+    Env env;
+    const Model m = RandomModel(rng, z_quadratic_only, &env);
+    for (int p = 0; p < 20; ++p) {
+      double in[5];
+      Draw(env, rng, in);
+      const double z_r = in[kSlotZ];
+      const ForwardResult r = m.SolveMotorZ(in);
+      ASSERT_EQ(r.status, ForwardStatus::kOk) << "model " << s << " z_r " << z_r;
+      in[kSlotZ] = r.z_r_mm;  // the motor command z'
+      const double land = r.z_r_mm - m.EvaluateGeneric(in);
+      worst = std::max(worst, std::abs(land - z_r));
+      ++cases;
+    }
+  }
+  EXPECT_LT(worst, 1e-9);
+  std::printf("[ motor z  ] %s: %d cases, max |z' - dz(z') - z_r| = %.3g mm\n",
+              z_quadratic_only ? "quadratic-in-z models" : "general models", cases, worst);
+}
+
+TEST(Model, SolveMotorZQuadraticInZ) { MotorSweep(true, 14); }
+TEST(Model, SolveMotorZGeneral) { MotorSweep(false, 15); }
+
 TEST(Model, ForwardGeneralPathIsUsedForNonQuadraticZ) {
   Model m;
   Block b;

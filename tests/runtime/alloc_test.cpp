@@ -49,12 +49,14 @@ namespace libfit::runtime {
 namespace {
 
 TEST(RuntimeAllocations, PerCycleCallsAllocateNothing) {
-  for (const bool general : {false, true}) {
+  for (const int variant : {0, 1, 2, 3}) {  // paper / general model, Eq. 9 / exact motor-z inverse
+    const bool general = variant % 2 == 1;
     const CompFile f = general ? testing::GeneralComp() : testing::PaperComp();
     const std::string text = SerializeCompFile(f);
     CompensatorOptions o;
     o.max_abs_dz_mm = 3.0;     // some calls capped
     o.max_step_dz_mm = 0.5;    // some calls rate limited
+    o.exact_motor_sag = variant >= 2;
     Compensator c;
     const long before_load = g_allocations.load();
     LoadError e;
@@ -85,13 +87,14 @@ TEST(RuntimeAllocations, PerCycleCallsAllocateNothing) {
     const long after = g_allocations.load();
     const double last = sink;
     static_cast<void>(last);
-    EXPECT_EQ(after - before, 0) << (general ? "general" : "paper") << " model";
+    EXPECT_EQ(after - before, 0) << (general ? "general" : "paper") << " model, exact " << o.exact_motor_sag;
     // The sweep exercised the interesting paths.
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kOk)], 0);
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kLimited)], 0);
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kNonFinite)], 0);
-    std::printf("%s: %d inverse+forward calls, %ld allocations (ok %d, limited %d, non-finite %d)\n",
-                general ? "general" : "paper", n, after - before, status_count[4], status_count[5], status_count[2]);
+    std::printf("%s%s: %d inverse+forward calls, %ld allocations (ok %d, limited %d, non-finite %d)\n",
+                general ? "general" : "paper", o.exact_motor_sag ? " (exact motor-z)" : "", n, after - before,
+                status_count[4], status_count[5], status_count[2]);
   }
 }
 

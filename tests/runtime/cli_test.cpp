@@ -142,6 +142,37 @@ TEST_F(Cli, ForwardRecoversZ) {
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/refused.csv"));
 }
 
+// --exact: the printed command satisfies z' - dz(z') = z with dz from a
+// plain run at z' (an independent evaluation of the same file), and
+// --forward --exact returns z.
+TEST_F(Cli, ExactInvertsTheMotorSag) {
+  WriteAll(dir_ + "/poses.csv", Poses(100));
+  std::string err;
+  ASSERT_EQ(Run("compensate comp.json --exact --in poses.csv --out exact.csv", &err), 0) << err;
+  const Csv ex = ParseCsv(ReadAll(dir_ + "/exact.csv"));
+  ASSERT_EQ(ex.rows.size(), 100u);
+  std::string at_cmd = "z_mm,x_mm,theta_deg,payload_kg,arm_id\n", fwd = "z_cmd_mm,x_mm,theta_deg,payload_kg,arm_id\n";
+  for (const auto& row : ex.rows) {
+    at_cmd += row[7] + "," + row[1] + "," + row[2] + "," + row[3] + "," + row[4] + "\n";
+    fwd += row[7] + "," + row[1] + "," + row[2] + "," + row[3] + "," + row[4] + "\n";
+  }
+  WriteAll(dir_ + "/at_cmd.csv", at_cmd);
+  WriteAll(dir_ + "/fwd.csv", fwd);
+  ASSERT_EQ(Run("compensate comp.json --in at_cmd.csv --out plain.csv", &err), 0) << err;
+  ASSERT_EQ(Run("compensate comp.json --exact --forward --in fwd.csv --out back.csv", &err), 0) << err;
+  const Csv plain = ParseCsv(ReadAll(dir_ + "/plain.csv")), back = ParseCsv(ReadAll(dir_ + "/back.csv"));
+  ASSERT_EQ(plain.rows.size(), 100u);
+  ASSERT_EQ(back.rows.size(), 100u);
+  const int dz_col = plain.Col("dz_mm");
+  ASSERT_EQ(dz_col, 5);
+  for (std::size_t r = 0; r < ex.rows.size(); ++r) {
+    const double z = std::stod(ex.rows[r][0]), z_cmd = std::stod(ex.rows[r][7]);
+    const double dz_at_cmd = std::stod(plain.rows[r][static_cast<std::size_t>(dz_col)]);  // dz(z') by the default path
+    EXPECT_NEAR(z_cmd - dz_at_cmd, z, 1e-9) << "row " << r;
+    EXPECT_NEAR(std::stod(back.rows[r][5]), z, 1e-9) << "row " << r;
+  }
+}
+
 TEST_F(Cli, BadInputExits2NamingTheLocation) {
   std::string err;
   // A channel the model needs is missing: named; existing output untouched.

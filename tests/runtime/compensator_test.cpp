@@ -3,6 +3,7 @@
 // every status: clamp, refuse, NaN/inf, |dz| cap, rate limit, not loaded.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -102,16 +103,17 @@ TEST(Compensator, ChannelsBoundByName) {
   EXPECT_EQ(p.Inverse(1000.0, 700.0, 30.0, nullptr).status, Status::kOk);
 }
 
-TEST(Compensator, JacobianMatchesFiniteDifferences) {
+// J_dz_in of Inverse against central differences of its dz on the general
+// model, poses kept z_lo..z_hi (so both points stay inside the envelope).
+void ExpectJacobianMatchesFd(const CompensatorOptions& o, double z_lo, double z_hi, std::uint64_t seed) {
   const CompFile f = GeneralComp();
   Compensator c;
-  ASSERT_EQ(c.Load(f, CompensatorOptions{}, nullptr), LoadStatus::kOk);
-  std::mt19937_64 rng(test::Seed() + 5);
+  ASSERT_EQ(c.Load(f, o, nullptr), LoadStatus::kOk);
+  std::mt19937_64 rng(seed);
   const int n = std::max(1, test::Sweeps() / 10);
   for (int i = 0; i < n; ++i) {
     Pose p = RandomPose(rng, f);
-    // keep away from the envelope edges so both FD points are inside
-    p.z = std::clamp(p.z, 60.0, 2140.0);
+    p.z = std::clamp(p.z, z_lo, z_hi);
     p.x = std::clamp(p.x, 1.0, 1499.0);
     p.theta = std::clamp(p.theta, -99.0, 189.0);
     c.Reset();
@@ -130,6 +132,10 @@ TEST(Compensator, JacobianMatchesFiniteDifferences) {
       EXPECT_NEAR(r.J_dz_in[static_cast<std::size_t>(k)], fd, 1e-6 + 1e-6 * std::abs(fd)) << "pose " << i << " slot " << k;
     }
   }
+}
+
+TEST(Compensator, JacobianMatchesFiniteDifferences) {
+  ExpectJacobianMatchesFd(CompensatorOptions{}, 60.0, 2140.0, test::Seed() + 5);
 }
 
 // Forward(Inverse(z_r)) == z_r, inside and outside the envelope, with and
@@ -172,6 +178,69 @@ TEST(Compensator, ForwardInvertsInverse) {
       }
     }
   }
+}
+
+// exact_motor_sag: the fork, sagging dz at its motor z, lands at z_r
+// (z' - dz(z') = z_r, checked with the fitter's model); Forward recovers z_r
+// from z' everywhere (clamped and capped too); J matches finite differences.
+// Eq. 9 instead misses by dz(z') - dz(z_r).
+TEST(Compensator, ExactMotorSagLandsAtTarget) {
+  for (double cap : {50.0, 2.5}) {
+    for (const CompFile& f : {PaperComp(), GeneralComp()}) {
+      CompensatorOptions o;
+      o.max_abs_dz_mm = cap;
+      o.exact_motor_sag = true;
+      Compensator c, eq9;
+      LoadError e;
+      ASSERT_EQ(c.Load(SerializeCompFile(f), o, &e), LoadStatus::kOk) << e.Format();
+      o.exact_motor_sag = false;
+      ASSERT_EQ(eq9.Load(f, o, &e), LoadStatus::kOk);
+      std::mt19937_64 rng(test::Seed() + 21);
+      const int n = test::Sweeps();
+      double worst_land = 0.0, worst_fwd = 0.0, eq9_miss = 0.0;
+      int plain = 0, limited = 0;
+      for (int i = 0; i < n; ++i) {
+        const Pose p = RandomPose(rng, f, i % 4 == 0 ? 0.2 : 0.0);
+        c.Reset();
+        const InverseResult inv = c.Inverse(p.z, p.x, p.theta, p.ch);
+        ASSERT_GE(static_cast<int>(inv.status), 0) << i;
+        ASSERT_EQ(inv.z_cmd_mm, p.z + inv.dz_mm);
+        const ForwardOutput fw = c.Forward(inv.z_cmd_mm, p.x, p.theta, p.ch);
+        ASSERT_GE(static_cast<int>(fw.status), 0) << i;
+        worst_fwd = std::max(worst_fwd, std::abs(fw.z_mm - p.z));
+        ASSERT_NEAR(fw.z_mm, p.z, 1e-9) << "pose " << i << " cap " << cap;
+        if (inv.flags != 0) {
+          ++limited;
+          continue;
+        }
+        ++plain;
+        Pose q = p;
+        q.z = inv.z_cmd_mm;  // the motor position: the fork sags dz there
+        const double land = inv.z_cmd_mm - FitterDz(f, q);
+        worst_land = std::max(worst_land, std::abs(land - p.z));
+        ASSERT_NEAR(land, p.z, 1e-9) << "pose " << i;
+        eq9.Reset();
+        const InverseResult e9 = eq9.Inverse(p.z, p.x, p.theta, p.ch);
+        if (e9.flags == 0) {
+          Pose r = p;
+          r.z = e9.z_cmd_mm;
+          eq9_miss = std::max(eq9_miss, std::abs(e9.z_cmd_mm - FitterDz(f, r) - p.z));
+        }
+      }
+      std::printf("exact, cap %.1f mm: max |landing - z_r| %.3g mm, |forward(inverse) - z_r| %.3g mm (%d plain, %d "
+                  "limited); Eq. 9 misses by up to %.3g mm\n",
+                  cap, worst_land, worst_fwd, plain, limited, eq9_miss);
+      EXPECT_GT(plain, 0);
+      EXPECT_GT(limited, 0);
+      // The test models' sag varies with z: Eq. 9 is not exact for them
+      // (with the 2.5 mm cap only small-sag poses are unlimited).
+      if (cap > 10.0) EXPECT_GT(eq9_miss, 1e-3);
+    }
+  }
+  // Jacobian of the applied dz w.r.t. (z_r, x, theta); z' = z_r + dz stays inside.
+  CompensatorOptions o;
+  o.exact_motor_sag = true;
+  ExpectJacobianMatchesFd(o, 200.0, 1900.0, test::Seed() + 22);
 }
 
 TEST(CompensatorStatus, NonFiniteInputs) {

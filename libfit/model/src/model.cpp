@@ -253,23 +253,28 @@ void Model::DesignRow(const double* in, double* row, const bool* block_mask) con
   }
 }
 
-ForwardResult Model::Forward(const double* in) const noexcept {
+ForwardResult Model::Forward(const double* in) const noexcept { return Solve(in, 1.0); }
+
+ForwardResult Model::SolveMotorZ(const double* in) const noexcept { return Solve(in, -1.0); }
+
+// in[kSlotZ] = z + sign dz(z), solved for z.
+ForwardResult Model::Solve(const double* in, double sign) const noexcept {
   if (!UsedInputsFinite(in) || !std::isfinite(in[kSlotZ])) return {ForwardStatus::kNonFinite, kNaN, 0};
-  if (quadratic_in_z_ && forward_fixed_ && !dirty_) return ForwardFixed(in);
-  if (quadratic_in_z_ && all_compiled_ && !dirty_) return ForwardCompiled(in);
-  return quadratic_in_z_ ? ForwardQuadratic(in) : ForwardBracketed(in);
+  if (quadratic_in_z_ && forward_fixed_ && !dirty_) return ForwardFixed(in, sign);
+  if (quadratic_in_z_ && all_compiled_ && !dirty_) return ForwardCompiled(in, sign);
+  return quadratic_in_z_ ? ForwardQuadratic(in, sign) : ForwardBracketed(in, sign);
 }
 
 ForwardResult Model::ForwardGeneric(const double* in) const noexcept {
   if (!UsedInputsFinite(in) || !std::isfinite(in[kSlotZ])) return {ForwardStatus::kNonFinite, kNaN, 0};
-  return quadratic_in_z_ ? ForwardQuadratic(in) : ForwardBracketed(in);
+  return quadratic_in_z_ ? ForwardQuadratic(in, 1.0) : ForwardBracketed(in, 1.0);
 }
 
 // dz(z) = a z^2 + b z + c (Eq. 9-10): A = a, B = 1 + b, C = c - z'. The root
 // with positive slope dz'/dz_r = 2 A z_r + B = sqrt(Det) is
 // z_r = -2 C / (B + sqrt(Det)), which is also exact as A -> 0 (Eq. 16 is its
 // limit), so the paper's A ~ 0 branch (Eq. 17) is not needed.
-ForwardResult Model::ForwardQuadratic(const double* in) const noexcept {
+ForwardResult Model::ForwardQuadratic(const double* in, double sign) const noexcept {
   double a = 0.0, b = 0.0, c = 0.0;
   Values v;
   for (size_t bi = 0; bi < blocks_.size(); ++bi) {
@@ -294,7 +299,7 @@ ForwardResult Model::ForwardQuadratic(const double* in) const noexcept {
       }
     });
   }
-  return SolveQuadratic(a, b, c, in[kSlotZ]);
+  return SolveQuadratic(sign * a, sign * b, sign * c, in[kSlotZ]);
 }
 
 // Safeguarded Newton on g(z) = z + dz(z) - z' inside a bracket [lo, hi] with
@@ -308,15 +313,15 @@ ForwardResult Model::ForwardQuadratic(const double* in) const noexcept {
 // kMaxForwardIterations for W0 <= 2^50 kForwardTolMm ~ 11 m; each step
 // evaluates dz at most twice). Converged also when the Newton correction
 // |g/g'| is below kForwardTolMm / 2.
-ForwardResult Model::ForwardBracketed(const double* in) const noexcept {
+ForwardResult Model::ForwardBracketed(const double* in, double sign) const noexcept {
   const int nv = num_variables();
   std::array<double, kMaxVariables> x{}, J{};
   for (int k = 0; k < nv; ++k) x[k] = in[k];
   const double zc = in[kSlotZ];
   auto g = [&](double z, double* dg) noexcept {
     x[kSlotZ] = z;
-    const double dz = Evaluate(x.data(), J.data());
-    if (dg) *dg = 1.0 + J[kSlotZ];
+    const double dz = sign * Evaluate(x.data(), J.data());
+    if (dg) *dg = 1.0 + sign * J[kSlotZ];
     return z + dz - zc;
   };
 
@@ -1066,7 +1071,7 @@ double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const Block& b, con
 // Forward through the fixed kernels: a z-free block adds its value to c; a
 // block with z as the outer contraction axis (lo = 0, n_z <= 3) gives its z
 // rows, P times the last axis contracted, expanded from t = m (z - s) to z.
-ForwardResult Model::ForwardFixed(const double* in) const noexcept {
+ForwardResult Model::ForwardFixed(const double* in, double sign) const noexcept {
   double a2 = 0.0, a1 = 0.0, a0 = 0.0;
   const double* T = tensor_.data();
   for (size_t bi = 0; bi < compiled_.size(); ++bi) {
@@ -1106,10 +1111,10 @@ ForwardResult Model::ForwardFixed(const double* in) const noexcept {
     a1 += q1 * m - 2.0 * q2 * m * m * s;
     a2 += q2 * m * m;
   }
-  return SolveQuadratic(a2, a1, a0, in[kSlotZ]);
+  return SolveQuadratic(sign * a2, sign * a1, sign * a0, in[kSlotZ]);
 }
 
-ForwardResult Model::ForwardCompiled(const double* in) const noexcept {
+ForwardResult Model::ForwardCompiled(const double* in, double sign) const noexcept {
   // dz = a z^2 + b z + c summed over blocks; per block the z polynomial in
   // t = (z - shift) mul is expanded to powers of z.
   double a2 = 0.0, a1 = 0.0, a0 = 0.0;
@@ -1164,7 +1169,7 @@ ForwardResult Model::ForwardCompiled(const double* in) const noexcept {
       }
     }
   }
-  return SolveQuadratic(a2, a1, a0, in[kSlotZ]);
+  return SolveQuadratic(sign * a2, sign * a1, sign * a0, in[kSlotZ]);
 }
 
 Model::Model(const Model& o)

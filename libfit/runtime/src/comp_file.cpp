@@ -107,7 +107,11 @@ LoadStatus Invalid(LoadError* e, LoadStatus st, std::string msg) {
   return st;
 }
 
-LoadStatus CheckMonotone(const Model& m, const std::vector<ChannelRange>& env, LoadError* e) {
+}  // namespace
+
+// slope = 1 + sign d(dz)/dz: sign +1 for z' = z_r + dz(z_r) (Eq. 9), -1 for
+// the exact motor-z inverse z' - dz(z') = z_r.
+LoadStatus internal::CheckMonotone(const Model& m, const std::vector<ChannelRange>& env, double sign, LoadError* e) {
   internal::GridSizes sizes;
   sizes.z = 1;  // z is swept per line below
   sizes.x = 9;
@@ -133,7 +137,7 @@ LoadStatus CheckMonotone(const Model& m, const std::vector<ChannelRange>& env, L
     for (int i = 0; i < nz; ++i) {
       in[0] = nz > 1 ? zr->min + (zr->max - zr->min) * i / (nz - 1) : zr->min;
       m.Evaluate(in.data(), J.data());
-      slope[static_cast<std::size_t>(i)] = 1.0 + J[0];
+      slope[static_cast<std::size_t>(i)] = 1.0 + sign * J[0];
     }
     double lip = 0.0;  // max |second difference| / h: estimated bound on |d slope / dz|
     for (int i = 0; i + 1 < nz; ++i)
@@ -158,13 +162,13 @@ LoadStatus CheckMonotone(const Model& m, const std::vector<ChannelRange>& env, L
       at += (k ? ", " : "") + m.variables()[k] + "=" + Num(worst_in[k]);
     }
     return Invalid(e, LoadStatus::kNonMonotonic,
-                   "coefficients make z' non-monotonic in z_r inside the envelope: dz'/dz_r bound " + Num(worst) +
-                       " < " + Num(kMinZSlope) + " near " + at);
+                   std::string(sign > 0.0 ? "coefficients make z' non-monotonic in z_r inside the envelope: dz'/dz_r bound "
+                                          : "coefficients make z' - dz(z') non-monotonic inside the envelope (exact "
+                                            "motor-z inverse): slope bound ") +
+                       Num(worst) + " < " + Num(kMinZSlope) + " near " + at);
   }
   return LoadStatus::kOk;
 }
-
-}  // namespace
 
 LoadStatus internal::ValidateContent(const Model& m, const CompFile& f, LoadError* e) {
   if (!Finite(f.x_max_mm) || !(f.x_max_mm > 0.0))
@@ -196,7 +200,7 @@ LoadStatus internal::ValidateContent(const Model& m, const CompFile& f, LoadErro
   for (const auto& v : vars)
     if (internal::FindRange(f.envelope, v) == nullptr)
       return Invalid(e, LoadStatus::kInvalidValue, "envelope lacks model variable \"" + v + "\"");
-  return CheckMonotone(m, f.envelope, e);
+  return internal::CheckMonotone(m, f.envelope, 1.0, e);
 }
 
 namespace {

@@ -64,6 +64,8 @@ LoadStatus Compensator::Load(const CompFile& file, const CompensatorOptions& opt
     CompFile f = file;
     f.model = internal::PruneModel(file.model);
     if (internal::ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
+    if (options.exact_motor_sag && internal::CheckMonotone(f.model, f.envelope, -1.0, e) != LoadStatus::kOk)
+      return e->status;
     nv_ = f.model.num_variables();
     channel_names_.assign(f.model.variables().begin() + 3, f.model.variables().end());
     const bool periodic = internal::ThetaPeriodic(f.model);
@@ -143,14 +145,34 @@ InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg,
     out.z_cmd_mm = z_r_mm;
     return out;
   }
+  const bool exact = options_.exact_motor_sag;
   double in[model::kMaxVariables];
   bool clamped[model::kMaxVariables];
   double J[model::kMaxVariables];
-  Status st = Prepare(z_r_mm, x_mm, theta_deg, channels, false, in, clamped);
+  // Exact: z_r is not where dz is evaluated (z' is; SolveZ clamps that).
+  Status st = Prepare(z_r_mm, x_mm, theta_deg, channels, exact, in, clamped);
+  std::uint32_t flags = 0;
   double dz = 0.0;
   if (st == Status::kOk) {
-    dz = file_.model.Evaluate(in, J);
-    if (!std::isfinite(dz)) st = Status::kNonFinite;
+    if (!exact) {
+      dz = file_.model.Evaluate(in, J);
+      if (!std::isfinite(dz)) st = Status::kNonFinite;
+    } else {
+      double z_cmd = 0.0;
+      int it = 0;
+      st = SolveZ(z_r_mm, -1.0, in, &z_cmd, &flags, &it);
+      if (st == Status::kOk) {
+        dz = z_cmd - z_r_mm;
+        file_.model.Evaluate(in, J);  // at the point SolveZ evaluated dz (clamped z')
+        // dz = dz_m(z'), z' - dz_m(z') = z_r: d(dz)/dz_r = s / (1 - s), d(dz)/dv = dz_m_v / (1 - s),
+        // s = d(dz_m)/dz at z' (0 where z' is clamped: dz_m is then constant in z).
+        const double s = (flags & kFlagClamped) != 0 ? 0.0 : J[0];
+        const double k = 1.0 / (1.0 - s);
+        J[0] = s * k;
+        for (int v = 1; v < nv_; ++v) J[v] *= k;
+        if (!std::isfinite(dz)) st = Status::kNonFinite;
+      }
+    }
   }
   if (st != Status::kOk) {
     out.status = st;
@@ -158,13 +180,12 @@ InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg,
     out.z_cmd_mm = z_r_mm + prev_dz_mm_;
     return out;
   }
-  std::uint32_t flags = 0;
   for (int k = 0; k < 3; ++k) out.J_dz_in[static_cast<std::size_t>(k)] = clamped[k] ? 0.0 : J[k];
   for (int k = 0; k < nv_; ++k)
     if (clamped[k]) flags |= kFlagClamped;
   const double cap = options_.max_abs_dz_mm;
-  if (std::abs(dz) > cap) {
-    dz = dz > 0.0 ? cap : -cap;
+  if (std::abs(dz) > cap || (flags & kFlagDzCapped) != 0) {
+    dz = dz > cap ? cap : dz < -cap ? -cap : dz;
     flags |= kFlagDzCapped;
     out.J_dz_in = {0.0, 0.0, 0.0};
   }
@@ -185,43 +206,33 @@ InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg,
   return out;
 }
 
-ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept {
-  ForwardOutput out;
-  auto fail = [&](Status st) {
-    out.status = st;
-    out.flags = 0;
-    out.z_mm = z_cmd_mm;
-    out.dz_mm = 0.0;
-    return out;
-  };
-  if (!loaded_) return fail(Status::kNotLoaded);
-  double in[model::kMaxVariables];
-  bool clamped[model::kMaxVariables];
-  const Status st = Prepare(z_cmd_mm, x_mm, theta_deg, channels, true, in, clamped);
-  if (st != Status::kOk) return fail(st);
-  std::uint32_t flags = 0;
-  for (int k = 1; k < nv_; ++k)
-    if (clamped[k]) flags |= kFlagClamped;
+// Solves target = u + sign cap(dz(clamp_z(u))) for u with the other slots of
+// in[] prepared; leaves in[0] = clamp_z(u), the point dz was evaluated at.
+// flags gets kFlagDzCapped and, when u is outside the z envelope,
+// kFlagClamped (kRefused under EnvelopePolicy::kRefuse).
+Status Compensator::SolveZ(double target, double sign, double* in, double* u, std::uint32_t* flags,
+                           int* iterations) const noexcept {
   const double cap = options_.max_abs_dz_mm;
   const double z_lo = lo_[0], z_hi = hi_[0];
   const model::Model& m = file_.model;
+  *iterations = 0;
 
-  // Fast path: the model's own forward kinematics, root inside the envelope
-  // and |dz| within the cap.
-  const model::ForwardResult r = m.Forward(in);
+  // Fast path: the model's own solver, root inside the envelope and |dz|
+  // within the cap.
+  in[0] = target;
+  const model::ForwardResult r = sign > 0.0 ? m.Forward(in) : m.SolveMotorZ(in);
   if (r.status == model::ForwardStatus::kOk && r.z_r_mm >= z_lo && r.z_r_mm <= z_hi &&
-      std::abs(z_cmd_mm - r.z_r_mm) <= cap) {
-    out.status = flags != 0 ? Status::kLimited : Status::kOk;
-    out.flags = flags;
-    out.z_mm = r.z_r_mm;
-    out.dz_mm = z_cmd_mm - r.z_r_mm;
-    out.iterations = r.iterations;
-    return out;
+      std::abs(target - r.z_r_mm) <= cap) {
+    *u = r.z_r_mm;
+    in[0] = r.z_r_mm;
+    *iterations = r.iterations;
+    return Status::kOk;
   }
-  if (r.status == model::ForwardStatus::kNonFinite) return fail(Status::kNonFinite);
+  if (r.status == model::ForwardStatus::kNonFinite) return Status::kNonFinite;
 
-  // Slow path: g(z) = z + cap(dz(clamp(z))) - z' is strictly increasing (load
-  // check inside the envelope; slope 1 where capped or outside).
+  // Slow path: g(z) = z + sign cap(dz(clamp(z))) - target is strictly
+  // increasing (load check of 1 + sign d(dz)/dz inside the envelope; slope 1
+  // where capped or outside).
   bool capped = false;
   auto dzc = [&](double z, bool* was_capped) noexcept {
     in[0] = z;
@@ -233,16 +244,17 @@ ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_de
   bool cap_lo = false, cap_hi = false;
   const double d_lo = dzc(z_lo, &cap_lo);
   const double d_hi = dzc(z_hi, &cap_hi);
-  if (!std::isfinite(d_lo) || !std::isfinite(d_hi)) return fail(Status::kNonFinite);
+  if (!std::isfinite(d_lo) || !std::isfinite(d_hi)) return Status::kNonFinite;
   double z;
   int it = 0;
-  if (z_cmd_mm <= z_lo + d_lo || z_cmd_mm >= z_hi + d_hi) {
-    const bool below = z_cmd_mm <= z_lo + d_lo;
-    z = z_cmd_mm - (below ? d_lo : d_hi);
+  if (target <= z_lo + sign * d_lo || target >= z_hi + sign * d_hi) {
+    const bool below = target <= z_lo + sign * d_lo;
+    z = target - sign * (below ? d_lo : d_hi);
     capped = below ? cap_lo : cap_hi;
+    in[0] = below ? z_lo : z_hi;
     if (below ? z < z_lo : z > z_hi) {
-      if (options_.envelope_policy == EnvelopePolicy::kRefuse) return fail(Status::kRefused);
-      flags |= kFlagClamped;
+      if (options_.envelope_policy == EnvelopePolicy::kRefuse) return Status::kRefused;
+      *flags |= kFlagClamped;
     }
   } else {
     // Safeguarded Newton/bisection on [lo, hi] with g(lo) < 0 < g(hi).
@@ -255,13 +267,13 @@ ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_de
       ++it;
       in[0] = z;
       double d = m.Evaluate(in, J);
-      double dg = 1.0 + J[0];
+      double dg = 1.0 + sign * J[0];
       if (std::abs(d) > cap) {
         d = d > 0.0 ? cap : -cap;
         dg = 1.0;
       }
-      const double g = z + d - z_cmd_mm;
-      if (!std::isfinite(g) || !std::isfinite(dg)) return fail(Status::kNonFinite);
+      const double g = z + sign * d - target;
+      if (!std::isfinite(g) || !std::isfinite(dg)) return Status::kNonFinite;
       if (g == 0.0) {
         converged = true;
         break;
@@ -287,15 +299,54 @@ ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_de
         z = 0.5 * (lo + hi);
       }
     }
-    if (!converged) return fail(Status::kNotInvertible);
-    dzc(z, &capped);
+    if (!converged) return Status::kNotInvertible;
+    dzc(z, &capped);  // leaves in[0] = z
   }
-  if (capped) flags |= kFlagDzCapped;
+  if (capped) *flags |= kFlagDzCapped;
+  *u = z;
+  *iterations = r.iterations + it;
+  return Status::kOk;
+}
+
+ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept {
+  ForwardOutput out;
+  auto fail = [&](Status st) {
+    out.status = st;
+    out.flags = 0;
+    out.z_mm = z_cmd_mm;
+    out.dz_mm = 0.0;
+    return out;
+  };
+  if (!loaded_) return fail(Status::kNotLoaded);
+  const bool exact = options_.exact_motor_sag;
+  double in[model::kMaxVariables];
+  bool clamped[model::kMaxVariables];
+  // Eq. 9: z' is not where dz is evaluated (z_r is; SolveZ clamps that).
+  const Status st = Prepare(z_cmd_mm, x_mm, theta_deg, channels, !exact, in, clamped);
+  if (st != Status::kOk) return fail(st);
+  std::uint32_t flags = 0;
+  for (int k = 0; k < nv_; ++k)
+    if (clamped[k]) flags |= kFlagClamped;
+  double z = 0.0;
+  int it = 0;
+  if (exact) {  // z_r = z' - cap(dz(clamp(z')))
+    double d = file_.model.Evaluate(in);
+    if (!std::isfinite(d)) return fail(Status::kNonFinite);
+    const double cap = options_.max_abs_dz_mm;
+    if (std::abs(d) > cap) {
+      d = d > 0.0 ? cap : -cap;
+      flags |= kFlagDzCapped;
+    }
+    z = z_cmd_mm - d;
+  } else {
+    const Status s = SolveZ(z_cmd_mm, 1.0, in, &z, &flags, &it);
+    if (s != Status::kOk) return fail(s);
+  }
   out.status = flags != 0 ? Status::kLimited : Status::kOk;
   out.flags = flags;
   out.z_mm = z;
   out.dz_mm = z_cmd_mm - z;
-  out.iterations = r.iterations + it;
+  out.iterations = it;
   return out;
 }
 

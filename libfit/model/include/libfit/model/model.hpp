@@ -118,6 +118,13 @@ class Model {
   static constexpr double kForwardTolMm = 1e-11;
   ForwardResult Forward(const double* in) const noexcept;
 
+  // The exact inverse when dz is the sag at the motor z (how the contract
+  // fits it): given in[kSlotZ] = z_r, the motor command z' with
+  // z' - dz(z', ...) = z_r (the fork, sagging dz(z'), lands at z_r).
+  // Returns z' in ForwardResult::z_r_mm; same solvers and statuses as
+  // Forward, with slope 1 - d(dz)/dz (kNotInvertible when <= 0).
+  ForwardResult SolveMotorZ(const double* in) const noexcept;
+
   // True when every block has at most one z factor and it IsQuadraticPolynomial.
   bool QuadraticInZ() const noexcept { return quadratic_in_z_; }
 
@@ -198,15 +205,17 @@ class Model {
   template <int NF>
   double EvaluateCompiledBlockNF(const CompiledBlock& cb, const Block& b, const double* in,
                                  double* J_dz_in) const noexcept;
-  ForwardResult ForwardCompiled(const double* in) const noexcept;
+  // Solvers of in[kSlotZ] = z + sign dz(z): sign +1 Forward, -1 SolveMotorZ.
+  ForwardResult Solve(const double* in, double sign) const noexcept;
+  ForwardResult ForwardCompiled(const double* in, double sign) const noexcept;
   // forward_fixed_: every block is z-free or has z as the outer axis of a fixed kernel.
-  ForwardResult ForwardFixed(const double* in) const noexcept;
+  ForwardResult ForwardFixed(const double* in, double sign) const noexcept;
   double EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only, bool generic) const noexcept;
   // Every block has a fixed kernel (all_fixed_): a short path, no generic frame.
   double EvaluateFixed(const double* in, double* J_dz_in, bool compensable_only) const noexcept;
   bool UsedInputsFinite(const double* in) const noexcept;
-  ForwardResult ForwardQuadratic(const double* in) const noexcept;
-  ForwardResult ForwardBracketed(const double* in) const noexcept;
+  ForwardResult ForwardQuadratic(const double* in, double sign) const noexcept;
+  ForwardResult ForwardBracketed(const double* in, double sign) const noexcept;
   std::vector<std::string> variables_ = {"z_mm", "x_mm", "theta_deg"};
   std::vector<Block> blocks_;
   std::vector<double> coeffs_;

@@ -16,6 +16,8 @@
 //  - |dz| is capped at max_abs_dz_mm (kFlagDzCapped) and, in Inverse, its
 //    change per call at max_step_dz_mm (kFlagRateLimited). A capped or
 //    rate-limited dz has zero Jacobian.
+//  - exact_motor_sag: where dz is evaluated (z_r, Eq. 9; or z', exact for
+//    the sag at the motor z); clamping z applies to that point.
 // Forward() inverts exactly the map Inverse() applies without rate limiting
 // (clamping and |dz| cap included): Forward(Inverse(z_r).z_cmd_mm).z_mm == z_r.
 #pragma once
@@ -58,6 +60,12 @@ struct CompensatorOptions {
   double max_abs_dz_mm = 50.0;  // safety cap on |dz| (paper-size robots sag ~20 mm)
   // Rate limit on dz per Inverse() call, i.e. per control cycle; inf = off.
   double max_step_dz_mm = std::numeric_limits<double>::infinity();
+  // false (contract section 2, paper Eq. 9): z' = z_r + dz(z_r), Forward
+  // solves it for z_r. true: dz is taken as what the fit made it, the sag at
+  // the motor z, and inverted exactly: Inverse solves z' - dz(z') = z_r,
+  // Forward is z_r = z' - dz(z'). Removes the second-order error that the
+  // fit report gives as final.eq9_second_order (~0.07 mm on data/clean).
+  bool exact_motor_sag = false;
   bool IsValid(std::string* error) const;
 };
 
@@ -118,7 +126,10 @@ class Compensator {
   // skip_z).
   Status Prepare(double z, double x, double theta, const double* channels, bool skip_z, double* in,
                  bool* clamped) const noexcept;
-  double CappedDz(double* in, double* J, bool* capped) const noexcept;
+  // Solves target = u + sign cap(dz(clamp_z(u))) for u, the other slots of
+  // in[] prepared (sign +1: Forward under Eq. 9; -1: the exact motor-z
+  // Inverse); leaves in[0] where dz was evaluated.
+  Status SolveZ(double target, double sign, double* in, double* u, std::uint32_t* flags, int* iterations) const noexcept;
 
   bool loaded_ = false;
   CompFile file_;
