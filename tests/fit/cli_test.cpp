@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -140,6 +141,66 @@ TEST_F(FitCli, CheckVerificationRun) {
     const int rc = Deflect("check " + comp + " " + path + " --max-rms 0.02");
     EXPECT_EQ(rc, share == 1.0 ? 0 : 1) << "share " << share;
   }
+}
+
+
+// Against the simulator's truth on data/clean: the runtime commands z', the
+// fork sags the true sag at its motor z', and lands at z' - sag(z'). With
+// Eq. 9 it misses by about dz d(dz)/dz; CompensatorOptions::exact_motor_sag
+// lands within the fit's own error.
+TEST(FitTruth, ExactMotorSagLandsOnTargetWhereEq9Misses) {
+  const fs::path dir = fs::temp_directory_path() / ("deflect_fit_truth_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string data = std::string(LIBFIT_SOURCE_DIR) + "/data/clean";
+  const std::string comp = (dir / "comp.json").string();
+  ASSERT_EQ(Deflect("fit " + data + "/log.csv --out " + comp + " --report " + (dir / "r.json").string()), 0);
+  const libfit::sim::TrueDeflection truth(libfit::sim::ReadScenarioFile(data + "/scenario.json"));
+  libfit::runtime::Compensator eq9, exact;
+  libfit::runtime::CompensatorOptions o;
+  ASSERT_EQ(eq9.LoadPath(comp, o, nullptr), libfit::runtime::LoadStatus::kOk);
+  o.exact_motor_sag = true;
+  ASSERT_EQ(exact.LoadPath(comp, o, nullptr), libfit::runtime::LoadStatus::kOk);
+  ASSERT_EQ(exact.num_channels(), 0);
+  double lo[3], hi[3];
+  const char* names[3] = {"z_mm", "x_mm", "theta_deg"};
+  for (int k = 0; k < 3; ++k)
+    for (const auto& r : exact.file().envelope)
+      if (r.name == names[k]) lo[k] = r.min, hi[k] = r.max;
+  std::mt19937_64 rng(libfit::test::Seed() + 91);
+  struct Stats {
+    double sum2 = 0.0, max = 0.0;
+    int n = 0;
+  } s9, sx;
+  auto land = [&](libfit::runtime::Compensator& c, double z, double x, double th, Stats* st) {
+    c.Reset();
+    const libfit::runtime::InverseResult r = c.Inverse(z, x, th, nullptr);
+    ASSERT_EQ(r.status, libfit::runtime::Status::kOk);
+    libfit::sim::RobotState rs;
+    rs.z_mm = r.z_cmd_mm;  // the motor position
+    rs.x_mm = x;
+    rs.theta_deg = th;
+    const double e = r.z_cmd_mm - truth.Evaluate(rs).compensable_mm() - z;
+    st->sum2 += e * e;
+    st->max = std::max(st->max, std::abs(e));
+    ++st->n;
+  };
+  for (int i = 0; i < 2000; ++i) {
+    // z_r kept a sag's height below the top so z' stays inside the envelope
+    const double z = std::uniform_real_distribution<double>(lo[0], hi[0] - 25.0)(rng);
+    const double x = std::uniform_real_distribution<double>(lo[1], hi[1])(rng);
+    const double th = std::uniform_real_distribution<double>(lo[2], hi[2])(rng);
+    land(eq9, z, x, th, &s9);
+    land(exact, z, x, th, &sx);
+  }
+  const double rms9 = std::sqrt(s9.sum2 / s9.n), rmsx = std::sqrt(sx.sum2 / sx.n);
+  std::printf("data/clean vs truth, fork height - target over %d poses: Eq. 9 max %.4f rms %.4f mm; exact max %.4f "
+              "rms %.4f mm\n",
+              sx.n, s9.max, rms9, sx.max, rmsx);
+  EXPECT_LT(sx.max, 0.02);   // the fit's own error (dz rms 0.0008 mm vs truth in fit_sim_test, here edges too)
+  EXPECT_LT(rmsx, 0.005);
+  EXPECT_GT(rms9, 3.0 * rmsx);  // Eq. 9's second-order term dominates
+  EXPECT_GT(s9.max, 0.04);
+  fs::remove_all(dir);
 }
 
 }  // namespace
