@@ -2,6 +2,9 @@
 // (libfit/sim) locates its errors the same way.
 #include "libfit/io/json_locator.hpp"
 
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
 #include <fmt/format.h>
 
 #include "libfit/io/error.hpp"
@@ -74,6 +77,29 @@ void JsonLocator::LineColumn(std::size_t offset, long* line, long* col) const {
 
 void JsonLocator::Ws(std::size_t& i) const {
   while (i < t_.size() && (t_[i] == ' ' || t_[i] == '\t' || t_[i] == '\n' || t_[i] == '\r')) ++i;
+}
+
+std::size_t JsonLocator::FindOverflowingNumber() const {
+  std::size_t i = 0;
+  while (i < t_.size()) {
+    const char c = t_[i];
+    if (c == '"') {
+      SkipString(i, nullptr);
+      continue;
+    }
+    if (c == '-' || (c >= '0' && c <= '9')) {
+      const std::size_t start = i;
+      while (i < t_.size() && (std::isdigit(static_cast<unsigned char>(t_[i])) || t_[i] == '-' || t_[i] == '+' ||
+                               t_[i] == '.' || t_[i] == 'e' || t_[i] == 'E'))
+        ++i;
+      const std::string token = t_.substr(start, i - start);
+      const double v = std::strtod(token.c_str(), nullptr);
+      if (!std::isfinite(v)) return start;
+      continue;
+    }
+    ++i;
+  }
+  return std::string::npos;
 }
 
 void JsonLocator::SkipString(std::size_t& i, std::string* out) const {  // at '"'

@@ -52,6 +52,10 @@ class PathReader {
       std::string what = e.what();
       const auto pos = what.find("parse error");
       throw InputError(file_, line, col, "invalid JSON: " + (pos == std::string::npos ? what : what.substr(pos)));
+    } catch (const json::exception& e) {  // out_of_range 406: a number beyond double range; no position
+      long line = 0, col = 0;
+      loc_.LineColumn(loc_.FindOverflowingNumber(), &line, &col);
+      throw InputError(file_, line, col, std::string("invalid JSON: ") + e.what());
     }
   }
 

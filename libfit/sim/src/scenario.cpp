@@ -445,6 +445,10 @@ Scenario ReadScenarioFile(const std::string& path) {
     std::string msg = e.what();
     const auto k = msg.find("parse error");
     throw io::InputError(path, line, col, "invalid JSON: " + (k == std::string::npos ? msg : msg.substr(k)));
+  } catch (const json::exception& e) {  // out_of_range 406: a number beyond double range; no position
+    long line = 0, col = 0;
+    loc.LineColumn(loc.FindOverflowingNumber(), &line, &col);
+    throw io::InputError(path, line, col, std::string("invalid JSON: ") + e.what());
   }
   return ParseScenario(j, path, &loc);
 }

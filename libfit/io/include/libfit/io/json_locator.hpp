@@ -34,6 +34,11 @@ class JsonLocator {
   // 1-based line and byte column of a byte offset (0, 0 for npos).
   void LineColumn(std::size_t offset, long* line, long* col) const;
 
+  // Byte offset of the first number literal (outside strings) whose value is
+  // not a finite double (e.g. 1e99999: nlohmann's out_of_range 406, which
+  // carries no position), npos if none. Any text.
+  std::size_t FindOverflowingNumber() const;
+
  private:
   void Ws(std::size_t& i) const;
   void SkipString(std::size_t& i, std::string* out) const;
