@@ -815,17 +815,14 @@ double Model::FixedBlock(const double* T, const CompiledBlock& cb, const Block& 
   // (PrepareCompiled), so they contribute H only.
   constexpr int kFirstPlain = N0 > 1 ? 2 : 1;
   double w[kDot ? kMaxBasisSize : 1], dw[kDot && kDer ? kMaxBasisSize : 1];
-  auto axis_t = [in](const CompiledFactor& cf) noexcept {
-    return ((cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable]) - cf.shift) * cf.mul;
-  };
   double t1 = 0.0, t0 = 0.0;
   if constexpr (kDot) {
     const CompiledFactor& cf = cb.fx[0];
     b.factors[static_cast<size_t>(cf.source)].basis.Evaluate(in[cf.variable], w, kDer ? dw : nullptr);
   } else {
-    t1 = axis_t(cb.fx[0]);
+    t1 = cb.fx[0].T(in);
   }
-  if constexpr (N0 > 1 && NF > 1) t0 = axis_t(cb.fx[1]);
+  if constexpr (N0 > 1 && NF > 1) t0 = cb.fx[1].T(in);
   // Contract the outer axis first (its powers e_r = t0^r, de_r = r t0^(r-1)),
   // then one Horner along the last axis: three independent chains (H,
   // dH/dt0, dH/dt1), so the latency is one Horner of length N1.
@@ -876,7 +873,7 @@ double Model::FixedBlock(const double* T, const CompiledBlock& cb, const Block& 
 #pragma GCC unroll 4
   for (int k = 0; k < kPlain; ++k) {
     const CompiledFactor& cf = cb.fx[kFirstPlain + k];
-    const double ta = axis_t(cf);
+    const double ta = cf.T(in);
     switch (cf.lo) {  // t^lo, d(t^lo)/dt
       case 0: p[k] = 1.0, dp[k] = 0.0; break;
       case 1: p[k] = ta, dp[k] = 1.0; break;
@@ -921,7 +918,7 @@ double Model::FixedPlain(const double* T, const CompiledBlock& cb, const Block&,
 #pragma GCC unroll 4
   for (int k = 0; k < NF; ++k) {
     const CompiledFactor& cf = cb.fx[k];
-    const double t = ((cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable]) - cf.shift) * cf.mul;
+    const double t = cf.T(in);
     PowLo(t, cf.lo, &p[k], &dp[k]);
     P *= p[k];
   }
@@ -989,8 +986,7 @@ inline void Model::CompiledInputs(const CompiledBlock& cb, const Block& b, const
       dp[a] = 0.0;
       continue;
     }
-    const double v = cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable];
-    t[a] = (v - cf.shift) * cf.mul;
+    t[a] = cf.T(in);
     if (cf.lo == 0) {
       p[a] = 1.0;
       dp[a] = 0.0;
@@ -1090,7 +1086,7 @@ ForwardResult Model::ForwardFixed(const double* in, double sign) const noexcept 
       if (last.dot)
         blocks_[bi].factors[static_cast<size_t>(last.source)].basis.Evaluate(in[last.variable], w, nullptr);
       else
-        t1 = ((last.wrap ? WrapDeg(in[last.variable]) : in[last.variable]) - last.shift) * last.mul;
+        t1 = last.T(in);
       cb.fixed_rows(T + cb.tensor, t1, w, rows);
     } else {
       for (int i = 0; i < cb.size; ++i) rows[i] = T[cb.tensor + i];
@@ -1098,7 +1094,7 @@ ForwardResult Model::ForwardFixed(const double* in, double sign) const noexcept 
     double P = 1.0;
     for (int k = two ? 2 : 1; k < cb.nf; ++k) {
       const CompiledFactor& cf = cb.fx[k];
-      const double t = ((cf.wrap ? WrapDeg(in[cf.variable]) : in[cf.variable]) - cf.shift) * cf.mul;
+      const double t = cf.T(in);
       double p, dp;
       PowLo(t, cf.lo, &p, &dp);
       P *= p;

@@ -160,6 +160,8 @@ class Model {
     int lo = 0, n = 1;
     int mono = 0;  // offset in mono_ of the size x n monomial matrix
     int source = 0;  // index of the factor in the block
+    // The monomial variable t = (wrap(v) - shift) * mul of this factor's slot.
+    double T(const double* in) const noexcept { return ((wrap ? WrapDeg(in[variable]) : in[variable]) - shift) * mul; }
   };
   struct CompiledBlock;
   // Fixed-shape block evaluation (model.cpp) for blocks with <= 2
