@@ -3,7 +3,8 @@
 # table of ratios, each figure against a baseline measured in the same run:
 #   log parse MB/s            vs getline+strtod over the same bytes (io_bench)
 #   fit time vs rows 10k..1M  vs the 10k-row fit (deflect fit end to end on deflect simulate logs)
-#   runtime ns per call       vs a plain polynomial of the same function (runtime_bench)
+#   runtime ns per call       vs a plain polynomial of the same function (runtime_bench),
+#                             portable x86-64 build and again built with -march=native (FMA)
 #   interpolator ns per tick  vs Orocos KDL path sample + IK (interp_bench)
 #   deflect fit               vs numpy/scipy least_squares of the same model (scripts/bench_scipy_fit.py)
 # Not part of scripts/test.sh (slow, noisy). Usage: bash scripts/bench.sh [BUILD_DIR]
@@ -19,14 +20,25 @@ deflect="$build/apps/deflect"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-run_bench() {  # name: Google Benchmark JSON into $work/name.json
-  echo "-- $1" >&2
-  "$bench/$1" --benchmark_format=json --benchmark_out="$work/$1.json" --benchmark_repetitions=3 \
-    --benchmark_report_aggregates_only=true >/dev/null
+# This VM's speed drifts in episodes of seconds: repetitions are randomly
+# interleaved, so an episode spreads over every benchmark and the median
+# (what the table shows) skips it. The ns-scale runtime calls get 15 short ones.
+run_bench() {  # name [dir [out [extra args]]]: Google Benchmark JSON into $work/out.json
+  echo "-- $1 ${2:-}" >&2
+  "${2:-$bench}/$1" --benchmark_format=json --benchmark_out="$work/${3:-$1}.json" --benchmark_repetitions=3 \
+    --benchmark_enable_random_interleaving=true --benchmark_report_aggregates_only=true ${4:-} >/dev/null
 }
+rt_args="--benchmark_repetitions=15 --benchmark_min_time=0.1"
 run_bench io_bench
-run_bench runtime_bench
+run_bench runtime_bench "$bench" runtime_bench "$rt_args"
 run_bench interp_bench
+# The real-time side built for this CPU, as a controller build for its own
+# target would be (FMA; the kernels pick Horner or Estrin on it, model.cpp).
+native="$build-native"
+cmake -S . -B "$native" -DCMAKE_BUILD_TYPE=Release -DLIBFIT_BUILD_BENCH=ON -DLIBFIT_BUILD_APPS=OFF \
+  -DCMAKE_CXX_FLAGS=-march=native >/dev/null
+cmake --build "$native" -j"$jobs" --target runtime_bench >&2
+run_bench runtime_bench "$native/tests/bench" runtime_bench_native "$rt_args"
 
 # Fit scaling: data/clean's scenario with the sample rate scaled to the row count.
 base_rows=$(grep -vc '^#' data/clean/log.csv)
@@ -69,12 +81,13 @@ io = bm('io_bench')
 for k, b in io.items():
     if k.startswith('BM_ParseLog') or k.startswith('BM_ReadLogFile'):
         rows.append((f'log parse {k[3:]}', f"{b['MB_s']:.0f} MB/s", 'getline+strtod', f"{b['x_getline']:.2f}x faster"))
-rt = bm('runtime_bench')
-for op in ['PaperInverse', 'PaperForward', 'GeneralInverse', 'GeneralForward']:
-    a, base = rt.get('BM_' + op), rt.get('BM_' + op + 'Baseline')
-    if a and base:
-        rows.append((f'runtime {op}', f'{ns(a):.1f} ns/call', f'plain polynomial {ns(base):.1f} ns',
-                     f'{ns(a) / ns(base):.2f}x the baseline time'))
+for file, tag in [('runtime_bench', ''), ('runtime_bench_native', ' (-march=native)')]:
+    rt = bm(file)
+    for op in ['PaperInverse', 'PaperForward', 'GeneralInverse', 'GeneralForward']:
+        a, base = rt.get('BM_' + op), rt.get('BM_' + op + 'Baseline')
+        if a and base:
+            rows.append((f'runtime {op}{tag}', f'{ns(a):.1f} ns/call', f'plain polynomial {ns(base):.1f} ns',
+                         f'{ns(a) / ns(base):.2f}x the baseline time'))
 ip = bm('interp_bench')
 kdl = ip.get('BM_KdlSamplePlusIk')
 for op in ['BM_TickDual', 'BM_TickSingle']:

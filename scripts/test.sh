@@ -10,6 +10,20 @@ jobs=$(nproc)
 echo "== unit and integration tests (${build})" >&2
 ctest --test-dir "$build" --output-on-failure -j"$jobs"
 
+# The real-time side (model, runtime, interp) built for this CPU, as a
+# controller build for its own target would be: with FMA the block kernels
+# take their Horner branch instead of Estrin (libfit/model/src/model.cpp), and
+# GCC contracts a * b + c, so results round differently; the same tests hold.
+if grep -qw fma /proc/cpuinfo 2>/dev/null; then
+  echo "== real-time side built with -march=native (build-native)" >&2
+  cmake -S . -B build-native -DCMAKE_BUILD_TYPE=Release -DLIBFIT_BUILD_APPS=OFF -DLIBFIT_BUILD_BENCH=OFF \
+    -DCMAKE_CXX_FLAGS=-march=native >/dev/null
+  cmake --build build-native -j"$jobs"
+  ctest --test-dir build-native --output-on-failure -j"$jobs"
+else
+  echo "== (no FMA on this CPU: the -march=native real-time build is skipped)" >&2
+fi
+
 # The whole suite again under ASan+UBSan: the real-time side, the fitter,
 # the CLI and the bad-input corpus (about 20 min of build on 2 cores; the
 # first full run found a dangling reference in a test). LIBFIT_ASAN_ALL=0

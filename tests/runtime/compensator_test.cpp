@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include "fixtures.hpp"
 #include "libfit/runtime/compensator.hpp"
@@ -234,7 +235,9 @@ TEST(Compensator, ExactMotorSagLandsAtTarget) {
       EXPECT_GT(limited, 0);
       // The test models' sag varies with z: Eq. 9 is not exact for them
       // (with the 2.5 mm cap only small-sag poses are unlimited).
-      if (cap > 10.0) EXPECT_GT(eq9_miss, 1e-3);
+      if (cap > 10.0) {
+        EXPECT_GT(eq9_miss, 1e-3);
+      }
     }
   }
   // Jacobian of the applied dz w.r.t. (z_r, x, theta); z' = z_r + dz stays inside.
@@ -244,25 +247,38 @@ TEST(Compensator, ExactMotorSagLandsAtTarget) {
 }
 
 TEST(CompensatorStatus, NonFiniteInputs) {
-  Compensator c;
-  ASSERT_EQ(c.Load(GeneralComp(), CompensatorOptions{}, nullptr), LoadStatus::kOk);
-  const double ch[2] = {50.0, 1.0};
-  const InverseResult ok = c.Inverse(1000.0, 800.0, 10.0, ch);
-  ASSERT_EQ(ok.status, Status::kOk);
-  const double bad_ch[2] = {kNaN, 1.0};
-  struct Case { double z, x, th; const double* ch; };
-  for (const Case& k : {Case{kNaN, 800, 10, ch}, Case{1000, kInf, 10, ch}, Case{1000, 800, -kInf, ch},
-                        Case{1000, 800, 10, bad_ch}}) {
-    const InverseResult r = c.Inverse(k.z, k.x, k.th, k.ch);
-    EXPECT_EQ(r.status, Status::kNonFinite);
-    EXPECT_EQ(r.dz_mm, ok.dz_mm);  // held
-    EXPECT_EQ(r.J_dz_in, (std::array<double, 3>{0.0, 0.0, 0.0}));
-    if (std::isfinite(k.z)) {
-      EXPECT_EQ(r.z_cmd_mm, k.z + ok.dz_mm);
+  // Paper: full-turn theta (the in-envelope test's box is +-DBL_MAX there);
+  // general: an arc and extra channels. Each under Eq. 9, exact motor-z
+  // and kRefuse (non-finite is kNonFinite, never kRefused).
+  CompensatorOptions exact, refuse;
+  exact.exact_motor_sag = true;
+  refuse.envelope_policy = EnvelopePolicy::kRefuse;
+  for (const CompFile& f : {PaperComp(), GeneralComp()}) {
+    for (const CompensatorOptions& o : {CompensatorOptions{}, exact, refuse}) {
+      Compensator c;
+      ASSERT_EQ(c.Load(f, o, nullptr), LoadStatus::kOk);
+      const double ch[2] = {50.0, 1.0};
+      const InverseResult ok = c.Inverse(1000.0, 800.0, 10.0, ch);
+      ASSERT_EQ(ok.status, Status::kOk);
+      const double bad_ch[2] = {kNaN, 1.0};
+      struct Case { double z, x, th; const double* ch; };
+      std::vector<Case> cases = {{kNaN, 800, 10, ch},   {kInf, 800, 10, ch},   {1000, kInf, 10, ch},
+                                 {1000, kNaN, 10, ch},  {1000, 800, -kInf, ch}, {1000, 800, kInf, ch},
+                                 {1000, 800, kNaN, ch}};
+      if (c.num_channels() > 0) cases.push_back({1000, 800, 10, bad_ch});
+      for (const Case& k : cases) {
+        const InverseResult r = c.Inverse(k.z, k.x, k.th, k.ch);
+        EXPECT_EQ(r.status, Status::kNonFinite) << k.z << " " << k.x << " " << k.th;
+        EXPECT_EQ(r.dz_mm, ok.dz_mm);  // held
+        EXPECT_EQ(r.J_dz_in, (std::array<double, 3>{0.0, 0.0, 0.0}));
+        if (std::isfinite(k.z)) {
+          EXPECT_EQ(r.z_cmd_mm, k.z + ok.dz_mm);
+        }
+        const ForwardOutput fw = c.Forward(k.z, k.x, k.th, k.ch);
+        EXPECT_EQ(fw.status, Status::kNonFinite);
+        EXPECT_EQ(fw.dz_mm, 0.0);
+      }
     }
-    const ForwardOutput fw = c.Forward(k.z, k.x, k.th, k.ch);
-    EXPECT_EQ(fw.status, Status::kNonFinite);
-    EXPECT_EQ(fw.dz_mm, 0.0);
   }
   EXPECT_STREQ(ToString(Status::kNonFinite), "non_finite");
 }

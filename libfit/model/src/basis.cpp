@@ -10,6 +10,12 @@
 #include "libfit/model/paper.hpp"
 
 namespace libfit::model {
+
+double WrapDegFar(double theta_deg) noexcept {
+  double r = std::remainder(theta_deg, 360.0);  // NaN/inf stay NaN
+  if (r >= 180.0) r -= 360.0;
+  return r;
+}
 namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;

@@ -133,62 +133,14 @@ int Model::AddBlock(Block block) {
   return static_cast<int>(blocks_.size()) - 1;
 }
 
-namespace {
-inline bool SlotsFinite(unsigned used_slots, const double* in) noexcept {
-  for (unsigned m = used_slots; m != 0; m &= m - 1)
-    if (!std::isfinite(in[std::countr_zero(m)])) return false;
-  return true;
-}
-}  // namespace
-
-bool Model::UsedInputsFinite(const double* in) const noexcept { return SlotsFinite(used_slots_, in); }
-
-// Zeroes J[0..n) with plain stores. GCC turns the obvious loop into a
-// memset call, whose AVX-512 masked stores the blocks' J[k] += cannot
-// store-forward from: that stall was 17 ns of a 31 ns paper-model Evaluate
-// with Jacobian (AMD EPYC, runtime_bench).
-inline void ZeroSmall(double* J, int n) noexcept {
-  switch (n) {
-    case 8: J[7] = 0.0; [[fallthrough]];
-    case 7: J[6] = 0.0; [[fallthrough]];
-    case 6: J[5] = 0.0; [[fallthrough]];
-    case 5: J[4] = 0.0; [[fallthrough]];
-    case 4: J[3] = 0.0; [[fallthrough]];
-    case 3: J[2] = 0.0; [[fallthrough]];
-    case 2: J[1] = 0.0; [[fallthrough]];
-    case 1: J[0] = 0.0; [[fallthrough]];
-    case 0: return;
-    default:
-      for (int k = 0; k < n; ++k) J[k] = 0.0;
-  }
-}
-
-double Model::EvaluateFixed(const double* in, double* J_dz_in, bool compensable_only) const noexcept {
-  const int nv = num_variables();
-  if (!SlotsFinite(used_slots_, in)) {
-    if (J_dz_in)
-      for (int k = 0; k < nv; ++k) J_dz_in[k] = kNaN;
-    return kNaN;
-  }
-  const double* T = tensor_.data();
-  double dz = 0.0;
-  if (J_dz_in) {
-    ZeroSmall(J_dz_in, nv);
-    for (size_t bi = 0; bi < compiled_.size(); ++bi)
-      if (!compensable_only || blocks_[bi].compensable)
-        dz += compiled_[bi].fixed_der(T + compiled_[bi].tensor, compiled_[bi], blocks_[bi], in, J_dz_in);
-    return dz;
-  }
-  for (size_t bi = 0; bi < compiled_.size(); ++bi)
-    if (!compensable_only || blocks_[bi].compensable)
-      dz += compiled_[bi].fixed_val(T + compiled_[bi].tensor, compiled_[bi], blocks_[bi], in, nullptr);
-  return dz;
+bool Model::UsedInputsFinite(const double* in) const noexcept {
+  return internal::SlotsFinite(used_slots_, in, num_variables());
 }
 
 double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable_only, bool generic) const noexcept {
   if (!generic && !dirty_ && all_fixed_) return EvaluateFixed(in, J_dz_in, compensable_only);
   const int nv = num_variables();
-  if (J_dz_in) ZeroSmall(J_dz_in, nv);
+  if (J_dz_in) internal::ZeroSmall(J_dz_in, nv);
   const bool use_compiled = !generic && !dirty_;
   if (!UsedInputsFinite(in)) {
     if (J_dz_in)
@@ -760,10 +712,34 @@ inline void NestedHorner(const double* T, int nf, const int* n, const double* t,
   return NestedHornerNF<false, false>(T, nf, n, t, first, w, dw, val, nullptr);
 }
 
+// The target has fused multiply-add (GCC contracts a * b + c into it).
+#if defined(__FMA__) || defined(__ARM_FEATURE_FMA)
+constexpr bool kHasFma = true;
+#else
+constexpr bool kHasFma = false;
+#endif
+
+// sum_i c[i] t^i by Estrin's scheme; tp = {t, t^2, t^4} (N <= 8). Level L
+// pairs a[2i] + a[2i+1] t^(2^L); the recursion unrolls completely.
+template <int N, int L = 0>
+[[gnu::always_inline]] inline double Estrin(const double* c, const double* tp) noexcept {
+  static_assert(N >= 1 && N <= 8 >> L);
+  if constexpr (N == 1) {
+    return c[0];
+  } else {
+    double a[(N + 1) / 2];
+#pragma GCC unroll 4
+    for (int i = 0; i < N / 2; ++i) a[i] = c[2 * i] + c[2 * i + 1] * tp[L];
+    if constexpr (N % 2 != 0) a[N / 2] = c[N - 1];
+    return Estrin<(N + 1) / 2, L + 1>(a, tp);
+  }
+}
+
 // Fixed-shape rows for Forward: rows[r] = row r of T (N0 x N1) contracted
-// along the last axis (Horner in t1, or dot with w).
+// along the last axis (Estrin in t1, or dot with w).
 template <int N0, int N1, bool kDot>
 void FixedRowsT(const double* T, double t1, const double* w, double* rows) noexcept {
+  [[maybe_unused]] const double tp[3] = {t1, t1 * t1, t1 * t1 * (t1 * t1)};  // t, t^2, t^4
   for (int r = 0; r < N0; ++r) {
     const double* c = T + r * N1;
     double f;
@@ -771,8 +747,7 @@ void FixedRowsT(const double* T, double t1, const double* w, double* rows) noexc
       f = 0.0;
       for (int i = 0; i < N1; ++i) f += c[i] * w[i];
     } else {
-      f = c[N1 - 1];
-      for (int i = N1 - 2; i >= 0; --i) f = f * t1 + c[i];
+      f = Estrin<N1>(c, tp);
     }
     rows[r] = f;
   }
@@ -789,6 +764,33 @@ constexpr std::array<FixedRowsFn, sizeof...(I)> FixedRowsTable(std::integer_sequ
 using FixedSeq = std::make_integer_sequence<int, kFixedMaxN0 * kFixedMaxN1>;
 constexpr std::array<FixedRowsFn, kFixedMaxN0 * kFixedMaxN1> kFixedRows[2] = {FixedRowsTable<false>(FixedSeq{}),
                                                                               FixedRowsTable<true>(FixedSeq{})};
+
+// Estrin with the derivative in t carried through the levels: *f = sum_i
+// c[i] t^i, *df = d/dt; dc = d(c)/dt of this level's inputs (null at level
+// 0: constants), dtp = d(tp)/dt.
+template <int N, int L = 0>
+[[gnu::always_inline]] inline void EstrinD(const double* c, const double* dc, const double* tp, const double* dtp,
+                                           double* f, double* df) noexcept {
+  if constexpr (N == 1) {
+    *f = c[0];
+    *df = L == 0 ? 0.0 : dc[0];
+  } else {
+    double a[(N + 1) / 2], da[(N + 1) / 2];
+#pragma GCC unroll 4
+    for (int i = 0; i < N / 2; ++i) {
+      a[i] = c[2 * i] + c[2 * i + 1] * tp[L];
+      if constexpr (L == 0)
+        da[i] = c[2 * i + 1];
+      else
+        da[i] = dc[2 * i] + dc[2 * i + 1] * tp[L] + c[2 * i + 1] * dtp[L];
+    }
+    if constexpr (N % 2 != 0) {
+      a[N / 2] = c[N - 1];
+      da[N / 2] = L == 0 ? 0.0 : dc[N - 1];
+    }
+    EstrinD<(N + 1) / 2, L + 1>(a, da, tp, dtp, f, df);
+  }
+}
 
 // t^lo and d(t^lo)/dt.
 inline void PowLo(double t, int lo, double* p, double* dp) noexcept {
@@ -856,14 +858,29 @@ double Model::FixedBlock(const double* T, const CompiledBlock& cb, const Block& 
       }
     }
   } else {
-    H = c[N1 - 1];
-    if constexpr (kDer) dH0 = cd[N1 - 1];
-    for (int i = N1 - 2; i >= 0; --i) {
-      if constexpr (kDer) {
+    // Along the last axis. Value only: Estrin, log2(N1) levels of
+    // multiply-adds instead of Horner's N1 - 1 in a row (the control cycle
+    // waits on that chain). With the Jacobian: Estrin carrying d/dt1
+    // without FMA (a Horner step is then a multiply and an add, ~7 cycles);
+    // with FMA one Horner step is a single fused op and its three chains
+    // (H, dH/dt0, dH/dt1) measured faster than Estrin (runtime_bench,
+    // -march=native).
+    const double t2 = t1 * t1;
+    const double tp[3] = {t1, t2, t2 * t2};  // t, t^2, t^4
+    if constexpr (kDer && kHasFma) {
+      H = c[N1 - 1];
+      dH0 = cd[N1 - 1];
+      for (int i = N1 - 2; i >= 0; --i) {
         dH1 = dH1 * t1 + H;
         dH0 = dH0 * t1 + cd[i];
+        H = H * t1 + c[i];
       }
-      H = H * t1 + c[i];
+    } else if constexpr (kDer) {
+      const double dtp[3] = {1.0, 2.0 * t1, 4.0 * t1 * t2};  // d(tp)/dt
+      EstrinD<N1>(c, nullptr, tp, dtp, &H, &dH1);
+      dH0 = Estrin<N1>(cd, tp);
+    } else {
+      H = Estrin<N1>(c, tp);
     }
   }
   // Plain factors: P = prod t_k^lo_k.

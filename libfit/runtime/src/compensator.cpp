@@ -1,6 +1,7 @@
 #include "libfit/runtime/compensator.hpp"
 
 #include <cmath>
+#include <limits>
 #include <new>
 
 #include "comp_file_internal.hpp"
@@ -76,6 +77,9 @@ LoadStatus Compensator::Load(const CompFile& file, const CompensatorOptions& opt
       AxisKind kind = AxisKind::kInterval;
       if (k == model::kSlotTheta && periodic) kind = r->max - r->min >= 360.0 ? AxisKind::kAngleFull : AxisKind::kAngleArc;
       kind_[static_cast<std::size_t>(k)] = kind;
+      const bool full = kind == AxisKind::kAngleFull;
+      box_lo_[static_cast<std::size_t>(k)] = full ? -std::numeric_limits<double>::max() : r->min;
+      box_hi_[static_cast<std::size_t>(k)] = full ? std::numeric_limits<double>::max() : r->max;
     }
     file_ = std::move(f);
     options_ = options;
@@ -102,16 +106,28 @@ void Compensator::Reset() noexcept {
   prev_dz_mm_ = 0.0;
 }
 
-Status Compensator::Prepare(double z, double x, double theta, const double* channels, bool skip_z, double* in,
-                            bool* clamped) const noexcept {
+// Inlined into Inverse/Forward (the per-cycle path); PrepareOutside is not.
+inline Status Compensator::Prepare(double z, double x, double theta, const double* channels, bool skip_z, double* in,
+                                   std::uint32_t* clamped) const noexcept {
   in[0] = z;
   in[1] = x;
   in[2] = theta;
   for (int k = 3; k < nv_; ++k) in[k] = channels[k - 3];
-  for (int k = 0; k < nv_; ++k) {
-    clamped[k] = false;
+  *clamped = 0;
+  // Inside the box, and so finite: NaN fails both compares, +-inf one.
+  auto in_box = [&](int k) {
+    return (in[k] >= box_lo_[static_cast<std::size_t>(k)]) & (in[k] <= box_hi_[static_cast<std::size_t>(k)]);
+  };
+  bool inside = in_box(0) & in_box(1) & in_box(2);  // z, x, theta: always there
+  for (int k = 3; k < nv_; ++k) inside &= in_box(k);
+  if (inside) [[likely]]
+    return Status::kOk;
+  return PrepareOutside(skip_z, in, clamped);
+}
+
+[[gnu::noinline]] Status Compensator::PrepareOutside(bool skip_z, double* in, std::uint32_t* clamped) const noexcept {
+  for (int k = 0; k < nv_; ++k)
     if (!std::isfinite(in[k])) return Status::kNonFinite;
-  }
   const bool refuse = options_.envelope_policy == EnvelopePolicy::kRefuse;
   for (int k = skip_z ? 1 : 0; k < nv_; ++k) {
     const double lo = lo_[static_cast<std::size_t>(k)], hi = hi_[static_cast<std::size_t>(k)];
@@ -133,46 +149,53 @@ Status Compensator::Prepare(double z, double x, double theta, const double* chan
     }
     if (refuse) return Status::kRefused;
     in[k] = v;
-    clamped[k] = true;
+    *clamped |= 1u << k;
   }
   return Status::kOk;
 }
 
+// Exact motor-z mode (out of line: the Eq. 9 path stays short): dz and its
+// Jacobian w.r.t. (z_r, other slots) at z' with z' - dz(z') = z_r.
+[[gnu::noinline]] Status Compensator::ExactDz(double z_r_mm, double x_mm, double theta_deg, const double* channels, double* in,
+                            double* J, double* dz, std::uint32_t* clamped, std::uint32_t* flags) const noexcept {
+  // z_r is not where dz is evaluated (z' is; SolveZ clamps that).
+  Status st = Prepare(z_r_mm, x_mm, theta_deg, channels, true, in, clamped);
+  if (st != Status::kOk) return st;
+  double z_cmd = 0.0;
+  int it = 0;
+  st = SolveZ(z_r_mm, -1.0, in, &z_cmd, flags, &it);
+  if (st != Status::kOk) return st;
+  *dz = z_cmd - z_r_mm;
+  file_.model.Evaluate(in, J);  // at the point SolveZ evaluated dz (clamped z')
+  // dz = dz_m(z'), z' - dz_m(z') = z_r: d(dz)/dz_r = s / (1 - s), d(dz)/dv = dz_m_v / (1 - s),
+  // s = d(dz_m)/dz at z' (0 where z' is clamped: dz_m is then constant in z).
+  const double s = (*flags & kFlagClamped) != 0 ? 0.0 : J[0];
+  const double k = 1.0 / (1.0 - s);
+  J[0] = s * k;
+  for (int v = 1; v < nv_; ++v) J[v] *= k;
+  return std::isfinite(*dz) ? Status::kOk : Status::kNonFinite;
+}
+
 InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg, const double* channels) noexcept {
   InverseResult out;
-  if (!loaded_) {
+  if (!loaded_) [[unlikely]] {
     out.status = Status::kNotLoaded;
     out.z_cmd_mm = z_r_mm;
     return out;
   }
-  const bool exact = options_.exact_motor_sag;
   double in[model::kMaxVariables];
-  bool clamped[model::kMaxVariables];
   double J[model::kMaxVariables];
-  // Exact: z_r is not where dz is evaluated (z' is; SolveZ clamps that).
-  Status st = Prepare(z_r_mm, x_mm, theta_deg, channels, exact, in, clamped);
-  std::uint32_t flags = 0;
+  std::uint32_t clamped = 0, flags = 0;
   double dz = 0.0;
-  if (st == Status::kOk) {
-    if (!exact) {
+  Status st;
+  if (!options_.exact_motor_sag) [[likely]] {  // Eq. 9: dz at z_r
+    st = Prepare(z_r_mm, x_mm, theta_deg, channels, false, in, &clamped);
+    if (st == Status::kOk) {
       dz = file_.model.Evaluate(in, J);
       if (!std::isfinite(dz)) st = Status::kNonFinite;
-    } else {
-      double z_cmd = 0.0;
-      int it = 0;
-      st = SolveZ(z_r_mm, -1.0, in, &z_cmd, &flags, &it);
-      if (st == Status::kOk) {
-        dz = z_cmd - z_r_mm;
-        file_.model.Evaluate(in, J);  // at the point SolveZ evaluated dz (clamped z')
-        // dz = dz_m(z'), z' - dz_m(z') = z_r: d(dz)/dz_r = s / (1 - s), d(dz)/dv = dz_m_v / (1 - s),
-        // s = d(dz_m)/dz at z' (0 where z' is clamped: dz_m is then constant in z).
-        const double s = (flags & kFlagClamped) != 0 ? 0.0 : J[0];
-        const double k = 1.0 / (1.0 - s);
-        J[0] = s * k;
-        for (int v = 1; v < nv_; ++v) J[v] *= k;
-        if (!std::isfinite(dz)) st = Status::kNonFinite;
-      }
     }
+  } else {
+    st = ExactDz(z_r_mm, x_mm, theta_deg, channels, in, J, &dz, &clamped, &flags);
   }
   if (st != Status::kOk) {
     out.status = st;
@@ -180,16 +203,19 @@ InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg,
     out.z_cmd_mm = z_r_mm + prev_dz_mm_;
     return out;
   }
-  for (int k = 0; k < 3; ++k) out.J_dz_in[static_cast<std::size_t>(k)] = clamped[k] ? 0.0 : J[k];
-  for (int k = 0; k < nv_; ++k)
-    if (clamped[k]) flags |= kFlagClamped;
+  out.J_dz_in = {J[0], J[1], J[2]};
+  if (clamped != 0) [[unlikely]] {
+    for (int k = 0; k < 3; ++k)
+      if ((clamped >> k & 1u) != 0) out.J_dz_in[static_cast<std::size_t>(k)] = 0.0;
+    flags |= kFlagClamped;
+  }
   const double cap = options_.max_abs_dz_mm;
   if (std::abs(dz) > cap || (flags & kFlagDzCapped) != 0) {
     dz = dz > cap ? cap : dz < -cap ? -cap : dz;
     flags |= kFlagDzCapped;
     out.J_dz_in = {0.0, 0.0, 0.0};
   }
-  if (has_prev_) {
+  if (has_prev_ && options_.max_step_dz_mm < std::numeric_limits<double>::infinity()) {
     const double step = options_.max_step_dz_mm;
     if (dz > prev_dz_mm_ + step || dz < prev_dz_mm_ - step) {
       dz = dz > prev_dz_mm_ ? prev_dz_mm_ + step : prev_dz_mm_ - step;
@@ -320,13 +346,11 @@ ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_de
   if (!loaded_) return fail(Status::kNotLoaded);
   const bool exact = options_.exact_motor_sag;
   double in[model::kMaxVariables];
-  bool clamped[model::kMaxVariables];
+  std::uint32_t clamped = 0;
   // Eq. 9: z' is not where dz is evaluated (z_r is; SolveZ clamps that).
-  const Status st = Prepare(z_cmd_mm, x_mm, theta_deg, channels, !exact, in, clamped);
+  const Status st = Prepare(z_cmd_mm, x_mm, theta_deg, channels, !exact, in, &clamped);
   if (st != Status::kOk) return fail(st);
-  std::uint32_t flags = 0;
-  for (int k = 0; k < nv_; ++k)
-    if (clamped[k]) flags |= kFlagClamped;
+  std::uint32_t flags = clamped != 0 ? kFlagClamped : 0;
   double z = 0.0;
   int it = 0;
   if (exact) {  // z_r = z' - cap(dz(clamp(z')))

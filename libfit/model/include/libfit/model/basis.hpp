@@ -82,13 +82,14 @@ class Basis {
 // control cycle. The usual one-turn cases need no library call: for v in
 // [180, 540) v - 360 is exact (Sterbenz), likewise v + 360 on [-540, -180);
 // otherwise std::remainder (exact) with +180 mapped to -180.
+// WrapDegFar (basis.cpp) is the out-of-line std::remainder branch, so the
+// inline part stays a few compares wherever it is expanded.
+double WrapDegFar(double theta_deg) noexcept;
 inline double WrapDeg(double theta_deg) noexcept {
   if (theta_deg >= -180.0 && theta_deg < 180.0) return theta_deg;
   if (theta_deg >= 180.0 && theta_deg < 540.0) return theta_deg - 360.0;
   if (theta_deg >= -540.0 && theta_deg < -180.0) return theta_deg + 360.0;
-  double r = std::remainder(theta_deg, 360.0);  // NaN/inf stay NaN
-  if (r >= 180.0) r -= 360.0;
-  return r;
+  return WrapDegFar(theta_deg);
 }
 
 }  // namespace libfit::model

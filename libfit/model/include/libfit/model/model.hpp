@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -134,7 +135,8 @@ class Model {
   // other factor (Fourier, splines, indicator) kept as its basis values (a
   // "dot" axis), evaluated by nested Horner (value and Jacobian in one pass).
   // Blocks with <= 2 contraction axes (the paper block: x^2 times 3 x 7 in
-  // z, theta) get fixed-shape kernels. Allocation-free; call after the last
+  // z, theta) get fixed-shape kernels (Estrin along the last axis; Horner
+  // for the Jacobian when the target has FMA). Allocation-free; call after the last
   // coefficient change (copies do it themselves). Results agree with the
   // generic path to rounding (tests/model/compiled_test.cpp).
   void Compile() noexcept;
@@ -234,5 +236,66 @@ class Model {
   bool forward_fixed_ = false;  // ForwardFixed applies (set by Compile)
   bool dirty_ = true;         // coefficients may differ from tensor_
 };
+
+namespace internal {
+// Branch-free (runs every cycle): v - v is 0 for finite v, NaN for NaN and +-inf.
+inline bool SlotsFinite(unsigned used_slots, const double* in, int nv) noexcept {
+  double acc = 0.0;
+  for (int k = 0; k < nv; ++k) {
+    const double d = in[k] - in[k];
+    acc += (used_slots >> k & 1u) != 0 ? d : 0.0;
+  }
+  return acc == 0.0;
+}
+
+// Zeroes J[0..n) with plain stores. GCC turns the obvious loop into a
+// memset call, whose AVX-512 masked stores the blocks' J[k] += cannot
+// store-forward from: that stall was 17 ns of a 31 ns paper-model Evaluate
+// with Jacobian (AMD EPYC, runtime_bench). n is num_variables(): GCC's
+// -Warray-bounds, inlining this at a caller's J[3], cannot know that.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Warray-bounds"
+inline void ZeroSmall(double* J, int n) noexcept {
+  switch (n) {
+    case 8: J[7] = 0.0; [[fallthrough]];
+    case 7: J[6] = 0.0; [[fallthrough]];
+    case 6: J[5] = 0.0; [[fallthrough]];
+    case 5: J[4] = 0.0; [[fallthrough]];
+    case 4: J[3] = 0.0; [[fallthrough]];
+    case 3: J[2] = 0.0; [[fallthrough]];
+    case 2: J[1] = 0.0; [[fallthrough]];
+    case 1: J[0] = 0.0; [[fallthrough]];
+    case 0: return;
+    default:
+      for (int k = 0; k < n; ++k) J[k] = 0.0;
+  }
+}
+#pragma GCC diagnostic pop
+}  // namespace internal
+
+// Inline (with Evaluate): the per-cycle call reaches the block kernels
+// through one indirect call and no frame of its own.
+inline double Model::EvaluateFixed(const double* in, double* J_dz_in, bool compensable_only) const noexcept {
+  const int nv = num_variables();
+  if (!internal::SlotsFinite(used_slots_, in, nv)) [[unlikely]] {
+    if (J_dz_in)
+      for (int k = 0; k < nv; ++k) J_dz_in[k] = std::numeric_limits<double>::quiet_NaN();
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  const double* T = tensor_.data();
+  const CompiledBlock* cb = compiled_.data();
+  const CompiledBlock* const end = cb + compiled_.size();
+  const Block* b = blocks_.data();
+  double dz = 0.0;
+  if (J_dz_in) {
+    internal::ZeroSmall(J_dz_in, nv);
+    for (; cb != end; ++cb, ++b)
+      if (!compensable_only || b->compensable) dz += cb->fixed_der(T + cb->tensor, *cb, *b, in, J_dz_in);
+    return dz;
+  }
+  for (; cb != end; ++cb, ++b)
+    if (!compensable_only || b->compensable) dz += cb->fixed_val(T + cb->tensor, *cb, *b, in, nullptr);
+  return dz;
+}
 
 }  // namespace libfit::model

@@ -122,14 +122,19 @@ class Compensator {
  private:
   enum class AxisKind : std::uint8_t { kInterval, kAngleFull, kAngleArc };
   // Fills in[] from the arguments and applies the envelope policy; returns
-  // the status so far and sets clamped[k] for clamped slots (z excluded when
-  // skip_z).
+  // the status so far and sets bit k of *clamped for a clamped slot k (z
+  // excluded when skip_z). Inside box_lo_..box_hi_ (the usual case) that is
+  // one compare pair per slot; otherwise PrepareOutside.
   Status Prepare(double z, double x, double theta, const double* channels, bool skip_z, double* in,
-                 bool* clamped) const noexcept;
+                 std::uint32_t* clamped) const noexcept;
+  Status PrepareOutside(bool skip_z, double* in, std::uint32_t* clamped) const noexcept;
   // Solves target = u + sign cap(dz(clamp_z(u))) for u, the other slots of
   // in[] prepared (sign +1: Forward under Eq. 9; -1: the exact motor-z
   // Inverse); leaves in[0] where dz was evaluated.
   Status SolveZ(double target, double sign, double* in, double* u, std::uint32_t* flags, int* iterations) const noexcept;
+  // Inverse under exact_motor_sag: dz, J (z_r, then the other slots) and flags.
+  Status ExactDz(double z_r_mm, double x_mm, double theta_deg, const double* channels, double* in, double* J,
+                 double* dz, std::uint32_t* clamped, std::uint32_t* flags) const noexcept;
 
   bool loaded_ = false;
   CompFile file_;
@@ -138,6 +143,9 @@ class Compensator {
   int nv_ = 0;
   std::array<double, model::kMaxVariables> lo_{}, hi_{};
   std::array<AxisKind, model::kMaxVariables> kind_{};
+  // Per slot, a box inside the envelope: [lo, hi] for intervals and arcs,
+  // +-DBL_MAX for a full-turn angle (so NaN and inf fail the test).
+  std::array<double, model::kMaxVariables> box_lo_{}, box_hi_{};
   bool has_prev_ = false;
   double prev_dz_mm_ = 0.0;
 };
