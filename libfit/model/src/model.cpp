@@ -1084,13 +1084,32 @@ double Model::EvaluateCompiledBlock(const CompiledBlock& cb, const Block& b, con
 // Forward through the fixed kernels: a z-free block adds its value to c; a
 // block with z as the outer contraction axis (lo = 0, n_z <= 3) gives its z
 // rows, P times the last axis contracted, expanded from t = m (z - s) to z.
+namespace {
+// a[0..2] (powers of z) += q t^power, t = m (z - s), power <= 2 (QuadraticInZ).
+inline void AddZPower(double q, int power, double m, double s, double* a) noexcept {
+  switch (power) {
+    case 0: a[0] += q; break;
+    case 1:
+      a[1] += q * m;
+      a[0] -= q * m * s;
+      break;
+    default: {
+      const double m2 = m * m;
+      a[2] += q * m2;
+      a[1] -= 2.0 * q * m2 * s;
+      a[0] += q * m2 * s * s;
+    }
+  }
+}
+}  // namespace
+
 ForwardResult Model::ForwardFixed(const double* in, double sign) const noexcept {
-  double a2 = 0.0, a1 = 0.0, a0 = 0.0;
+  double a[3] = {0.0, 0.0, 0.0};  // dz = a[2] z^2 + a[1] z + a[0]
   const double* T = tensor_.data();
   for (size_t bi = 0; bi < compiled_.size(); ++bi) {
     const CompiledBlock& cb = compiled_[bi];
     if (z_factor_[bi] < 0) {
-      a0 += cb.fixed_val(T + cb.tensor, cb, blocks_[bi], in, nullptr);
+      a[0] += cb.fixed_val(T + cb.tensor, cb, blocks_[bi], in, nullptr);
       continue;
     }
     // z the outer of two contraction axes (fixed_rows), or the only one (rows = T).
@@ -1117,20 +1136,15 @@ ForwardResult Model::ForwardFixed(const double* in, double sign) const noexcept 
       P *= p;
     }
     const CompiledFactor& zf = cb.fx[two ? 1 : 0];
-    const double m = zf.mul, s = zf.shift;
-    // sum_i P rows[i] t^i, i <= 2
-    const double q0 = P * rows[0], q1 = zf.n > 1 ? P * rows[1] : 0.0, q2 = zf.n > 2 ? P * rows[2] : 0.0;
-    a0 += q0 - q1 * m * s + q2 * m * m * s * s;
-    a1 += q1 * m - 2.0 * q2 * m * m * s;
-    a2 += q2 * m * m;
+    for (int i = 0; i < zf.n; ++i) AddZPower(P * rows[i], zf.lo + i, zf.mul, zf.shift, a);
   }
-  return SolveQuadratic(sign * a2, sign * a1, sign * a0, in[kSlotZ]);
+  return SolveQuadratic(sign * a[2], sign * a[1], sign * a[0], in[kSlotZ]);
 }
 
 ForwardResult Model::ForwardCompiled(const double* in, double sign) const noexcept {
-  // dz = a z^2 + b z + c summed over blocks; per block the z polynomial in
-  // t = (z - shift) mul is expanded to powers of z.
-  double a2 = 0.0, a1 = 0.0, a0 = 0.0;
+  // dz = a[2] z^2 + a[1] z + a[0] summed over blocks; per block the z
+  // polynomial in t = (z - shift) mul is expanded to powers of z.
+  double a[3] = {0.0, 0.0, 0.0};
   double val[kMaxTensor];
   for (size_t bi = 0; bi < compiled_.size(); ++bi) {
     const CompiledBlock& cb = compiled_[bi];
@@ -1160,29 +1174,12 @@ ForwardResult Model::ForwardCompiled(const double* in, double sign) const noexce
                    nullptr);
     }
     if (!cb.z_first) {
-      a0 += P * val[0];
+      a[0] += P * val[0];
       continue;
     }
-    // sum_i val[i] t^(lo + i), t = m (z - s), lo + i <= 2.
-    const double m = cb.f[0].mul, s = cb.f[0].shift;
-    for (int i = 0; i < cb.f[0].n; ++i) {
-      const double q = P * val[i];
-      switch (cb.f[0].lo + i) {
-        case 0: a0 += q; break;
-        case 1:
-          a1 += q * m;
-          a0 -= q * m * s;
-          break;
-        default: {
-          const double m2 = m * m;
-          a2 += q * m2;
-          a1 -= 2.0 * q * m2 * s;
-          a0 += q * m2 * s * s;
-        }
-      }
-    }
+    for (int i = 0; i < cb.f[0].n; ++i) AddZPower(P * val[i], cb.f[0].lo + i, cb.f[0].mul, cb.f[0].shift, a);
   }
-  return SolveQuadratic(sign * a2, sign * a1, sign * a0, in[kSlotZ]);
+  return SolveQuadratic(sign * a[2], sign * a[1], sign * a[0], in[kSlotZ]);
 }
 
 Model::Model(const Model& o)
