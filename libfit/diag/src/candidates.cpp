@@ -32,9 +32,11 @@ ChannelInfo Info(const fit::FitProblem& p, int c) {
   ci.lo = v.front();
   ci.hi = v.back();
   const double tol = std::max(1e-6 * (ci.hi - ci.lo), 1e-9);
-  for (double x : v) {
-    if (ci.levels.empty() || x - ci.levels.back() > tol) ci.levels.push_back(x);
+  for (double x : v)
     if (std::abs(x - std::round(x)) > 1e-6) ci.integer = false;
+  for (double x : v) {
+    if (ci.integer) x = std::round(x);  // levels of a categorical channel are exact integers
+    if (ci.levels.empty() || x - ci.levels.back() > tol) ci.levels.push_back(x);
   }
   ci.num_levels = static_cast<int>(ci.levels.size());
   return ci;

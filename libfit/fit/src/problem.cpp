@@ -219,9 +219,16 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
           ch[c] = kNaN;
           continue;
         }
+        // A channel constant over the group keeps its exact value: a categorical
+        // level (arm id 2) must not become 1.9999999999999998 through sum * (1/n).
+        const std::vector<double>& col = *cols[c];
+        bool constant = true;
         double s = 0.0;
-        for (std::size_t r : rows) s += (*cols[c])[r];
-        ch[c] = s * inv;
+        for (std::size_t r : rows) {
+          s += col[r];
+          constant = constant && col[r] == col[rows.front()];
+        }
+        ch[c] = constant ? col[rows.front()] : s * inv;
       }
       data_x_max = std::max(data_x_max, std::abs(g.x_mm));
       data_z_max = std::max(data_z_max, std::abs(g.z_mm));
