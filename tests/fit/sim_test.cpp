@@ -156,7 +156,7 @@ TEST(FitSim, HoldoutAndRefusals) {
   const HoldoutResult h = CrossValidate(c.problem, spec, FitOptions{}, r, ho);
   std::printf("hold-out by %s: %d folds, rms %.4f max %.4f (fit rms %.4f)\n", ToString(h.kind), h.folds, h.rms_mm,
               h.max_abs_mm, r.rms_vertical_mm);
-  EXPECT_EQ(h.kind, FoldKind::kPass);  // the program extends then retracts: every pose twice
+  EXPECT_EQ(h.kind, FoldKind::kSweep);  // auto: sweeps dealt into folds
   EXPECT_GE(h.folds, 2);
   EXPECT_EQ(h.failed_folds, 0);
   EXPECT_GT(h.rms_mm, 0.9 * r.rms_vertical_mm);  // never better than the fit itself by much

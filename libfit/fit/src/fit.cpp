@@ -16,6 +16,7 @@
 
 #include "libfit/fit/cost.hpp"
 #include "libfit/io/progress.hpp"
+#include "libfit/model/kinematics.hpp"
 
 namespace libfit::fit {
 namespace {
@@ -30,12 +31,12 @@ double MedianOf(std::vector<double> v) {
   return v[m];
 }
 
-// Nominal position of the reflector (contract section 2) for given offsets and sag.
+// Position of the reflector of group g (model/kinematics.hpp) for given offsets and sag.
 Eigen::Vector3d NominalP(const DwellGroup& g, double r0, double e, double sag) {
   const double th = g.theta_deg * M_PI / 180.0;
-  const double c = std::cos(th), s = std::sin(th);
-  const double rx = r0 + g.x_mm;
-  return {g.T_mm + rx * c - e * s, rx * s + e * c, g.z_mm - sag};
+  Eigen::Vector3d P;
+  model::ReflectorPosition(g.T_mm, g.x_mm, std::cos(th), std::sin(th), g.z_mm, r0, e, sag, P.data());
+  return P;
 }
 
 class ProgressCallback final : public ceres::IterationCallback {

@@ -185,6 +185,9 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
         for (std::size_t k : kept) ss += (ax[a][k] - mean) * (ax[a][k] - mean);
         g.mean_mm[a] = mean;
         sd[a] = kept.size() > 1 ? std::sqrt(ss / static_cast<double>(kept.size() - 1)) : kNaN;
+        g.scatter_mm[a] = sd[a];
+        g.dev2_mm2[a] = ss;
+        for (std::size_t k = 1; k < kept.size(); ++k) g.lag1_mm2[a] += (ax[a][kept[k - 1]] - mean) * (ax[a][kept[k]] - mean);
         group_std[a].push_back(sd[a]);
         if (kept.size() >= 3) pooled_std[a].push_back(sd[a]);
       }
@@ -256,6 +259,16 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       if (n > 1 && std::isfinite(s)) var = ((n - 1.0) * s * s + kPrior * pooled * pooled) / (n - 1.0 + kPrior);
       g.sigma_mm[a] = std::max(std::sqrt(var / n), options.sigma_min_mm / std::sqrt(n));
     }
+  }
+  // Sweeps: runs of consecutive groups at the same session, station, theta, z and T.
+  for (std::size_t gi = 0; gi < p.groups.size(); ++gi) {
+    auto& g = p.groups[gi];
+    if (gi == 0) continue;
+    const auto& h = p.groups[gi - 1];
+    const bool same = g.session == h.session && g.station == h.station &&
+                      std::abs(model::WrapDeg(g.theta_deg - h.theta_deg)) <= options.pose_key_tol_deg &&
+                      std::abs(g.z_mm - h.z_mm) <= options.pose_key_tol_mm && std::abs(g.T_mm - h.T_mm) <= options.pose_key_tol_mm;
+    g.sweep = h.sweep + (same ? 0 : 1);
   }
   // Pass numbering: k-th visit of the same pose (session, station, z, x, theta, T).
   std::map<std::tuple<int, long, long, long, long>, int> visits;

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -44,12 +45,23 @@ struct DwellGroup {
   int session = 0;
   int station = 0;           // index into FitProblem::stations
   int pass = 0;              // 0 for the first visit of this pose, 1 for the next, ...
+  // Run of consecutive groups of one session at the same station, theta, z
+  // and T: the program's sweep of the arm (0, 1, ... over the problem). Groups
+  // of one sweep share the time-local state of the robot, so hold-out folds
+  // keep them together.
+  int sweep = 0;
   int count = 0;             // samples kept
   int trimmed = 0;           // samples trimmed as outliers
   long first_row = 0, last_row = 0;  // 0-based rows of the log
   long first_line = 0;       // source line of the first row (for messages)
   Eigen::Vector3d mean_mm = Eigen::Vector3d::Zero();   // robust mean of X, Y, Z (tracker frame)
   Eigen::Vector3d sigma_mm = Eigen::Vector3d::Ones();  // standard error of mean_mm per axis
+  // Within-dwell scatter of the kept samples (tracker frame, per axis), for
+  // the noise floor: per-sample standard deviation (NaN below 2 samples), and
+  // the sums over consecutive kept samples of d_k d_k+1 and d_k^2 (d: deviation
+  // from the mean, mm^2) that give the lag-1 autocorrelation when pooled.
+  Eigen::Vector3d scatter_mm = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d lag1_mm2 = Eigen::Vector3d::Zero(), dev2_mm2 = Eigen::Vector3d::Zero();
   double t_s = 0.0, t_begin_s = 0.0, t_end_s = 0.0;
   double z_mm = 0.0, x_mm = 0.0, theta_deg = 0.0, T_mm = 0.0, comp_mm = 0.0;  // axis means
 };

@@ -1,0 +1,141 @@
+#include "libfit/fit/linearized.hpp"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "libfit/fit/cost.hpp"
+#include "libfit/model/kinematics.hpp"
+
+namespace libfit::fit {
+namespace {
+
+Eigen::Matrix3d Skew(const Eigen::Vector3d& a) {
+  Eigen::Matrix3d m;
+  m << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
+  return m;
+}
+
+// Model inputs of group g (z slot: the motor z).
+void Inputs(const FitProblem& p, const std::vector<int>& chmap, int g, std::vector<double>* in) {
+  in->resize(chmap.size());
+  for (std::size_t k = 0; k < chmap.size(); ++k) (*in)[k] = p.channel(g, chmap[k]);
+}
+
+}  // namespace
+
+Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOptions& options, WeightMode weights) {
+  if (fit.residuals.size() != p.groups.size()) throw std::invalid_argument("Linearize: the fit has no residuals");
+  Linearization lin;
+  lin.parameter_names = fit.parameter_names;
+  const int np = static_cast<int>(fit.parameter_names.size());
+  const model::Model& m = fit.model;
+  const int nc = options.fit_model ? m.num_coefficients() : 0;
+  const int S = static_cast<int>(p.stations.size());
+  // Column layout (as Fit's tangent order).
+  std::vector<int> col_station(static_cast<std::size_t>(S), -1);
+  int col = 0;
+  for (int s = 0; s < S; ++s)
+    if (fit.poses[static_cast<std::size_t>(s)].observed) {
+      col_station[static_cast<std::size_t>(s)] = col;
+      for (int k = 0; k < 6; ++k) lin.param_station.push_back(s);
+      col += 6;
+    }
+  const int col_off = options.fit_offsets ? col : -1;
+  if (options.fit_offsets) {
+    lin.param_station.push_back(-1);
+    lin.param_station.push_back(-1);
+    col += 2;
+  }
+  lin.coef_offset = col;
+  for (int k = 0; k < nc; ++k) lin.param_station.push_back(-1);
+  col += nc;
+  if (col != np) throw std::invalid_argument("Linearize: parameter layout differs from the fit's");
+
+  for (int g = 0; g < p.num_groups(); ++g)
+    if (fit.residuals[static_cast<std::size_t>(g)].active) lin.groups.push_back(g);
+  const int n = lin.num_groups();
+  lin.J = Eigen::MatrixXd::Zero(3 * n, np);
+  lin.r.resize(3 * n);
+  lin.sqrt_weight.resize(n);
+  lin.to_vertical.resize(static_cast<std::size_t>(n));
+  const std::vector<int> chmap = ModelChannelMap(p, m);
+  std::vector<double> in, scratch, ds_dc(static_cast<std::size_t>(std::max(nc, 1)));
+  for (int i = 0; i < n; ++i) {
+    const int g = lin.groups[static_cast<std::size_t>(i)];
+    const DwellGroup& gr = p.groups[static_cast<std::size_t>(g)];
+    const GroupResidual& res = fit.residuals[static_cast<std::size_t>(g)];
+    const StationPose& pose = fit.poses[static_cast<std::size_t>(gr.station)];
+    const Eigen::Matrix3d R = pose.q.toRotationMatrix();
+    Inputs(p, chmap, g, &in);
+    const double sag = m.num_coefficients() > 0
+                           ? SagOf(m, in.data(), m.coefficients().data(), ds_dc.data(), &scratch, options.implicit_sag)
+                           : 0.0;
+    const double th = gr.theta_deg * M_PI / 180.0;
+    const double c = std::cos(th), s = std::sin(th);
+    Eigen::Vector3d P;
+    model::ReflectorPosition(gr.T_mm, gr.x_mm, c, s, gr.z_mm, fit.r0_mm, fit.e_mm, sag, P.data());
+    const Eigen::Vector3d w = gr.sigma_mm.cwiseInverse();
+    const double sw = weights == WeightMode::kUnit ? 1.0 : std::sqrt(std::max(res.weight, 1e-12));
+    lin.sqrt_weight[i] = sw;
+    const Eigen::Vector3d RP = R * P;
+    lin.r.segment<3>(3 * i) = sw * w.cwiseProduct(gr.mean_mm - RP - pose.t_mm);
+    auto Ji = lin.J.middleRows(3 * i, 3);
+    const int cs = col_station[static_cast<std::size_t>(gr.station)];
+    Ji.block<3, 3>(0, cs) = sw * w.asDiagonal() * Skew(RP);   // d r / d omega
+    Ji.block<3, 3>(0, cs + 3) = -sw * Eigen::Matrix3d(w.asDiagonal());  // d r / d t
+    if (col_off >= 0) {
+      Ji.col(col_off) = -sw * w.cwiseProduct(R * Eigen::Vector3d(c, s, 0.0));
+      Ji.col(col_off + 1) = -sw * w.cwiseProduct(R * Eigen::Vector3d(-s, c, 0.0));
+    }
+    const Eigen::Vector3d dz = sw * w.cwiseProduct(R.col(2));  // P_z = z - sag: d r / d sag = W R e_z
+    for (int k = 0; k < nc; ++k) Ji.col(lin.coef_offset + k) = dz * ds_dc[static_cast<std::size_t>(k)];
+    lin.to_vertical[static_cast<std::size_t>(i)] = (R.transpose() * gr.sigma_mm.asDiagonal()).row(2);
+  }
+  return lin;
+}
+
+Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Linearization& lin,
+                           const model::Model& terms) {
+  const int n = lin.num_groups();
+  const int m = terms.num_coefficients();
+  Eigen::MatrixXd K(3 * n, m);
+  const std::vector<int> chmap = ModelChannelMap(p, terms);
+  std::vector<double> in, row(static_cast<std::size_t>(std::max(m, 1)));
+  for (int i = 0; i < n; ++i) {
+    const int g = lin.groups[static_cast<std::size_t>(i)];
+    const DwellGroup& gr = p.groups[static_cast<std::size_t>(g)];
+    Inputs(p, chmap, g, &in);
+    bool finite = true;
+    for (double v : in) finite = finite && std::isfinite(v);
+    if (!finite) {
+      K.middleRows(3 * i, 3).setConstant(std::numeric_limits<double>::quiet_NaN());
+      continue;
+    }
+    terms.DesignRow(in.data(), row.data());
+    const Eigen::Matrix3d R = fit.poses[static_cast<std::size_t>(gr.station)].q.toRotationMatrix();
+    const Eigen::Vector3d dz = lin.sqrt_weight[i] * gr.sigma_mm.cwiseInverse().cwiseProduct(R.col(2));
+    for (int k = 0; k < m; ++k) K.block<3, 1>(3 * i, k) = dz * row[static_cast<std::size_t>(k)];
+  }
+  return K;
+}
+
+Eigen::MatrixXd DisplacementColumns(const FitProblem& p, const FitResult& fit, const Linearization& lin,
+                                    const std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>>& dP_dc) {
+  const int n = lin.num_groups();
+  if (static_cast<int>(dP_dc.size()) != n) throw std::invalid_argument("DisplacementColumns: one matrix per group");
+  const int m = n > 0 ? static_cast<int>(dP_dc.front().cols()) : 0;
+  Eigen::MatrixXd K(3 * n, m);
+  for (int i = 0; i < n; ++i) {
+    const DwellGroup& gr = p.groups[static_cast<std::size_t>(lin.groups[static_cast<std::size_t>(i)])];
+    if (dP_dc[static_cast<std::size_t>(i)].cols() != m)
+      throw std::invalid_argument("DisplacementColumns: every group needs the same number of columns");
+    const Eigen::Matrix3d R = fit.poses[static_cast<std::size_t>(gr.station)].q.toRotationMatrix();
+    K.middleRows(3 * i, 3) = -lin.sqrt_weight[i] * gr.sigma_mm.cwiseInverse().asDiagonal() * R * dP_dc[static_cast<std::size_t>(i)];
+  }
+  return K;
+}
+
+}  // namespace libfit::fit
