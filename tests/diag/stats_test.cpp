@@ -1,4 +1,4 @@
-// Distribution tails against closed forms and scipy-independent identities.
+// Distribution tails (Boost.Math) against closed forms.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,16 +8,6 @@
 
 namespace libfit::diag {
 namespace {
-
-TEST(Stats, BetaClosedForms) {
-  // I_x(1, b) = 1 - (1 - x)^b, I_x(a, 1) = x^a.
-  for (double x : {0.01, 0.3, 0.77, 0.99}) {
-    EXPECT_NEAR(RegularizedBeta(1.0, 3.5, x), 1.0 - std::pow(1.0 - x, 3.5), 1e-12);
-    EXPECT_NEAR(RegularizedBeta(2.5, 1.0, x), std::pow(x, 2.5), 1e-12);
-    EXPECT_NEAR(RegularizedBeta(2.0, 3.0, x) + RegularizedBeta(3.0, 2.0, 1.0 - x), 1.0, 1e-12);
-  }
-  EXPECT_TRUE(std::isnan(RegularizedBeta(-1.0, 1.0, 0.5)));
-}
 
 TEST(Stats, StudentAndF) {
   // t with 1 dof is Cauchy: P(T > t) = 1/2 - atan(t)/pi.
@@ -29,6 +19,12 @@ TEST(Stats, StudentAndF) {
   // F(2, d2): P(F > f) = (1 + 2 f / d2)^(-d2/2).
   for (double f : {0.1, 1.0, 6.0}) EXPECT_NEAR(FSurvival(f, 2.0, 9.0), std::pow(1.0 + 2.0 * f / 9.0, -4.5), 1e-12);
   EXPECT_EQ(FSurvival(0.0, 3.0, 4.0), 1.0);
+  EXPECT_TRUE(std::isnan(FSurvival(1.0, -1.0, 4.0)));
+  // Far tails stay accurate (the screen's F values reach 1e5).
+  EXPECT_NEAR(FSurvival(1e4, 2.0, 9.0), std::pow(1.0 + 2e4 / 9.0, -4.5), 1e-12 * std::pow(1.0 + 2e4 / 9.0, -4.5));
+  // Two-sided quantile: 2 dof, P(|T| <= q) = q / sqrt(q^2 + 2).
+  const double q = TQuantile(0.95, 2.0);
+  EXPECT_NEAR(q / std::sqrt(q * q + 2.0), 0.95, 1e-12);
 }
 
 TEST(Profile, BinsMeansAndAnova) {

@@ -87,6 +87,9 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
   std::vector<Candidate> out;
   const double xm = p.x_max_mm > 0 ? p.x_max_mm : 1.0;
   auto finish = [&](Candidate c) {
+    std::set<std::string> vars;
+    for (const auto& f : c.factors) vars.insert(f.first);
+    c.order = vars.size() > 1 ? 2 : 1;  // a main effect is a function of one variable
     c.compensable = true;
     for (const auto& ch : c.channels) c.compensable = c.compensable && ChannelKnownAtRunTime(ch, o);
     for (const auto& q : out)

@@ -10,6 +10,8 @@
 #include <sstream>
 
 #include "libfit/diag/stats.hpp"
+#include "libfit/fit/holdout.hpp"
+#include "libfit/fit/linearized.hpp"
 #include "libfit/fit/report.hpp"
 #include "libfit/io/progress.hpp"
 
@@ -73,12 +75,6 @@ std::vector<double> InSampleVertical(const fit::ModelFit& m) {
   return v;
 }
 
-json ErrorsJson(const fit::ModelFit& m) {
-  return {{"rms_mm", Num(m.fit.rms_vertical_mm)}, {"max_abs_mm", Num(m.fit.max_abs_vertical_mm)},
-          {"holdout_rms_mm", Num(m.holdout.rms_mm)}, {"holdout_max_abs_mm", Num(m.holdout.max_abs_mm)},
-          {"coefficients", m.fit.model.num_coefficients()}};
-}
-
 // The added block's contribution over the groups, its propagated sigma and its estimates.
 json BlockJson(const fit::FitProblem& p, const fit::ModelFit& m, const std::string& name) {
   const model::Model& mod = m.fit.model;
@@ -120,6 +116,23 @@ json BlockJson(const fit::FitProblem& p, const fit::ModelFit& m, const std::stri
   return j;
 }
 
+// Columns of a candidate on the linearisation (NaN rows: a channel missing).
+Eigen::MatrixXd CandidateColumns(const fit::FitProblem& p, const fit::FitResult& fit, const fit::Linearization& lin,
+                                 const Candidate& c) {
+  return fit::SagColumns(p, fit, lin, OneBlock(c));
+}
+
+// Thin orthonormal basis of the columns of J (what the fit absorbs).
+Eigen::MatrixXd AbsorbedBasis(const fit::Linearization& lin) { return OrthoBasis(lin.J); }
+
+std::vector<int> NotExportedCoefficients(const model::Model& m) {
+  std::vector<int> out;
+  for (const auto& b : m.blocks())
+    if (!b.compensable)
+      for (int k = 0; k < b.size; ++k) out.push_back(b.offset + k);
+  return out;
+}
+
 }  // namespace
 
 bool DiagnosisOptions::IsValid(std::string* error) const {
@@ -129,115 +142,68 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   };
   if (!pipeline.IsValid(error) || !candidates.IsValid(error) || !profile.IsValid(error)) return false;
   if (max_effects < 0) return fail("max_effects must be >= 0");
-  if (refits_per_round < 1) return fail("refits_per_round must be >= 1");
+  if (holdouts_per_round < 1) return fail("holdouts_per_round must be >= 1");
   if (!(screen_p_max > 0.0 && screen_p_max <= 1.0)) return fail("screen_p_max must be in (0, 1]");
-  if (!(accept_p_max > 0.0 && accept_p_max <= 1.0)) return fail("accept_p_max must be in (0, 1]");
+  if (!(min_explained_floor >= 0.0)) return fail("min_explained_floor must be >= 0");
+  if (!(min_explained_rms_mm >= 0.0)) return fail("min_explained_rms_mm must be >= 0");
   if (!(min_relative_improvement >= 0.0 && min_relative_improvement < 1.0))
     return fail("min_relative_improvement must be in [0, 1)");
-  if (!(min_explained_rms_mm >= 0.0)) return fail("min_explained_rms_mm must be >= 0");
+  if (!(min_z >= 0.0)) return fail("min_z must be >= 0");
+  if (!(max_downweighted_fraction >= 0.0 && max_downweighted_fraction <= 1.0))
+    return fail("max_downweighted_fraction must be in [0, 1]");
   return true;
 }
 
-std::vector<ScreenResult> Screen(const fit::FitProblem& p, const fit::ModelFit& current,
-                                 const std::vector<Candidate>& candidates) {
+std::vector<ScreenResult> Screen(const fit::FitProblem& p, const fit::FitResult& current, const fit::Linearization& lin,
+                                 const std::vector<Candidate>& candidates, const std::vector<char>& used) {
   std::vector<ScreenResult> out;
-  const auto& res = current.fit.residuals;
-  std::vector<int> rows;
-  for (int g = 0; g < p.num_groups(); ++g)
-    if (res[static_cast<std::size_t>(g)].active && std::isfinite(res[static_cast<std::size_t>(g)].vertical_mm)) rows.push_back(g);
-  const Eigen::Index n = static_cast<Eigen::Index>(rows.size());
+  const Eigen::Index n = lin.J.rows();
   if (n < 3) return out;
-  // Weights: the fit's robust weights (a down-weighted group does not drive the screen).
-  Eigen::VectorXd w(n), r(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const auto& gr = res[static_cast<std::size_t>(rows[static_cast<std::size_t>(i)])];
-    w[i] = std::sqrt(std::max(gr.weight, 1e-6));
-    r[i] = -gr.vertical_mm * w[i];  // sag residual: + = fork lower than the model
-  }
-  // What the fit absorbs: per station offset and tilt (vertical ~ 1, X, Y of
-  // the point in the robot frame) and the current model's blocks.
-  const int S = static_cast<int>(p.stations.size());
-  const Eigen::MatrixXd Dm = Design(p, current.fit.model, rows);
-  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(n, 3 * S + Dm.cols());
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const auto& gr = p.groups[static_cast<std::size_t>(rows[static_cast<std::size_t>(i)])];
-    const double th = gr.theta_deg * M_PI / 180.0, rr = current.fit.r0_mm + gr.x_mm, e = current.fit.e_mm;
-    const double X = gr.T_mm + rr * std::cos(th) - e * std::sin(th), Y = rr * std::sin(th) + e * std::cos(th);
-    N(i, 3 * gr.station) = 1.0;
-    N(i, 3 * gr.station + 1) = X * 1e-3;
-    N(i, 3 * gr.station + 2) = Y * 1e-3;
-    for (Eigen::Index k = 0; k < Dm.cols(); ++k) N(i, 3 * S + k) = std::isfinite(Dm(i, k)) ? Dm(i, k) : 0.0;
-  }
-  N = w.asDiagonal() * N;
-  const Eigen::MatrixXd QN = OrthoBasis(N);
-  const Eigen::VectorXd rp = r - QN * (QN.transpose() * r);
+  const Eigen::MatrixXd Q = AbsorbedBasis(lin);
+  const Eigen::VectorXd rp = lin.r - Q * (Q.transpose() * lin.r);
   const double rss0 = rp.squaredNorm();
   for (std::size_t ci = 0; ci < candidates.size(); ++ci) {
+    if (used[ci]) continue;
     ScreenResult s;
     s.candidate = static_cast<int>(ci);
-    s.groups = static_cast<int>(n);
-    s.rss_before_mm2 = s.rss_after_mm2 = rss0;
-    model::Model one;
+    s.rows = static_cast<int>(n);
+    s.rss_before = s.rss_after = rss0;
+    Eigen::MatrixXd K;
     try {
-      one = OneBlock(candidates[ci]);
+      K = CandidateColumns(p, current, lin, candidates[ci]);
     } catch (const std::invalid_argument&) {
       out.push_back(s);
       continue;
     }
-    Eigen::MatrixXd D;
-    try {
-      D = Design(p, one, rows);
-    } catch (const std::invalid_argument&) {
+    if (!K.allFinite()) {  // a channel missing in some log: not screened
       out.push_back(s);
       continue;
     }
-    if (!D.allFinite()) {  // a channel missing in some log: not screened
-      out.push_back(s);
-      continue;
+    const Eigen::MatrixXd Kp = K - Q * (Q.transpose() * K);
+    // New directions: columns of Kp not negligible against K.
+    Eigen::MatrixXd Ks = Kp;
+    for (Eigen::Index k = 0; k < Ks.cols(); ++k) {
+      const double nk = K.col(k).norm();
+      Ks.col(k) = nk > 0 ? Eigen::VectorXd(Kp.col(k) / nk) : Eigen::VectorXd::Zero(n);
     }
-    D = w.asDiagonal() * D;
-    const Eigen::MatrixXd Dp = D - QN * (QN.transpose() * D);
-    // New directions: columns of Dp not negligible against D.
-    Eigen::MatrixXd Dps = Dp;
-    for (Eigen::Index k = 0; k < Dps.cols(); ++k) {
-      const double nd = D.col(k).norm();
-      Dps.col(k) = nd > 0 ? Eigen::VectorXd(Dp.col(k) / nd) : Eigen::VectorXd::Zero(n);
-    }
-    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Dps);
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Ks);
     qr.setThreshold(1e-7);
     const Eigen::Index m = qr.rank();
     s.added_rank = static_cast<int>(m);
-    const Eigen::Index dof = n - QN.cols() - m;
+    const Eigen::Index dof = n - Q.cols() - m;
     if (m == 0 || dof < 1) {
       out.push_back(s);
       continue;
     }
-    const Eigen::MatrixXd QD = qr.householderQ() * Eigen::MatrixXd::Identity(n, m);
-    const double gain = (QD.transpose() * rp).squaredNorm();
-    s.rss_after_mm2 = std::max(rss0 - gain, 1e-300);
-    s.f_stat = (gain / static_cast<double>(m)) / (s.rss_after_mm2 / static_cast<double>(dof));
+    const Eigen::MatrixXd QK = qr.householderQ() * Eigen::MatrixXd::Identity(n, m);
+    const double gain = (QK.transpose() * rp).squaredNorm();
+    s.rss_after = std::max(rss0 - gain, 1e-300);
+    s.f_stat = (gain / static_cast<double>(m)) / (s.rss_after / static_cast<double>(dof));
     s.p_value = FSurvival(s.f_stat, static_cast<double>(m), static_cast<double>(dof));
-    s.bic_gain = static_cast<double>(n) * std::log(rss0 / s.rss_after_mm2) - static_cast<double>(m) * std::log(static_cast<double>(n));
+    s.bic_gain = static_cast<double>(n) * std::log(rss0 / s.rss_after) - static_cast<double>(m) * std::log(static_cast<double>(n));
     out.push_back(s);
   }
   return out;
-}
-
-double PairedImprovementP(const std::vector<double>& before, const std::vector<double>& after, int* n_out) {
-  std::vector<double> d;
-  for (std::size_t g = 0; g < std::min(before.size(), after.size()); ++g)
-    if (std::isfinite(before[g]) && std::isfinite(after[g])) d.push_back(before[g] * before[g] - after[g] * after[g]);
-  if (n_out) *n_out = static_cast<int>(d.size());
-  if (d.size() < 3) return 1.0;
-  double mean = 0.0;
-  for (double v : d) mean += v;
-  mean /= static_cast<double>(d.size());
-  double var = 0.0;
-  for (double v : d) var += (v - mean) * (v - mean);
-  var /= static_cast<double>(d.size() - 1);
-  if (!(var > 0.0)) return mean > 0.0 ? 0.0 : 1.0;
-  const double t = mean / std::sqrt(var / static_cast<double>(d.size()));
-  return TSurvival(t, static_cast<double>(d.size() - 1));
 }
 
 DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline, const DiagnosisOptions& o) {
@@ -247,26 +213,36 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   out.final_fit = baseline;
   json& dj = out.diagnosis_json;
   dj["method"] = {
-      {"residual", "in-sample vertical residual per dwell group (measured - predicted height, mm; + = fork higher than the model)"},
-      {"units", "dwell groups are the independent units of every test"},
-      {"screen", "linear regression of the residual on each candidate after projecting out per-station offset and tilt and the current model; F-test"},
-      {"selection", "forward: full warm-started refit with hold-out of the best screened candidates; added when the hold-out rms drops by >= min_relative_improvement and a one-sided paired t-test on held-out squared errors gives p < accept_p_max"}};
-  dj["options"] = {{"max_effects", o.max_effects}, {"refits_per_round", o.refits_per_round},
-                   {"screen_p_max", o.screen_p_max}, {"accept_p_max", o.accept_p_max},
-                   {"min_relative_improvement", o.min_relative_improvement},
+      {"residual", "vertical residual per dwell group (measured - predicted height, mm; + = fork higher than the model)"},
+      {"units", "dwell groups are the units of the fit; sweeps (runs of groups at one station, theta, z, T) of the standard errors"},
+      {"screen", "the fit linearised at its solution; each candidate's 3-D design columns, with every fit parameter projected out, regressed on the whitened residual; F statistic"},
+      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors; among accepted candidates within one standard error of the best: compensable, then main effect, then fewer coefficients"}};
+  dj["options"] = {{"max_effects", o.max_effects}, {"holdouts_per_round", o.holdouts_per_round},
+                   {"screen_p_max", o.screen_p_max}, {"min_explained_floor", o.min_explained_floor},
                    {"min_explained_rms_mm", o.min_explained_rms_mm},
+                   {"min_relative_improvement", o.min_relative_improvement}, {"min_z", o.min_z},
+                   {"max_downweighted_fraction", o.max_downweighted_fraction},
                    {"motion_inputs", o.candidates.motion_inputs}, {"holdout_folds", fit::ToString(baseline.holdout.kind)}};
   if (!baseline.fit.summary.usable || !std::isfinite(baseline.holdout.rms_mm)) {
     dj["status"] = "skipped: the baseline fit has no usable hold-out";
     return out;
   }
+  out.noise = fit::EstimateNoiseFloor(p, baseline.fit);
+  const double floor = std::isfinite(out.noise.floor_mm) ? out.noise.floor_mm : 0.0;
+  const double min_explained = std::max(o.min_explained_floor * floor, o.min_explained_rms_mm);
+  dj["min_explained_rms_mm"] = min_explained;
+  fit::HoldoutOptions hopt = o.pipeline.holdout;
+  hopt.kind = baseline.holdout.kind;  // the folds the baseline's hold-out resolved to
+  fit::FoldKind kind = hopt.kind;
+  const std::vector<int> fold = fit::MakeFolds(p, hopt, &kind);
+
   const std::vector<Candidate> cands = BuildCandidates(p, o.candidates);
   json cj = json::array();
-  for (const auto& c : cands) cj.push_back({{"name", c.name}, {"kind", c.kind}, {"channels", c.channels}, {"compensable", c.compensable}});
+  for (const auto& c : cands)
+    cj.push_back({{"name", c.name}, {"kind", c.kind}, {"channels", c.channels}, {"compensable", c.compensable}, {"order", c.order}});
   dj["candidates"] = cj;
   json prof = json::array();
-  const std::vector<double> base_res = InSampleVertical(baseline);
-  for (const auto& pr : ProfileAll(p, base_res, o.profile)) prof.push_back(ToJson(pr));
+  for (const auto& pr : ProfileAll(p, InSampleVertical(baseline), o.profile)) prof.push_back(ToJson(pr));
   dj["baseline_profiles"] = prof;
 
   fit::PipelineOptions trial = o.pipeline;
@@ -274,6 +250,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   trial.fit.compute_observability = false;
   trial.fit.progress = false;
   trial.holdout.progress = false;
+  trial.holdout.kind = kind;
   std::unique_ptr<io::Progress> progress;
   if (o.progress && io::Progress::Enabled())
     progress = std::make_unique<io::Progress>("diagnose: rounds", static_cast<std::size_t>(o.max_effects));
@@ -285,95 +262,124 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   for (int round = 0; round < o.max_effects; ++round) {
     json rj;
     rj["round"] = round + 1;
-    rj["holdout_rms_mm"] = Num(current.holdout.rms_mm);
-    std::vector<ScreenResult> sc = Screen(p, current, cands);
-    std::vector<ScreenResult> pass;
-    for (const auto& s : sc)
-      if (!used[static_cast<std::size_t>(s.candidate)] && s.added_rank > 0 && s.p_value < o.screen_p_max) pass.push_back(s);
-    std::sort(pass.begin(), pass.end(), [](const ScreenResult& a, const ScreenResult& b) { return a.bic_gain > b.bic_gain; });
-    std::vector<ScreenResult> ranked = sc;
-    std::sort(ranked.begin(), ranked.end(), [](const ScreenResult& a, const ScreenResult& b) { return a.bic_gain > b.bic_gain; });
+    const int G = std::max(current.fit.summary.groups, 1);
+    const double down = static_cast<double>(current.fit.summary.downweighted_groups) / G;
+    const fit::WeightMode wm = down > o.max_downweighted_fraction ? fit::WeightMode::kUnit : fit::WeightMode::kRobust;
+    rj["weights"] = wm == fit::WeightMode::kUnit ? "unit (the robust loss down-weights " + std::to_string(current.fit.summary.downweighted_groups) +
+                                                       " groups: misfit, not outliers)"
+                                                 : "robust";
+    const fit::Linearization lin = fit::Linearize(p, current.fit, o.pipeline.fit, wm);
+    const fit::HoldoutResult h0 = fit::LinearCrossValidate(p, lin, fold, kind);
+    rj["holdout_rms_mm"] = Num(h0.rms_mm);
+    std::vector<ScreenResult> sc = Screen(p, current.fit, lin, cands, used);
+    std::sort(sc.begin(), sc.end(), [](const ScreenResult& a, const ScreenResult& b) { return a.bic_gain > b.bic_gain; });
     json sj = json::array();
-    for (std::size_t k = 0; k < ranked.size() && k < 10; ++k) {
-      const auto& s = ranked[k];
+    for (std::size_t k = 0; k < sc.size() && k < 10; ++k) {
+      const auto& s = sc[k];
       sj.push_back({{"name", cands[static_cast<std::size_t>(s.candidate)].name}, {"added_rank", s.added_rank},
                     {"f_stat", Num(s.f_stat)}, {"p_value", Num(s.p_value)}, {"bic_gain", Num(s.bic_gain)},
-                    {"variance_explained", s.rss_before_mm2 > 0 ? json(1.0 - s.rss_after_mm2 / s.rss_before_mm2) : json(nullptr)}});
+                    {"variance_explained", s.rss_before > 0 ? json(1.0 - s.rss_after / s.rss_before) : json(nullptr)}});
     }
     rj["screen_top"] = sj;
+    std::vector<ScreenResult> pass;
+    for (const auto& s : sc)
+      if (s.added_rank > 0 && s.p_value < o.screen_p_max && static_cast<int>(pass.size()) < o.holdouts_per_round) pass.push_back(s);
     rj["screen_passed"] = pass.size();
-    if (pass.empty()) {
+    if (pass.empty() || !std::isfinite(h0.rms_mm)) {
       stop = "no candidate explains the residual significantly (screen)";
       rj["result"] = stop;
       rounds.push_back(rj);
       break;
     }
+    // Linearised hold-out of each screened candidate.
+    std::vector<CandidateHoldout> hs;
     json tj = json::array();
-    int best = -1;
-    fit::ModelFit best_fit;
-    double best_p = 1.0;
-    int best_n = 0;
-    for (std::size_t k = 0; k < pass.size() && static_cast<int>(k) < o.refits_per_round; ++k) {
-      const Candidate& c = cands[static_cast<std::size_t>(pass[k].candidate)];
-      fit::ModelFit m;
-      try {
-        m = fit::FitModel(p, WithCandidate(current.spec, c), current.name + "+" + c.kind, trial, &current.fit);
-      } catch (const std::invalid_argument& e) {
-        tj.push_back({{"name", c.name}, {"error", e.what()}});
-        continue;
-      }
-      json t = {{"name", c.name}, {"usable", m.fit.summary.usable}, {"holdout_rms_mm", Num(m.holdout.rms_mm)}};
-      if (!HasBlock(m.spec, c.name)) {
-        t["refused"] = m.notes;
-        tj.push_back(t);
-        used[static_cast<std::size_t>(pass[k].candidate)] = 1;
-        continue;
-      }
-      int np = 0;
-      const double pv = PairedImprovementP(current.holdout.vertical_mm, m.holdout.vertical_mm, &np);
-      t["paired_p_value"] = Num(pv);
-      t["relative_improvement"] = Num((current.holdout.rms_mm - m.holdout.rms_mm) / current.holdout.rms_mm);
-      tj.push_back(t);
-      if (m.fit.summary.usable && std::isfinite(m.holdout.rms_mm) &&
-          (best < 0 || m.holdout.rms_mm < best_fit.holdout.rms_mm)) {
-        best = pass[k].candidate;
-        best_fit = std::move(m);
-        best_p = pv;
-        best_n = np;
-      }
+    for (const auto& s : pass) {
+      const Candidate& c = cands[static_cast<std::size_t>(s.candidate)];
+      const Eigen::MatrixXd K = CandidateColumns(p, current.fit, lin, c);
+      const fit::HoldoutResult h = fit::LinearCrossValidate(p, lin, fold, kind, &K);
+      CandidateHoldout ch;
+      ch.candidate = s.candidate;
+      ch.holdout_rms_mm = h.rms_mm;
+      ch.vertical_mm = h.vertical_mm;
+      const fit::HoldoutDifference d = fit::CompareHoldouts(p, h0.vertical_mm, h.vertical_mm);
+      ch.explained_rms_mm = d.diff_mm2 > 0 ? std::sqrt(d.diff_mm2) : 0.0;
+      ch.relative_improvement = d.ms_a_mm2 > 0 ? 1.0 - std::sqrt(d.ms_b_mm2 / d.ms_a_mm2) : 0.0;
+      ch.z = d.se_mm2 > 0 ? d.diff_mm2 / d.se_mm2 : (d.diff_mm2 > 0 ? INFINITY : 0.0);
+      const bool complete = h.groups == h0.groups && h.unidentifiable_folds == h0.unidentifiable_folds;
+      ch.accepted = complete && std::isfinite(h.rms_mm) && ch.explained_rms_mm >= min_explained &&
+                    ch.relative_improvement >= o.min_relative_improvement && ch.z >= o.min_z;
+      tj.push_back({{"name", c.name}, {"holdout_rms_mm", Num(h.rms_mm)}, {"explained_rms_mm", ch.explained_rms_mm},
+                    {"relative_improvement", Num(ch.relative_improvement)}, {"z", Num(ch.z)},
+                    {"unidentifiable_folds", h.unidentifiable_folds}, {"accepted", ch.accepted}});
+      hs.push_back(std::move(ch));
     }
-    rj["refits"] = tj;
-    const double rel = best >= 0 ? (current.holdout.rms_mm - best_fit.holdout.rms_mm) / current.holdout.rms_mm : 0.0;
-    const double h0 = current.holdout.rms_mm, h1 = best >= 0 ? best_fit.holdout.rms_mm : h0;
-    const double explained = h1 < h0 ? std::sqrt(h0 * h0 - h1 * h1) : 0.0;
-    rj["best_explained_rms_mm"] = explained;
-    if (best < 0 || !(rel >= o.min_relative_improvement) || !(best_p < o.accept_p_max) ||
-        !(explained >= o.min_explained_rms_mm)) {
+    rj["holdouts"] = tj;
+    // Best accepted, then the one-standard-error preference among those close to it.
+    int best = -1;
+    for (std::size_t k = 0; k < hs.size(); ++k)
+      if (hs[k].accepted && (best < 0 || hs[k].holdout_rms_mm < hs[static_cast<std::size_t>(best)].holdout_rms_mm)) best = static_cast<int>(k);
+    if (best < 0) {
       std::ostringstream os;
-      if (best < 0) os << "no refit usable";
-      else
-        os << "best candidate '" << cands[static_cast<std::size_t>(best)].name << "' lowers the hold-out rms by "
-           << 100.0 * rel << " % (explains " << 1e3 * explained << " um rms, paired p = " << best_p
-           << "): not significant";
+      int top = 0;
+      for (std::size_t k = 1; k < hs.size(); ++k)
+        if (hs[k].holdout_rms_mm < hs[static_cast<std::size_t>(top)].holdout_rms_mm) top = static_cast<int>(k);
+      const auto& t = hs[static_cast<std::size_t>(top)];
+      os << "best candidate '" << cands[static_cast<std::size_t>(t.candidate)].name << "' explains "
+         << 1e3 * t.explained_rms_mm << " um of hold-out rms (" << 100.0 * t.relative_improvement << " %, z "
+         << t.z << "); needs " << 1e3 * min_explained << " um, " << 100.0 * o.min_relative_improvement << " % and z "
+         << o.min_z << ": not added";
       stop = os.str();
       rj["result"] = stop;
       rounds.push_back(rj);
       break;
     }
+    const auto& hb = hs[static_cast<std::size_t>(best)];
+    auto better = [&](const CandidateHoldout& a, const CandidateHoldout& b) {  // preference, not error
+      const Candidate& ca = cands[static_cast<std::size_t>(a.candidate)];
+      const Candidate& cb = cands[static_cast<std::size_t>(b.candidate)];
+      if (ca.compensable != cb.compensable) return ca.compensable;
+      if (ca.order != cb.order) return ca.order < cb.order;
+      const int na = OneBlock(ca).num_coefficients(), nb = OneBlock(cb).num_coefficients();
+      if (na != nb) return na < nb;
+      return a.holdout_rms_mm < b.holdout_rms_mm;
+    };
+    int chosen = best;
+    for (std::size_t k = 0; k < hs.size(); ++k) {
+      if (!hs[k].accepted || static_cast<int>(k) == best) continue;
+      const fit::HoldoutDifference d = fit::CompareHoldouts(p, hs[k].vertical_mm, hb.vertical_mm);
+      const double se = std::isfinite(d.se_mm2) ? d.se_mm2 : 0.0;
+      if (d.diff_mm2 <= se && better(hs[k], hs[static_cast<std::size_t>(chosen)])) chosen = static_cast<int>(k);
+    }
+    const CandidateHoldout& hc = hs[static_cast<std::size_t>(chosen)];
+    const Candidate& c = cands[static_cast<std::size_t>(hc.candidate)];
+    used[static_cast<std::size_t>(hc.candidate)] = 1;
+    fit::ModelFit m;
+    try {
+      m = fit::FitModel(p, WithCandidate(current.spec, c), current.name + "+" + c.kind, trial, &current.fit);
+    } catch (const std::invalid_argument& e) {
+      rj["result"] = "refit of '" + c.name + "' failed: " + std::string(e.what());
+      rounds.push_back(rj);
+      continue;
+    }
+    if (!m.fit.summary.usable || !HasBlock(m.spec, c.name)) {
+      rj["result"] = "refit of '" + c.name + "' not usable" + (m.notes.empty() ? std::string() : ": " + m.notes.front());
+      rounds.push_back(rj);
+      continue;
+    }
     EffectResult e;
-    e.candidate = cands[static_cast<std::size_t>(best)];
-    e.holdout_rms_before_mm = current.holdout.rms_mm;
-    e.holdout_rms_after_mm = best_fit.holdout.rms_mm;
-    e.paired_p_value = best_p;
-    e.paired_groups = best_n;
+    e.candidate = c;
+    e.holdout_rms_before_mm = h0.rms_mm;
+    e.holdout_rms_after_mm = hc.holdout_rms_mm;
+    e.selection = hc;
+    e.selection.vertical_mm.clear();
     for (const auto& s : sc)
-      if (s.candidate == best) e.screen = s;
-    e.profile = Profile(p, InSampleVertical(current), p.FindChannel(e.candidate.channels.front()), o.profile);
-    used[static_cast<std::size_t>(best)] = 1;
-    rj["result"] = "added '" + e.candidate.name + "'";
+      if (s.candidate == hc.candidate) e.screen = s;
+    e.profile = Profile(p, InSampleVertical(current), p.FindChannel(c.channels.front()), o.profile);
+    rj["result"] = "added '" + c.name + "'" + (chosen != best ? " (within one standard error of '" + cands[static_cast<std::size_t>(hb.candidate)].name + "', preferred)" : std::string());
     rounds.push_back(rj);
     out.effects.push_back(e);
-    current = std::move(best_fit);
+    current = std::move(m);
     if (progress) progress->Update(static_cast<std::size_t>(round + 1));
   }
   if (static_cast<int>(out.effects.size()) >= o.max_effects && o.max_effects > 0) stop = "max_effects reached";
@@ -384,37 +390,32 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   if (!out.effects.empty()) {
     std::string name = "paper";
     for (const auto& e : out.effects) name += "+" + e.candidate.kind;
-    fit::ModelFit fin = fit::FitModel(p, current.spec, name, o.pipeline, &current.fit);
+    fit::PipelineOptions fo = o.pipeline;
+    fo.holdout.kind = kind;
+    fit::ModelFit fin = fit::FitModel(p, current.spec, name, fo, &current.fit);
     out.final_fit = fin.fit.summary.usable ? fin : current;
     out.final_fit.name = name;
   }
   json advice = json::array();
-  for (std::size_t k = 0; k < out.effects.size(); ++k) {
-    const EffectResult& e = out.effects[k];
+  for (const EffectResult& e : out.effects) {
     json j = {{"name", e.candidate.name}, {"channels", e.candidate.channels}, {"compensable", e.candidate.compensable},
               {"holdout_rms_before_mm", e.holdout_rms_before_mm}, {"holdout_rms_after_mm", e.holdout_rms_after_mm},
-              {"kind", e.candidate.kind},
-              {"relative_improvement", (e.holdout_rms_before_mm - e.holdout_rms_after_mm) / e.holdout_rms_before_mm},
-              {"paired_test", {{"p_value", Num(e.paired_p_value)}, {"groups", e.paired_groups}}},
+              {"kind", e.candidate.kind}, {"order", e.candidate.order},
+              {"explained_rms_mm", e.selection.explained_rms_mm},
+              {"relative_improvement", e.selection.relative_improvement}, {"z", Num(e.selection.z)},
               {"screen", {{"f_stat", Num(e.screen.f_stat)}, {"p_value", Num(e.screen.p_value)}, {"added_rank", e.screen.added_rank},
-                          {"variance_explained", e.screen.rss_before_mm2 > 0 ? json(1.0 - e.screen.rss_after_mm2 / e.screen.rss_before_mm2) : json(nullptr)}}},
+                          {"variance_explained", e.screen.rss_before > 0 ? json(1.0 - e.screen.rss_after / e.screen.rss_before) : json(nullptr)}}},
               {"profile", ToJson(e.profile)}};
     const json b = BlockJson(p, out.final_fit, e.candidate.name);
     for (const auto& [key, v] : b.items()) j[key] = v;
+    j["exported"] = e.candidate.compensable;
     if (!e.candidate.compensable) {
       j["advice"] = e.candidate.advice;
-      j["exported"] = false;
       advice.push_back(e.candidate.name + ": " + e.candidate.advice);
-    } else {
-      j["exported"] = true;
     }
     out.effects_json.push_back(j);
   }
   dj["advice"] = advice;
-  std::vector<double> unc;
-  for (const auto& g : out.final_fit.fit.residuals)
-    if (g.active) unc.push_back(g.measured_sag_mm);
-  dj["errors"] = {{"uncompensated", fit::ResidualStats(unc)}, {"baseline", ErrorsJson(baseline)}, {"final", ErrorsJson(out.final_fit)}};
   json fp = json::array();
   for (const auto& pr : ProfileAll(p, InSampleVertical(out.final_fit), o.profile)) fp.push_back(ToJson(pr));
   dj["final_profiles"] = fp;
@@ -450,11 +451,8 @@ std::string FormatDiagnosisText(const json& d, const json& effects) {
     for (const auto& c : e["channels"]) os << " " << c.get<std::string>();
     os << (e.value("compensable", false) ? " [compensable, exported]" : " [nuisance: fitted, not exported]") << "\n";
     os << "      hold-out rms " << f(e["holdout_rms_before_mm"]) << " -> " << f(e["holdout_rms_after_mm"]) << " mm";
-    if (e.contains("paired_test")) {
-      char t[64];
-      std::snprintf(t, sizeof t, "%.2g", e["paired_test"].value("p_value", 1.0));
-      os << " (paired p " << t << " over " << e["paired_test"]["groups"] << " held-out groups)";
-    }
+    if (e.contains("explained_rms_mm"))
+      os << " (explains " << f(e["explained_rms_mm"]) << " mm, z " << f(e["z"], 1) << ")";
     os << "\n";
     if (e.contains("contribution"))
       os << "      contribution rms " << f(e["contribution"]["rms_mm"]) << " mm, max " << f(e["contribution"]["max_abs_mm"])

@@ -8,21 +8,6 @@
 #include "libfit/model/basis.hpp"
 
 namespace libfit::diag {
-namespace {
-
-// Two-sided Student t quantile for level `conf` with nu dof (bisection).
-double TQuantile(double conf, double nu) {
-  const double tail = 0.5 * (1.0 - conf);
-  double lo = 0.0, hi = 1e4;
-  for (int i = 0; i < 200; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    if (TSurvival(mid, nu) > tail) lo = mid;
-    else hi = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
-}  // namespace
 
 bool ProfileOptions::IsValid(std::string* error) const {
   if (max_bins < 2) {

@@ -157,7 +157,7 @@ double RatioSe(const std::vector<double>& ss, const std::vector<double>& n) {
 }  // namespace
 
 HoldoutResult LinearCrossValidate(const FitProblem& problem, const Linearization& lin, const std::vector<int>& fold,
-                                  FoldKind kind, const Eigen::MatrixXd* extra) {
+                                  FoldKind kind, const Eigen::MatrixXd* extra, const std::vector<int>* not_exported) {
   const int G = problem.num_groups();
   if (static_cast<int>(fold.size()) != G) throw std::invalid_argument("LinearCrossValidate: one fold per group");
   const int n = lin.num_groups(), P = lin.num_params();
@@ -220,6 +220,11 @@ HoldoutResult LinearCrossValidate(const FitProblem& problem, const Linearization
     }
     for (std::size_t j = 0; j < keep.size(); ++j) delta[keep[j]] = dk[static_cast<Eigen::Index>(j)];
     Eigen::VectorXd ef = rf + Jf * delta;
+    if (not_exported)
+      for (int k : *not_exported) {
+        const int col = lin.coef_offset + k;  // r(c = 0) = r(c) - dr/dc c (linear in c)
+        ef -= Jf.col(col) * (lin.coefficients[k] + delta[col]);
+      }
     if (!lost.empty()) {
       // Registration of the held-out stations on their own groups, model fixed.
       const Eigen::VectorXi li = Eigen::Map<const Eigen::VectorXi>(lost.data(), static_cast<Eigen::Index>(lost.size()));

@@ -50,6 +50,7 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
     col += 2;
   }
   lin.coef_offset = col;
+  lin.coefficients = Eigen::Map<const Eigen::VectorXd>(m.coefficients().data(), nc);
   for (int k = 0; k < nc; ++k) lin.param_station.push_back(-1);
   col += nc;
   if (col != np) throw std::invalid_argument("Linearize: parameter layout differs from the fit's");

@@ -46,6 +46,7 @@ struct Candidate {
   std::string advice;                 // nuisances: what the field engineer can do
   // Factors by variable name (Model::AddVariable adds missing slots).
   std::vector<std::pair<std::string, model::Basis>> factors;
+  int order = 1;                      // 1: main effect of one channel or axis; 2: an interaction (preferred less)
 };
 
 // Adds the candidate as one block (compensable flag set) to a copy of spec.

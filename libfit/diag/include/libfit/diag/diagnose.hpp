@@ -1,21 +1,28 @@
-// Closed-loop residual diagnosis (issue 5): after the baseline fit, find in
-// the residual the effect the model lacks, add it, refit, repeat.
+// Closed-loop residual diagnosis: after the baseline fit, find in the residual
+// the effect the model lacks, add it, refit, repeat.
 //
 //   DiagnosisResult d = Diagnose(problem, baseline, DiagnosisOptions{});
-//   d.final_fit   the model to export (nuisance blocks inside, compensable = false)
-//   d.effects_json / d.diagnosis_json   ReportInput::effects / ::diagnosis
+//   d.final_fit        the fitted model (nuisance blocks inside, compensable = false)
+//   d.effects_json     REPORT.json "effects"; d.diagnosis_json: "diagnosis"
 //
-// Each round: (1) residual profiles against every channel; (2) a cheap linear
-// screen of every candidate (candidates.hpp): the in-sample vertical residual
-// regressed on the candidate's design columns after projecting out what the
-// fit already absorbs (per station offset and tilt, the current model's
-// blocks), an F-test with dwell groups as the units; (3) the best screened
-// candidates get a full warm-started refit with hold-out (fit::FitModel);
-// (4) the one with the lowest hold-out rms is added when it beats the current
-// model significantly: one-sided paired t-test on the held-out groups'
-// squared errors (p < accept_p_max), a relative hold-out improvement of at
-// least min_relative_improvement and an explained hold-out rms of at least
-// min_explained_rms_mm. Otherwise the diagnosis stops.
+// Each round works on the current fit linearised at its solution
+// (fit/linearized.hpp), so every candidate costs a few small solves:
+//  1. screen: every candidate's design columns (3-D, whitened, all fit
+//     parameters projected out) against the residual, an F statistic that
+//     ranks them;
+//  2. hold-out: the best screened candidates get the linearised hold-out
+//     (the baseline's folds), exact for the coefficients;
+//  3. accept: the candidate must explain at least min_explained_floor noise
+//     floors of hold-out rms (sqrt(before^2 - after^2)) and min_explained_rms_mm,
+//     lower the hold-out rms by min_relative_improvement, and its hold-out
+//     mean-square gain must be min_z standard errors (sweeps as units). Among
+//     the accepted candidates whose hold-out is within one standard error of
+//     the best, the compensable one, then the main effect, then the one with
+//     fewer coefficients is taken (one-standard-error rule).
+//  4. the chosen candidate is refitted by the nonlinear solver.
+// These thresholds are calibrated by simulation, not assumed from a p-value:
+// docs/validation.md gives the false-discovery rate on clean logs and the
+// power on effect logs of two independent generators.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -25,6 +32,7 @@
 
 #include "libfit/diag/candidates.hpp"
 #include "libfit/diag/profile.hpp"
+#include "libfit/fit/noise.hpp"
 #include "libfit/fit/pipeline.hpp"
 
 namespace libfit::diag {
@@ -34,15 +42,15 @@ struct DiagnosisOptions {
   CandidateOptions candidates;
   ProfileOptions profile;
   int max_effects = 4;               // rounds
-  int refits_per_round = 3;          // screened candidates that get the full hold-out refit
-  double screen_p_max = 1e-4;        // screening F-test p-value below which a candidate is refit
-  double accept_p_max = 0.01;        // paired test on held-out groups
-  double min_relative_improvement = 0.03;  // (before - after) / before of the hold-out rms
-  // Practical significance: the hold-out rms the effect explains,
-  // sqrt(before^2 - after^2), must reach this. Logs carry real micrometre
-  // effects no compensation needs (e.g. the fork still ringing a little at the
-  // start of a dwell, which depends on the direction of the last move).
-  double min_explained_rms_mm = 0.01;
+  int holdouts_per_round = 12;       // screened candidates that get the linearised hold-out
+  double screen_p_max = 1e-3;        // screen F-test p-value below which a candidate gets a hold-out
+  double min_explained_floor = 1.0;  // explained hold-out rms, in noise floors
+  double min_explained_rms_mm = 0.002;
+  double min_relative_improvement = 0.05;  // (before - after) / before of the hold-out rms
+  double min_z = 3.0;                // hold-out mean-square gain / its standard error
+  // More down-weighted groups than this share means the robust loss is
+  // absorbing misfit: candidates are then screened at full weight.
+  double max_downweighted_fraction = 0.05;
   bool progress = false;             // rounds on stderr (terminal only)
   bool IsValid(std::string* error) const;
 };
@@ -51,25 +59,27 @@ struct DiagnosisOptions {
 struct ScreenResult {
   int candidate = -1;            // index into the candidate list
   int added_rank = 0;            // new directions beyond what the fit absorbs (0: nothing new)
-  int groups = 0;
-  double rss_before_mm2 = 0.0, rss_after_mm2 = 0.0;
+  int rows = 0;                  // residual rows (3 per group)
+  double rss_before = 0.0, rss_after = 0.0;  // whitened
   double f_stat = 0.0, p_value = 1.0;
-  double bic_gain = 0.0;         // n ln(RSS0/RSS1) - rank ln n (ranking)
+  double bic_gain = 0.0;         // rows ln(RSS0/RSS1) - rank ln rows (ranking)
 };
 
-// Screens every candidate against the in-sample vertical residual of `current`.
-std::vector<ScreenResult> Screen(const fit::FitProblem& problem, const fit::ModelFit& current,
-                                 const std::vector<Candidate>& candidates);
-
-// One-sided paired t-test that `after` has smaller squared held-out errors
-// than `before` (per group; groups finite in both). Returns p; *n_out: groups.
-double PairedImprovementP(const std::vector<double>& before_mm, const std::vector<double>& after_mm, int* n_out = nullptr);
+// Hold-out of the current model with one candidate added (linearised).
+struct CandidateHoldout {
+  int candidate = -1;
+  double holdout_rms_mm = 0.0;
+  double explained_rms_mm = 0.0;      // sqrt(before^2 - after^2), 0 when worse
+  double relative_improvement = 0.0;
+  double z = 0.0;                     // mean-square gain / its standard error
+  bool accepted = false;              // passes the thresholds
+  std::vector<double> vertical_mm;    // per group
+};
 
 struct EffectResult {
   Candidate candidate;
   double holdout_rms_before_mm = 0.0, holdout_rms_after_mm = 0.0;
-  double paired_p_value = 1.0;
-  int paired_groups = 0;
+  CandidateHoldout selection;
   ScreenResult screen;
   ResidualProfile profile;       // residual before the effect, against its first channel
 };
@@ -77,17 +87,22 @@ struct EffectResult {
 struct DiagnosisResult {
   fit::ModelFit final_fit;       // baseline + added effects (covariance computed); the baseline when none
   std::vector<EffectResult> effects;
-  nlohmann::json effects_json = nlohmann::json::array();  // contract section 4 "effects"
-  nlohmann::json diagnosis_json;                          // profiles, rounds, errors side by side, advice
+  fit::NoiseFloor noise;         // of the baseline fit
+  nlohmann::json effects_json = nlohmann::json::array();  // REPORT.json "effects"
+  nlohmann::json diagnosis_json;                          // profiles, rounds, advice
 };
+
+// Screens candidates against the linearised current fit (unused[k] == 0: skipped).
+std::vector<ScreenResult> Screen(const fit::FitProblem& problem, const fit::FitResult& current,
+                                 const fit::Linearization& lin, const std::vector<Candidate>& candidates,
+                                 const std::vector<char>& used);
 
 // baseline: the paper model as fit::FitModel returned it (usable, with hold-out).
 // Throws std::invalid_argument on invalid options.
 DiagnosisResult Diagnose(const fit::FitProblem& problem, const fit::ModelFit& baseline, const DiagnosisOptions& options);
 
-// Readable text of the diagnosis (appended to the fit report on stdout):
-// errors side by side, each effect with its residual profile and parameters,
-// the rounds and the advice. Arguments: REPORT.json "diagnosis" and "effects".
+// Readable text of the diagnosis (appended to the fit report on stdout).
+// Arguments: REPORT.json "diagnosis" and "effects".
 std::string FormatDiagnosisText(const nlohmann::json& diagnosis, const nlohmann::json& effects);
 
 }  // namespace libfit::diag

@@ -1,17 +1,17 @@
-// Distribution tails for the diagnosis' significance tests (groups, not
-// samples, are the units). Regularised incomplete beta by Lentz's continued
-// fraction (Numerical Recipes 6.4); accurate to ~1e-12 relative.
+// Distribution tails for the diagnosis' tests (dwell groups or sweeps, not
+// samples, are the units), from Boost.Math.
 #pragma once
 
 namespace libfit::diag {
 
-// I_x(a, b), a, b > 0, x in [0, 1]. NaN on invalid arguments.
-double RegularizedBeta(double a, double b, double x) noexcept;
-
 // Upper tail P(F > f) of the F distribution with (d1, d2) degrees of freedom.
+// NaN on invalid arguments.
 double FSurvival(double f, double d1, double d2) noexcept;
 
 // Upper tail P(T > t) of Student's t with nu degrees of freedom (one-sided).
 double TSurvival(double t, double nu) noexcept;
+
+// Two-sided Student t quantile: P(|T| <= q) = confidence.
+double TQuantile(double confidence, double nu) noexcept;
 
 }  // namespace libfit::diag

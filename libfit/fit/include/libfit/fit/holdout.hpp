@@ -57,8 +57,13 @@ HoldoutResult CrossValidate(const FitProblem& problem, const model::Model& spec,
 // The same on a given linearisation with optional extra columns (terms being
 // screened, coefficients starting at 0; rows of NaN leave their group out of
 // the fit and the score). fold: per FitProblem group (-1: in no fold).
+// not_exported (may be null): model coefficients (indices into the model's
+// coefficients) fitted in every fold but left out of the prediction, so the
+// figure is what the exported compensation leaves (a nuisance fitted, not
+// compensated).
 HoldoutResult LinearCrossValidate(const FitProblem& problem, const Linearization& lin, const std::vector<int>& fold,
-                                  FoldKind kind, const Eigen::MatrixXd* extra = nullptr);
+                                  FoldKind kind, const Eigen::MatrixXd* extra = nullptr,
+                                  const std::vector<int>* not_exported = nullptr);
 
 // Mean-square difference of two hold-outs' vertical errors over the groups
 // both predict, a - b (mm^2), and its standard error with sweeps as units.

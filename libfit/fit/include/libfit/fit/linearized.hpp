@@ -37,6 +37,7 @@ struct Linearization {
   std::vector<int> param_station;            // per parameter: station index, or -1
   std::vector<std::string> parameter_names;  // as FitResult::parameter_names
   int coef_offset = 0;                       // first model coefficient column
+  Eigen::VectorXd coefficients;              // the model coefficients at the solution
   int num_params() const noexcept { return static_cast<int>(J.cols()); }
   int num_groups() const noexcept { return static_cast<int>(groups.size()); }
 };
