@@ -54,6 +54,7 @@ int Run(const Args& a) {
 
   bool verification = false;
   for (const auto& g : problem.groups) verification = verification || g.comp_mm != 0.0;
+  fit::SetSolverLogging(false);
   fit::FitOptions fo;
   fo.fit_model = false;
   fo.compute_covariance = false;

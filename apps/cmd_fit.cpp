@@ -5,6 +5,7 @@
 #include <ctime>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 
 #include "command.hpp"
 #include "libfit/diag/diagnose.hpp"
+#include "libfit/diag/verdict.hpp"
 #include "libfit/fit/pipeline.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
@@ -19,6 +21,7 @@
 #include "libfit/io/classify.hpp"
 #include "libfit/io/derived.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/lag_channels.hpp"
 #include "libfit/io/merge.hpp"
 #include "libfit/io/progress.hpp"
 #include "libfit/io/reader.hpp"
@@ -40,7 +43,7 @@ struct Args {
   std::string tracker, controller, out, report, model = "paper", folds = "auto", loss = "huber";
   std::string plots_dir, html;  // --plots DIR, --html FILE (issue 8)
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
-  bool no_diagnose = false, quiet = false;
+  bool no_diagnose = false, quiet = false, require_explained = false, motion_inputs = false, verbose = false;
 };
 
 std::string NowUtc() {
@@ -62,12 +65,13 @@ int Run(const Args& a) {
   if (a.model == "auto") po.auto_model = true;
   else if (a.model != "paper") throw io::InputError("", 0, 0, "fit: --model must be paper or auto, got '" + a.model + "'");
   if (!fit::FoldKindFromString(a.folds, &po.holdout.kind))
-    throw io::InputError("", 0, 0, "fit: --folds must be auto, pass, station, theta, session or time_block");
+    throw io::InputError("", 0, 0, "fit: --folds must be auto, sweep, group, pass, station, theta, session or time_block");
   if (a.loss == "huber") po.fit.loss = fit::LossKind::kHuber;
   else if (a.loss == "cauchy") po.fit.loss = fit::LossKind::kCauchy;
   else if (a.loss == "none") po.fit.loss = fit::LossKind::kNone;
   else throw io::InputError("", 0, 0, "fit: --loss must be huber, cauchy or none");
   po.fit.progress = true;
+  fit::SetSolverLogging(a.verbose);
   po.holdout.progress = true;
 
   // Read (the reader throws InputError with file, line, column).
@@ -102,6 +106,7 @@ int Run(const Args& a) {
   std::vector<std::vector<io::SampleClass>> classes;
   for (auto& log : logs) {
     io::AddDerivedChannels(log);
+    io::AddLagChannels(log, io::DefaultLagTimes());
     classes.push_back(io::ClassifySamples(log, io::ClassifyOptions{}));
   }
   const fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, a.x_max_mm, a.z_max_mm);
@@ -116,6 +121,8 @@ int Run(const Args& a) {
   ri.baseline = pr.baseline;
   ri.final_fit = pr.final_fit;
   ri.candidates = pr.candidates;
+  ri.selection_folds = pr.selection_folds;
+  ri.between_directions_rms_mm = pr.between_directions_rms_mm;
   ri.inputs = inputs;
   ri.clock = clock;
   ri.options = {{"model", a.model}, {"folds", a.folds}, {"loss", a.loss}, {"diagnose", !a.no_diagnose}};
@@ -125,12 +132,23 @@ int Run(const Args& a) {
   if (!a.no_diagnose) {
     libfit::diag::DiagnosisOptions dopt;
     dopt.pipeline = po;
+    dopt.candidates.motion_inputs = a.motion_inputs;
     dopt.progress = true;
     libfit::diag::DiagnosisResult dr = libfit::diag::Diagnose(problem, pr.final_fit, dopt);
     ri.final_fit = dr.final_fit;
     ri.effects = dr.effects_json;
     ri.diagnosis = dr.diagnosis_json;
   }
+  // The verdict: is what the exported model leaves at the noise floor?
+  const fit::NoiseFloor noise = fit::EstimateNoiseFloor(problem, ri.final_fit.fit);
+  std::vector<std::string> advice;
+  if (ri.diagnosis.is_object() && ri.diagnosis.contains("advice"))
+    for (const auto& a : ri.diagnosis["advice"]) advice.push_back(a.get<std::string>());
+  const libfit::diag::Verdict verdict =
+      libfit::diag::MakeVerdict(problem, ri.final_fit, noise, po.fit, advice, libfit::diag::VerdictOptions{});
+  ri.noise = &noise;
+  ri.verdict = libfit::diag::ToJson(verdict);
+  ri.exported_holdout = &verdict.exported_holdout;
   const json report = fit::BuildReport(ri);
 
   // Compensation file through the one writer (issue 6).
@@ -138,8 +156,15 @@ int Run(const Args& a) {
   cf.model = ri.final_fit.fit.model;
   cf.x_max_mm = problem.x_max_mm;
   cf.z_max_mm = problem.z_max_mm;
+  // Envelope: the measured range of every channel a controller knows, and of
+  // the derived channels (lagged sensors, directions) the exported model reads.
+  std::set<std::string> used;
+  for (const auto& b : cf.model.blocks())
+    if (b.compensable)
+      for (const auto& f : b.factors) used.insert(cf.model.variables()[static_cast<std::size_t>(f.variable)]);
   for (const auto& [name, range] : problem.ranges) {
-    if (name == "t_s" || name == "station" || name == "comp_mm" || name.find(':') != std::string::npos) continue;
+    if (name == "t_s" || name == "station" || name == "comp_mm") continue;
+    if (name.find(':') != std::string::npos && !used.count(name)) continue;
     cf.envelope.push_back({name, range.first, range.second});
   }
   auto& prov = cf.provenance;
@@ -198,6 +223,10 @@ int Run(const Args& a) {
     std::cout << fit::FormatTextReport(report);
     if (report.contains("diagnosis")) std::cout << libfit::diag::FormatDiagnosisText(report["diagnosis"], report["effects"]);
   }
+  if (a.require_explained && !verdict.explained) {
+    std::cerr << "deflect: verdict: " << verdict.message << "\n";
+    return deflect::kExitGateFailed;
+  }
   return deflect::kExitOk;
 }
 
@@ -212,7 +241,7 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   sub.add_option("--out", a->out, "Compensation file to write (COMP.json)");
                   sub.add_option("--report", a->report, "Fit report to write (REPORT.json)");
                   sub.add_option("--model", a->model, "paper (the 12-delta model) or auto (orders by hold-out)");
-                  sub.add_option("--folds", a->folds, "Hold-out folds: auto, pass, station, theta, session, time_block");
+                  sub.add_option("--folds", a->folds, "Hold-out folds: auto, sweep, group, pass, station, theta, session, time_block");
                   sub.add_option("--loss", a->loss, "Robust loss: huber, cauchy, none");
                   sub.add_option("--x-max", a->x_max_mm, "x stroke x_m (mm); default: metadata or data maximum");
                   sub.add_option("--z-max", a->z_max_mm, "z stroke z_m (mm); default: metadata or data maximum");
@@ -221,5 +250,10 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   sub.add_option("--plots", a->plots_dir, "Directory for the diagnostic plots (PNG, created if missing)");
                   sub.add_option("--html", a->html, "Self-contained HTML report (tables, text report, plots)");
                   sub.add_flag("--quiet", a->quiet, "No text report on stdout");
+                  sub.add_flag("--motion-inputs", a->motion_inputs,
+                               "The controller provides each axis' direction of motion: direction effects are compensable");
+                  sub.add_flag("--verbose", a->verbose, "Solver messages on stderr");
+                  sub.add_flag("--require-explained", a->require_explained,
+                               "Exit 1 when the verdict is 'unexplained' (outputs are still written)");
                   return std::function<int()>([a] { return Run(*a); });
                 });

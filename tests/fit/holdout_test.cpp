@@ -81,7 +81,8 @@ TEST(Linearized, JacobianMatchesCentralDifferences) {
       const Eigen::Vector3d rm = Residual(c.problem, f, g, d, lin);
       const Eigen::Vector3d fd = (rp - rm) / (2 * h);
       const double scale = std::max(1.0, fd.norm());
-      worst = std::max(worst, (fd - lin.J.block<3, 1>(3 * i, k)).norm() / scale);
+      const double e = (fd - lin.J.block<3, 1>(3 * i, k)).norm() / scale;
+      worst = std::max(worst, e);
     }
   }
   std::printf("worst relative Jacobian error %.3g\n", worst);

@@ -3,68 +3,99 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <stdexcept>
 
 #include "libfit/fit/identify.hpp"
+#include "libfit/model/lag.hpp"
 
 namespace libfit::diag {
 namespace {
 
+using Factors = std::vector<std::pair<std::string, model::Basis>>;
+
 bool IsDerived(const std::string& ch) { return ch.find(':') != std::string::npos; }
+bool EndsWith(const std::string& s, const std::string& t) {
+  return s.size() >= t.size() && s.compare(s.size() - t.size(), t.size(), t) == 0;
+}
 
 struct ChannelInfo {
-  int index = -1;
   double lo = 0.0, hi = 0.0;
-  std::vector<double> levels;  // distinct values (up to a cap)
+  std::vector<double> levels;  // distinct values
   int num_levels = 0;
   bool integer = true;
+  std::vector<double> estimable;  // integer channels: levels seen in two sweeps or more
 };
 
 ChannelInfo Info(const fit::FitProblem& p, int c) {
   ChannelInfo ci;
-  ci.index = c;
+  const bool theta = p.channel_names[static_cast<std::size_t>(c)] == "theta_deg";
   std::vector<double> v;
   for (int g = 0; g < p.num_groups(); ++g) {
-    const double x = p.channel(g, c);
-    if (std::isfinite(x)) v.push_back(x);
+    double x = p.channel(g, c);
+    if (!std::isfinite(x)) continue;
+    if (theta) x = model::WrapDeg(x);
+    v.push_back(x);
   }
   if (v.empty()) return ci;
   std::sort(v.begin(), v.end());
   ci.lo = v.front();
   ci.hi = v.back();
-  const double tol = std::max(1e-6 * (ci.hi - ci.lo), 1e-9);
   for (double x : v)
     if (std::abs(x - std::round(x)) > 1e-6) ci.integer = false;
+  const double tol = theta ? 0.05 : std::max(1e-6 * (ci.hi - ci.lo), 1e-9);
   for (double x : v) {
     if (ci.integer) x = std::round(x);  // levels of a categorical channel are exact integers
     if (ci.levels.empty() || x - ci.levels.back() > tol) ci.levels.push_back(x);
   }
   ci.num_levels = static_cast<int>(ci.levels.size());
+  if (ci.integer) {
+    // Levels a hold-out fold can estimate: seen in two sweeps at least (a
+    // state seen once, such as the direction before the first move, is left
+    // to the reference level).
+    std::vector<std::set<int>> sweeps(ci.levels.size());
+    for (int g = 0; g < p.num_groups(); ++g) {
+      const double x = p.channel(g, c);
+      if (!std::isfinite(x)) continue;
+      const auto it = std::lower_bound(ci.levels.begin(), ci.levels.end(), std::round(x) - 0.5);
+      if (it != ci.levels.end()) sweeps[static_cast<std::size_t>(it - ci.levels.begin())].insert(p.groups[static_cast<std::size_t>(g)].sweep);
+    }
+    for (std::size_t k = 0; k < ci.levels.size(); ++k)
+      if (sweeps[k].size() >= 2) ci.estimable.push_back(ci.levels[k]);
+  }
   return ci;
 }
 
-// v * q(v), q = Chebyshev with n functions over [lo, hi] (n = 1: v alone).
-std::vector<std::pair<std::string, model::Basis>> SmoothFactors(const std::string& ch, const ChannelInfo& ci, int n) {
+// c q(c): polynomials of degree 1..n without a constant (q Chebyshev over the range).
+Factors Poly(const std::string& ch, const ChannelInfo& ci, int n) {
   const double s = std::max({std::abs(ci.lo), std::abs(ci.hi), 1e-9});
-  std::vector<std::pair<std::string, model::Basis>> f = {{ch, model::Basis::Power({1}, s)}};
+  Factors f = {{ch, model::Basis::Power({1}, s)}};
   if (n >= 2) f.emplace_back(ch, model::Basis::Chebyshev(n, ci.lo, ci.hi));
   return f;
 }
 
+// One function of a channel (a candidate's channel part) with its label.
+struct Fn {
+  std::string label;  // e.g. "f3(T_mm)"
+  Factors factors;
+  int size = 1;
+};
+
 }  // namespace
 
 bool CandidateOptions::IsValid(std::string* error) const {
-  if (max_smooth_functions < 1 || max_smooth_functions > model::kMaxBasisSize) {
-    if (error) *error = "max_smooth_functions must be in 1..32";
+  auto fail = [&](const char* m) {
+    if (error) *error = m;
     return false;
-  }
-  if (max_categorical_levels < 2) {
-    if (error) *error = "max_categorical_levels must be >= 2";
-    return false;
-  }
+  };
+  if (max_smooth_functions < 1 || max_smooth_functions > 8) return fail("max_smooth_functions must be in 1..8");
+  if (max_wave_functions < 1 || max_wave_functions > 16) return fail("max_wave_functions must be in 1..16");
+  if (max_categorical_levels < 2) return fail("max_categorical_levels must be >= 2");
   return true;
 }
 
 bool ChannelKnownAtRunTime(const std::string& ch, const CandidateOptions& o) {
+  std::string base;
+  if (model::ParseLagChannel(ch, &base, nullptr)) return ChannelKnownAtRunTime(base, o);  // the runtime runs the filter
   if (ch == "t_s" || ch == "station" || ch == "comp_mm") return false;
   if (std::find(o.unknown_channels.begin(), o.unknown_channels.end(), ch) != o.unknown_channels.end()) return false;
   if (IsDerived(ch)) return o.motion_inputs;
@@ -77,6 +108,14 @@ model::Model WithCandidate(const model::Model& spec, const Candidate& c) {
   b.name = c.name;
   b.compensable = c.compensable;
   for (const auto& [var, basis] : c.factors) b.factors.push_back({m.AddVariable(var), basis});
+  if (c.scales_base) {
+    if (m.blocks().empty()) throw std::invalid_argument("candidate '" + c.name + "': no block to scale");
+    const model::Block& base = m.blocks().front();
+    if (b.factors.size() != 1 || base.factors.size() + 1 > static_cast<std::size_t>(model::kMaxFactors))
+      throw std::invalid_argument("candidate '" + c.name + "': the scaled block has too many factors");
+    b.factors.insert(b.factors.end(), base.factors.begin(), base.factors.end());
+    b.scales = 0;
+  }
   m.AddBlock(b);
   return m;
 }
@@ -89,90 +128,132 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
   auto finish = [&](Candidate c) {
     std::set<std::string> vars;
     for (const auto& f : c.factors) vars.insert(f.first);
-    c.order = vars.size() > 1 ? 2 : 1;  // a main effect is a function of one variable
+    c.order = vars.size() > 1 || c.scales_base ? 2 : 1;  // a main effect is a function of one variable
     c.compensable = true;
     for (const auto& ch : c.channels) c.compensable = c.compensable && ChannelKnownAtRunTime(ch, o);
     for (const auto& q : out)
       if (q.name == c.name) return;
     out.push_back(std::move(c));
   };
-  // The paper block's factors (x^2 (x) Lagrange z (x) sextic theta), by variable name.
-  const model::Model paper = fit::PaperSpec(p);
-  std::vector<std::pair<std::string, model::Basis>> paper_factors;
-  for (const auto& f : paper.blocks().front().factors)
-    paper_factors.emplace_back(paper.variables()[static_cast<std::size_t>(f.variable)], f.basis);
+  const int ix = p.FindChannel("x_mm"), ith = p.FindChannel("theta_deg");
+  const ChannelInfo xi = Info(p, ix), ti = Info(p, ith), zinfo = Info(p, p.FindChannel("z_mm"));
+  const double zm = p.z_max_mm > 0 ? p.z_max_mm : 1.0;
+  const int nth = ti.num_levels;
 
-  const int ix = p.FindChannel("x_mm");
-  const ChannelInfo xi = Info(p, ix);
-  // 1. Beam bending beyond the paper's x^2 (fork scale times (x/xm)^3, ^4).
-  if (xi.num_levels >= 4) {
-    finish({"x^3 bending", "bending", {"x_mm"}, true, "", {{"x_mm", model::Basis::Power({3}, xm)}}});
-    if (xi.num_levels >= 5) {
-      finish({"x^4 bending", "bending", {"x_mm"}, true, "", {{"x_mm", model::Basis::Power({4}, xm)}}});
-      finish({"x^3+x^4 bending", "bending", {"x_mm"}, true, "", {{"x_mm", model::Basis::Power({3, 4}, xm)}}});
+  // The arm slide's own error motions: x powers beyond the paper's x^2.
+  if (xi.num_levels >= 3) {
+    std::vector<std::vector<int>> pows = {{1}, {3}, {1, 3}};
+    if (xi.num_levels >= 4) pows.push_back({3, 4});
+    if (xi.num_levels >= 5) pows.push_back({1, 3, 4});
+    for (const auto& pw : pows) {
+      std::string n = "(x/xm)^{";
+      for (std::size_t i = 0; i < pw.size(); ++i) n += (i ? "," : "") + std::to_string(pw[i]);
+      finish({n + "}", "bending", {"x_mm"}, true, "", {{"x_mm", model::Basis::Power(pw, xm)}}});
     }
   }
+
   for (int c = 0; c < static_cast<int>(p.channel_names.size()); ++c) {
     const std::string& ch = p.channel_names[static_cast<std::size_t>(c)];
-    if (ch == "station" || ch == "comp_mm" || ch == "x_mm" || ch == "theta_deg") continue;
+    if (ch == "station" || ch == "comp_mm" || ch == "x_mm") continue;
     const ChannelInfo ci = Info(p, c);
     if (ci.num_levels < 2) continue;
     const bool derived = IsDerived(ch);
-    const bool direction = derived && ch.size() > 10 && ch.substr(ch.size() - 10) == ":direction";
+    const bool direction = derived && EndsWith(ch, ":direction");
     if (derived && !direction && ci.num_levels < 3) continue;
-    const int n_smooth = std::min(o.max_smooth_functions, ci.num_levels - 1);
-    std::string lower = ch;
-    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char k) { return std::tolower(k); });
-    const double s = std::max({std::abs(ci.lo), std::abs(ci.hi), 1e-9});
-    // 2. Physical library.
-    if (lower.find("payload") != std::string::npos) {
-      Candidate k{"payload scaling (" + ch + ")", "payload", {ch, "x_mm", "z_mm", "theta_deg"}, true, "", paper_factors};
-      k.factors.emplace_back(ch, model::Basis::Power({1}, s));
-      finish(k);
+    const bool lag = model::ParseLagChannel(ch, nullptr, nullptr);
+    const bool theta = ch == "theta_deg", axis = ch == "z_mm" || ch == "T_mm" || theta;
+    const bool time = ch == "t_s";
+    // A direction channel is categorical too: -1, +1 and 0 (no move yet) are three states.
+    const bool categorical = (direction || (!derived && !axis && !time)) && ci.integer &&
+                             ci.num_levels <= o.max_categorical_levels;
+    if (categorical && ci.estimable.size() < 2) continue;
+    // The channel's functions.
+    std::vector<Fn> fns;
+    if (theta) {
+      for (int h = 1; 2 * h <= nth - 1 && h <= 3; ++h)
+        fns.push_back({"h" + std::to_string(h) + "(theta)", {{ch, model::Basis::FourierAc(h)}}, 2 * h});
+    } else if (categorical) {
+      std::vector<double> others(ci.estimable.begin() + 1, ci.estimable.end());
+      const std::string label = direction ? "dir(" + ch.substr(0, ch.size() - 10) + ")" : "levels(" + ch + ")";
+      fns.push_back({label, {{ch, model::Basis::Indicator(others)}}, ci.num_levels - 1});
+    } else {
+      const int cap = lag ? 1  // a lagged sensor: linear (its tau is the extra freedom)
+                          : std::min(ci.num_levels - 1, (ch == "z_mm" || ch == "T_mm") ? o.max_wave_functions : o.max_smooth_functions);
+      std::set<int> degrees;
+      for (int n : {1, 2, 3, 4, 6, 8, 12, 16})
+        if (n <= cap) degrees.insert(n);
+      for (int n : degrees) fns.push_back({"f" + std::to_string(n) + "(" + ch + ")", Poly(ch, ci, n), n});
     }
-    // Rail and z-axis errors may be wavy: several orders, up to interpolating every level.
-    for (int n : {3, 6, ci.num_levels - 1}) {
-      n = std::min({n, ci.num_levels - 1, model::kMaxBasisSize});
-      if (n < 1) continue;
-      const std::string sfx = " [" + std::to_string(n) + "]";
-      if (ch == "T_mm")
-        finish({"rail error along T" + sfx, "rail", {"T_mm"}, true, "", SmoothFactors(ch, ci, n)});
-      if (ch == "z_mm")
-        finish({"z-axis error (independent of x)" + sfx, "z_error", {"z_mm"}, true, "", SmoothFactors(ch, ci, n)});
+    const std::string kind1 = theta ? "runout" : time ? "drift" : direction ? "direction" : axis ? "axis" : lag ? "lag" : "offset";
+    std::string adv;
+    if (time)
+      adv = "the structure drifts over time (warm-up): run the robot through its warm-up cycle longer before "
+            "calibrating, or log a temperature sensor the controller also reads";
+    else if (direction)
+      adv = "the error depends on the direction the axis last moved (backlash): approach every calibration and "
+            "working pose from the same side, or give the controller a direction input";
+    else if (derived && !lag)
+      adv = "the error depends on the motion state: approach every pose the same way";
+    for (const Fn& fn : fns) {
+      // 1: the function alone.
+      finish({fn.label, kind1, {ch}, true, adv, fn.factors});
+      // (x/xm)^k: bending that varies with the channel. The paper block spans
+      // theta and z up to z^2 times (x/xm)^2: those are not offered.
+      for (int k : {1, 2, 3}) {
+        if (xi.num_levels < 2) break;
+        if (k == 2 && theta) continue;
+        Factors f = fn.factors;
+        std::string label = fn.label;
+        if (k == 2 && ch == "z_mm") {
+          if (fn.size < 3) continue;
+          const double zs = std::max({std::abs(ci.lo), std::abs(ci.hi), 1e-9});
+          std::vector<int> pw;
+          for (int d = 3; d <= fn.size; ++d) pw.push_back(d);
+          f = {{ch, model::Basis::Power(pw, zs)}};
+          label = "z^{3.." + std::to_string(fn.size) + "}";
+        }
+        f.emplace_back("x_mm", model::Basis::Power({k}, xm));
+        finish({label + "*(x/xm)^" + std::to_string(k), "interaction", {ch, "x_mm"}, true, adv, f});
+      }
+      // Growth along the column: the channel times z (a temperature, a load
+      // on the z carriage), alone and with the fork's x^2.
+      const ChannelInfo& zi = zinfo;
+      if (ch != "z_mm" && !theta && zi.num_levels >= 2) {
+        Factors f = fn.factors;
+        f.emplace_back("z_mm", model::Basis::Power({0, 1}, zm));
+        finish({fn.label + "*(1,z/zm)", "interaction", {ch, "z_mm"}, true, adv, f});
+        if (xi.num_levels >= 2 && f.size() < static_cast<std::size_t>(model::kMaxFactors)) {
+          Factors g = fn.factors;
+          g.emplace_back("x_mm", model::Basis::Power({2}, xm));
+          g.emplace_back("z_mm", model::Basis::Power({1}, zm));
+          if (g.size() <= static_cast<std::size_t>(model::kMaxFactors))
+            finish({fn.label + "*(x/xm)^2*(z/zm)", "interaction", {ch, "x_mm", "z_mm"}, true, adv, g});
+        }
+      }
+      // Lever arms: tilts of the axis or the channel's state times u, v, rho.
+      if (!theta && nth >= 3 && xi.num_levels >= 2 && fn.size * 6 <= 48) {
+        Factors f = fn.factors;
+        f.emplace_back("x_mm", model::Basis::Power({0, 1}, xm));
+        f.emplace_back("theta_deg", model::Basis::Fourier(1));
+        if (f.size() <= static_cast<std::size_t>(model::kMaxFactors))
+          finish({fn.label + "*lever", axis ? "tilt" : "interaction", {ch, "x_mm", "theta_deg"}, true, adv, f});
+      }
     }
-    if (ch == "t_s")
-      finish({"drift over time", "drift", {"t_s"}, false,
-              "the structure drifts while it warms up: run the robot through its warm-up cycle longer before "
-              "calibrating, or log a temperature sensor so the drift becomes compensable",
-              SmoothFactors(ch, ci, n_smooth)});
-    if (!derived && (lower.find("temp") != std::string::npos || (lower.size() > 2 && lower.substr(lower.size() - 2) == "_c")))
-      finish({"thermal (" + ch + ")", "thermal", {ch}, true, "", SmoothFactors(ch, ci, std::min(2, n_smooth))});
-    if (direction) {
-      Candidate k{"direction-dependent offset (" + ch + ")", "direction", {ch}, true,
-                  "the error depends on the direction the axis last moved (backlash): approach every calibration "
-                  "and working pose from the same side, or give the controller a direction input",
-                  {{ch, model::Basis::Power({1}, 1.0)}}};
-      finish(k);
-    }
-    const bool categorical = !derived && ch != "t_s" && ci.integer && ci.num_levels >= 2 &&
-                             ci.num_levels <= o.max_categorical_levels && ch != "z_mm" && ch != "T_mm";
-    if (categorical) {
-      std::vector<double> others(ci.levels.begin() + 1, ci.levels.end());
-      finish({"per-level offset (" + ch + ")", "categorical", {ch}, true, "", {{ch, model::Basis::Indicator(others)}}});
-      Candidate k{"per-level scale (" + ch + ")", "categorical", {ch, "x_mm", "z_mm", "theta_deg"}, true, "", paper_factors};
-      k.factors.emplace_back(ch, model::Basis::Indicator(others));
-      finish(k);
-    }
-    // 3. Generic smooth terms: alone and times (x/xm)^2.
-    if (!o.generic) continue;
-    const std::string adv = ch == "t_s" ? "the error changes over time: warm the robot up longer before calibrating"
-                                        : (derived ? "the error depends on the motion state: approach every pose the same way" : "");
-    // (alone: not where the library already has the same term)
-    if (ch != "z_mm" && ch != "T_mm" && ch != "t_s" && !direction)
-      finish({"smooth(" + ch + ")", "smooth", {ch}, true, adv, SmoothFactors(ch, ci, n_smooth)});
-    if (ch != "z_mm") {
-      Candidate k{"smooth(" + ch + ")*(x/xm)^2", "smooth_x2", {ch, "x_mm"}, true, adv, {{"x_mm", model::Basis::Power({2}, xm)}}};
-      for (auto& f : SmoothFactors(ch, ci, std::min(n_smooth, 3))) k.factors.push_back(f);
+    // The sag scaled by the channel (payload, arm, temperature of the arm).
+    if (!axis && !time && !derived && !direction) {
+      Candidate k;
+      k.kind = "scale";
+      k.channels = {ch, "x_mm", "z_mm", "theta_deg"};
+      k.scales_base = true;
+      if (categorical) {
+        std::vector<double> others(ci.estimable.begin() + 1, ci.estimable.end());
+        k.name = "sag*levels(" + ch + ")";
+        k.factors = {{ch, model::Basis::Indicator(others)}};
+      } else {
+        const double s = std::max({std::abs(ci.lo), std::abs(ci.hi), 1e-9});
+        k.name = "sag*f1(" + ch + ")";
+        k.factors = {{ch, model::Basis::Power({1}, s)}};
+      }
       finish(k);
     }
   }

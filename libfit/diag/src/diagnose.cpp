@@ -46,7 +46,12 @@ Eigen::MatrixXd Design(const fit::FitProblem& p, const model::Model& m, const st
   return D;
 }
 
-model::Model OneBlock(const Candidate& c) { return WithCandidate(model::Model(), c); }
+// Free coefficients of a candidate (a scaling block's are its scales).
+int CandidateSize(const Candidate& c) {
+  int n = 1;
+  for (const auto& f : c.factors) n *= f.second.size();
+  return n;
+}
 
 bool HasBlock(const model::Model& m, const std::string& name) {
   for (const auto& b : m.blocks())
@@ -119,19 +124,12 @@ json BlockJson(const fit::FitProblem& p, const fit::ModelFit& m, const std::stri
 // Columns of a candidate on the linearisation (NaN rows: a channel missing).
 Eigen::MatrixXd CandidateColumns(const fit::FitProblem& p, const fit::FitResult& fit, const fit::Linearization& lin,
                                  const Candidate& c) {
-  return fit::SagColumns(p, fit, lin, OneBlock(c));
+  return fit::SagColumns(p, fit, lin, WithCandidate(fit.model, c), static_cast<int>(fit.model.blocks().size()));
 }
 
 // Thin orthonormal basis of the columns of J (what the fit absorbs).
 Eigen::MatrixXd AbsorbedBasis(const fit::Linearization& lin) { return OrthoBasis(lin.J); }
 
-std::vector<int> NotExportedCoefficients(const model::Model& m) {
-  std::vector<int> out;
-  for (const auto& b : m.blocks())
-    if (!b.compensable)
-      for (int k = 0; k < b.size; ++k) out.push_back(b.offset + k);
-  return out;
-}
 
 }  // namespace
 
@@ -301,6 +299,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       CandidateHoldout ch;
       ch.candidate = s.candidate;
       ch.holdout_rms_mm = h.rms_mm;
+      ch.holdout_rms_se_mm = h.rms_se_mm;
       ch.vertical_mm = h.vertical_mm;
       const fit::HoldoutDifference d = fit::CompareHoldouts(p, h0.vertical_mm, h.vertical_mm);
       ch.explained_rms_mm = d.diff_mm2 > 0 ? std::sqrt(d.diff_mm2) : 0.0;
@@ -340,23 +339,23 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       const Candidate& cb = cands[static_cast<std::size_t>(b.candidate)];
       if (ca.compensable != cb.compensable) return ca.compensable;
       if (ca.order != cb.order) return ca.order < cb.order;
-      const int na = OneBlock(ca).num_coefficients(), nb = OneBlock(cb).num_coefficients();
+      const int na = CandidateSize(ca), nb = CandidateSize(cb);
       if (na != nb) return na < nb;
       return a.holdout_rms_mm < b.holdout_rms_mm;
     };
+    // One-standard-error rule: within the best's hold-out rms plus its standard error.
+    const double tie = hb.holdout_rms_mm + (std::isfinite(hb.holdout_rms_se_mm) ? hb.holdout_rms_se_mm : 0.0);
     int chosen = best;
     for (std::size_t k = 0; k < hs.size(); ++k) {
       if (!hs[k].accepted || static_cast<int>(k) == best) continue;
-      const fit::HoldoutDifference d = fit::CompareHoldouts(p, hs[k].vertical_mm, hb.vertical_mm);
-      const double se = std::isfinite(d.se_mm2) ? d.se_mm2 : 0.0;
-      if (d.diff_mm2 <= se && better(hs[k], hs[static_cast<std::size_t>(chosen)])) chosen = static_cast<int>(k);
+      if (hs[k].holdout_rms_mm <= tie && better(hs[k], hs[static_cast<std::size_t>(chosen)])) chosen = static_cast<int>(k);
     }
     const CandidateHoldout& hc = hs[static_cast<std::size_t>(chosen)];
     const Candidate& c = cands[static_cast<std::size_t>(hc.candidate)];
     used[static_cast<std::size_t>(hc.candidate)] = 1;
     fit::ModelFit m;
     try {
-      m = fit::FitModel(p, WithCandidate(current.spec, c), current.name + "+" + c.kind, trial, &current.fit);
+      m = fit::FitModel(p, WithCandidate(current.fit.model, c), current.name + "+" + c.kind, trial, &current.fit);
     } catch (const std::invalid_argument& e) {
       rj["result"] = "refit of '" + c.name + "' failed: " + std::string(e.what());
       rounds.push_back(rj);

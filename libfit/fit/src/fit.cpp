@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 #include <ceres/covariance.h>
 #include <ceres/manifold.h>
+#include <glog/logging.h>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
@@ -15,6 +16,7 @@
 #include <stdexcept>
 
 #include "libfit/fit/cost.hpp"
+#include "libfit/fit/ties.hpp"
 #include "libfit/io/progress.hpp"
 #include "libfit/model/kinematics.hpp"
 
@@ -67,6 +69,11 @@ std::string Fmt(double v) {
 }
 
 }  // namespace
+
+void SetSolverLogging(bool verbose) noexcept {
+  FLAGS_logtostderr = true;
+  FLAGS_minloglevel = verbose ? google::GLOG_INFO : google::GLOG_ERROR;
+}
 
 const char* ToString(LossKind k) noexcept {
   switch (k) {
@@ -175,6 +182,10 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
                 warm_start->model.coefficients()[static_cast<std::size_t>(wb.offset + k)];
   }
   if (options.fit_model && !warm_start) std::fill(coef.begin(), coef.end(), 0.0);
+  // Scaling blocks: their coefficients are k (x) their base block's (ties.hpp).
+  const CoefficientTies ties(res.model);
+  const Eigen::VectorXd start_scales = ties.Scales(coef.data());
+  if (ties.any()) ties.Apply(start_scales, coef.data());
 
   // Model inputs per group (z slot: motor z).
   std::vector<double> inputs(static_cast<std::size_t>(G) * static_cast<std::size_t>(nv));
@@ -257,6 +268,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       }
       if (col_c >= 0) {
         res.model.DesignRow(in_of(g), row.data());
+        if (ties.any()) ties.FoldTiedRow(start_scales, row.data());  // scales held; tied columns zero
         for (int k = 0; k < nc; ++k) Jg.col(col_c + k) = -R.col(2) * row[static_cast<std::size_t>(k)];
       }
       const Eigen::Vector3d w = gr.sigma_mm.cwiseInverse();
@@ -283,8 +295,10 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       res.r0_mm = x[col_off];
       res.e_mm = x[col_off + 1];
     }
-    if (col_c >= 0)
+    if (col_c >= 0) {
       for (int k = 0; k < nc; ++k) coef[static_cast<std::size_t>(k)] = x[col_c + k];
+      if (ties.any()) ties.Apply(start_scales, coef.data());
+    }
   }
 
   // 3. Ceres: all parameters, robust loss.
@@ -351,6 +365,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
     else blocks.push_back(off.data());
     if (nc > 0) {
       cp->AddParameterBlock(coef.data(), nc);
+      if (ties.any()) cp->SetManifold(coef.data(), ties.NewManifold());
       if (!options.fit_model) cp->SetParameterBlockConstant(coef.data());
       else blocks.push_back(coef.data());
     }
@@ -457,8 +472,10 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       coef_names.push_back(b.name == "paper" && b.size == 12
                                ? "delta_" + std::to_string(k / 4 + 1) + std::to_string(k % 4 + 1) + "_mm"
                                : b.name + "[" + std::to_string(k) + "]");
+  const std::vector<std::string> tangent_names = ties.TangentNames(res.model, coef_names);
+  const int nt = static_cast<int>(tangent_names.size());  // free coefficient parameters
   if (options.fit_model)
-    for (const auto& n : coef_names) res.parameter_names.push_back(n);
+    for (const auto& n : tangent_names) res.parameter_names.push_back(n);
   const int np = static_cast<int>(res.parameter_names.size());
   const int inliers = static_cast<int>(active.size()) - down;
   res.summary.chi2 = chi2;
@@ -554,7 +571,11 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
     if (ok) {
       const double scale = options.scale_covariance && std::isfinite(res.summary.reduced_chi2) ? res.summary.reduced_chi2 : 1.0;
       res.covariance = C * scale;
-      if (options.fit_model && nc > 0) res.coefficient_covariance = res.covariance.bottomRightCorner(nc, nc);
+      if (options.fit_model && nc > 0) {
+        // Tangent to model coefficients: C_c = P C_t P^T (P = I without ties).
+        const Eigen::MatrixXd P = ties.PlusJacobian(coef.data());
+        res.coefficient_covariance = P * res.covariance.bottomRightCorner(nt, nt) * P.transpose();
+      }
     } else {
       res.summary.covariance_message = "covariance could not be computed";
     }
@@ -600,9 +621,12 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
     res.estimates.push_back({"r0_mm", res.r0_mm, kNaN});
     res.estimates.push_back({"e_mm", res.e_mm, kNaN});
   }
-  for (int k = 0; k < nc; ++k)
-    res.estimates.push_back({coef_names[static_cast<std::size_t>(k)], coef[static_cast<std::size_t>(k)],
-                             options.fit_model ? sd(base + k) : kNaN});
+  const Eigen::VectorXd scales = ties.Scales(coef.data());
+  for (int k = 0; k < nt; ++k) {
+    const int a = ties.AmbientOf(k);
+    const double v = a >= 0 ? coef[static_cast<std::size_t>(a)] : scales[k - (nt - static_cast<int>(scales.size()))];
+    res.estimates.push_back({tangent_names[static_cast<std::size_t>(k)], v, options.fit_model ? sd(base + k) : kNaN});
+  }
   res.summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return res;
 }

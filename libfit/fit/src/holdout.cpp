@@ -23,13 +23,14 @@ const char* ToString(FoldKind k) noexcept {
     case FoldKind::kSession: return "session";
     case FoldKind::kTimeBlock: return "time_block";
     case FoldKind::kSweep: return "sweep";
+    case FoldKind::kGroup: return "group";
   }
   return "?";
 }
 
 bool FoldKindFromString(const std::string& s, FoldKind* k) noexcept {
   for (FoldKind c : {FoldKind::kAuto, FoldKind::kPass, FoldKind::kStation, FoldKind::kTheta, FoldKind::kSession,
-                     FoldKind::kTimeBlock, FoldKind::kSweep})
+                     FoldKind::kTimeBlock, FoldKind::kSweep, FoldKind::kGroup})
     if (s == ToString(c)) {
       *k = c;
       return true;
@@ -66,10 +67,14 @@ std::vector<int> MakeFolds(const FitProblem& problem, const HoldoutOptions& opti
       if (sweeps >= 2) {
         const int k = std::min(options.folds, sweeps);
         for (int g = 0; g < G; ++g) fold[static_cast<std::size_t>(g)] = problem.groups[static_cast<std::size_t>(g)].sweep % k;
-      } else {
-        const int k = std::min(options.folds, std::max(G, 2));
-        for (int g = 0; g < G; ++g) fold[static_cast<std::size_t>(g)] = g % k;
+        break;
       }
+      kind = FoldKind::kGroup;
+      [[fallthrough]];
+    }
+    case FoldKind::kGroup: {
+      const int k = std::min(options.folds, std::max(G, 2));
+      for (int g = 0; g < G; ++g) fold[static_cast<std::size_t>(g)] = g % k;
       break;
     }
     case FoldKind::kPass:
@@ -222,7 +227,9 @@ HoldoutResult LinearCrossValidate(const FitProblem& problem, const Linearization
     Eigen::VectorXd ef = rf + Jf * delta;
     if (not_exported)
       for (int k : *not_exported) {
-        const int col = lin.coef_offset + k;  // r(c = 0) = r(c) - dr/dc c (linear in c)
+        const int t = lin.tangent_of_coefficient[static_cast<std::size_t>(k)];
+        if (t < 0) continue;  // tied (a scaling block): not a nuisance
+        const int col = lin.coef_offset + t;  // r(c = 0) = r(c) - dr/dc c (linear in c)
         ef -= Jf.col(col) * (lin.coefficients[k] + delta[col]);
       }
     if (!lost.empty()) {
@@ -274,7 +281,17 @@ HoldoutResult CrossValidate(const FitProblem& problem, const model::Model& spec,
   FoldKind kind = FoldKind::kAuto;
   const std::vector<int> fold = MakeFolds(problem, holdout, &kind);
   const Linearization lin = Linearize(problem, full, options, WeightMode::kRobust);
-  return LinearCrossValidate(problem, lin, fold, kind);
+  HoldoutResult h = LinearCrossValidate(problem, lin, fold, kind);
+  if (holdout.kind == FoldKind::kAuto && h.unidentifiable_folds > 0 && kind == FoldKind::kSweep) {
+    HoldoutOptions g = holdout;
+    g.kind = FoldKind::kGroup;
+    const std::vector<int> gf = MakeFolds(problem, g, &kind);
+    HoldoutResult hg = LinearCrossValidate(problem, lin, gf, kind);
+    hg.notes.insert(hg.notes.begin(), "sweep folds could not identify the model (" + std::to_string(h.unidentifiable_folds) +
+                                          " of " + std::to_string(h.folds) + "): groups dealt into folds instead");
+    return hg;
+  }
+  return h;
 }
 
 HoldoutDifference CompareHoldouts(const FitProblem& problem, const std::vector<double>& a, const std::vector<double>& b) {

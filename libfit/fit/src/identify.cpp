@@ -34,6 +34,10 @@ bool Reduce(const model::Basis& b, int n, model::Basis* out) {
       if (n < 1) return false;
       *out = model::Basis::Fourier((n - 1) / 2);
       return true;
+    case BasisKind::kFourierAc:
+      if (n < 2) return false;
+      *out = model::Basis::FourierAc(n / 2);
+      return true;
     case BasisKind::kPeriodicSpline:
       if (n < 3) return false;
       *out = model::Basis::PeriodicSpline(n);
@@ -77,11 +81,27 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
   accepted.setOnes();
   accepted.col(0).normalize();
   std::vector<double> in(static_cast<std::size_t>(nv));
+  std::vector<int> new_index;  // spec block -> out.model block (-1: refused)
   for (const auto& block0 : spec.blocks()) {
     model::Block block = block0;
     bool refuse = false;
     std::string reason;
-    for (auto& f : block.factors) {
+    const bool tied = block0.scales >= 0;
+    if (tied) {
+      // A scaling block: its factors after the first are its base's, as checked.
+      const int nb = new_index[static_cast<std::size_t>(block0.scales)];
+      if (nb < 0) {
+        refuse = true;
+        reason = "block '" + block.name + "': the block it scales was refused; refused";
+      } else {
+        block.scales = nb;
+        const auto& bf = out.model.blocks()[static_cast<std::size_t>(nb)].factors;
+        block.factors.resize(1);
+        block.factors.insert(block.factors.end(), bf.begin(), bf.end());
+      }
+    }
+    for (std::size_t fi = 0; !refuse && fi < (tied ? 1 : block.factors.size()); ++fi) {
+      auto& f = block.factors[fi];
       const std::string& var = spec.variables()[static_cast<std::size_t>(f.variable)];
       const double tol = var == "theta_deg" ? 0.05 : 0.5;
       const int levels = DistinctLevels(problem, chmap[static_cast<std::size_t>(f.variable)], tol, mask);
@@ -102,17 +122,30 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
       }
     }
     if (!refuse) {
-      // Design columns of the block on the data.
+      // Design columns of the block on the data; a scaling block's are its
+      // scale functions times its base block's sag (the tied coefficients).
       model::Model one(spec.variables());
-      block.offset = 0;
-      one.AddBlock(block);
-      const int m = one.num_coefficients();
+      model::Block ob = block;
+      ob.offset = 0;
+      ob.scales = -1;
+      one.AddBlock(ob);
+      const int size = one.num_coefficients();
+      const int base_size = tied ? spec.blocks()[static_cast<std::size_t>(block0.scales)].size : 1;
+      const int m = tied ? size / base_size : size;
+      const double* cb = tied ? spec.coefficients().data() + spec.blocks()[static_cast<std::size_t>(block0.scales)].offset : nullptr;
       Eigen::MatrixXd D(static_cast<Eigen::Index>(rows.size()), m);
-      std::vector<double> row(static_cast<std::size_t>(m));
+      std::vector<double> row(static_cast<std::size_t>(size));
       for (std::size_t r = 0; r < rows.size(); ++r) {
         for (int k = 0; k < nv; ++k) in[static_cast<std::size_t>(k)] = problem.channel(rows[r], chmap[static_cast<std::size_t>(k)]);
         one.DesignRow(in.data(), row.data());
-        for (int k = 0; k < m; ++k) D(static_cast<Eigen::Index>(r), k) = row[static_cast<std::size_t>(k)];
+        for (int k = 0; k < m; ++k) {
+          double v = 0.0;
+          if (tied)
+            for (int i = 0; i < base_size; ++i) v += row[static_cast<std::size_t>(k * base_size + i)] * cb[i];
+          else
+            v = row[static_cast<std::size_t>(k)];
+          D(static_cast<Eigen::Index>(r), k) = v;
+        }
       }
       for (int k = 0; k < m; ++k) {
         const double n = D.col(k).norm();
@@ -156,9 +189,11 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
       out.notes.push_back(reason);
       out.refused.push_back(block.name);
       out.changed = true;
+      new_index.push_back(-1);
       continue;
     }
     const int idx = out.model.AddBlock(block);
+    new_index.push_back(idx);
     // Keep the given start coefficients when the block was not reduced.
     const auto& nb = out.model.blocks()[static_cast<std::size_t>(idx)];
     if (nb.size == block0.size)
@@ -172,6 +207,25 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
 model::Model PaperSpec(const FitProblem& problem) {
   model::Deltas zero{};
   return model::PaperModel(problem.x_max_mm, problem.z_max_mm, zero);
+}
+
+std::vector<model::Model> DirectionSpecs(const FitProblem& problem) {
+  std::vector<model::Model> out;
+  const int nth = DistinctLevels(problem, problem.FindChannel("theta_deg"), 0.05);
+  const model::Model paper = PaperSpec(problem);
+  const auto& pf = paper.blocks().front().factors;  // x^2, Lagrange z, sextic theta
+  std::vector<std::pair<std::string, model::Basis>> thetas = {{"paper sextic", model::Basis::PaperSextic()}};
+  for (int h = 1; h <= 3 && 2 * h + 1 <= nth - 1; ++h) thetas.emplace_back("fourier" + std::to_string(h), model::Basis::Fourier(h));
+  for (int n = 4; n <= nth - 1 && n <= 12; ++n) thetas.emplace_back("pspline" + std::to_string(n), model::Basis::PeriodicSpline(n));
+  for (const auto& [name, tb] : thetas) {
+    model::Model m({"z_mm", "x_mm", "theta_deg"});
+    model::Block b;
+    b.name = name == "paper sextic" ? "paper" : "x^2 z-quadratic " + name;
+    b.factors = {pf[0], pf[1], {model::kSlotTheta, tb}};
+    m.AddBlock(b);
+    out.push_back(std::move(m));
+  }
+  return out;
 }
 
 std::vector<model::Model> CandidateSpecs(const FitProblem& problem) {

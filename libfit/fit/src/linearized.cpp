@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "libfit/fit/cost.hpp"
+#include "libfit/fit/ties.hpp"
 #include "libfit/model/kinematics.hpp"
 
 namespace libfit::fit {
@@ -33,6 +34,9 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
   const int np = static_cast<int>(fit.parameter_names.size());
   const model::Model& m = fit.model;
   const int nc = options.fit_model ? m.num_coefficients() : 0;
+  const CoefficientTies ties(m);
+  const int nt = options.fit_model ? ties.tangent_size() : 0;  // free coefficient parameters
+  const Eigen::MatrixXd dc_dt = ties.PlusJacobian(m.coefficients().data());  // d c / d tangent
   const int S = static_cast<int>(p.stations.size());
   // Column layout (as Fit's tangent order).
   std::vector<int> col_station(static_cast<std::size_t>(S), -1);
@@ -51,8 +55,9 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
   }
   lin.coef_offset = col;
   lin.coefficients = Eigen::Map<const Eigen::VectorXd>(m.coefficients().data(), nc);
-  for (int k = 0; k < nc; ++k) lin.param_station.push_back(-1);
-  col += nc;
+  for (int k = 0; k < nc; ++k) lin.tangent_of_coefficient.push_back(ties.TangentOf(k));
+  for (int k = 0; k < nt; ++k) lin.param_station.push_back(-1);
+  col += nt;
   if (col != np) throw std::invalid_argument("Linearize: parameter layout differs from the fit's");
 
   for (int g = 0; g < p.num_groups(); ++g)
@@ -92,19 +97,26 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
       Ji.col(col_off + 1) = -sw * w.cwiseProduct(R * Eigen::Vector3d(-s, c, 0.0));
     }
     const Eigen::Vector3d dz = sw * w.cwiseProduct(R.col(2));  // P_z = z - sag: d r / d sag = W R e_z
-    for (int k = 0; k < nc; ++k) Ji.col(lin.coef_offset + k) = dz * ds_dc[static_cast<std::size_t>(k)];
+    if (nt > 0) {
+      const Eigen::RowVectorXd dt = Eigen::Map<const Eigen::RowVectorXd>(ds_dc.data(), nc) * dc_dt;
+      for (int k = 0; k < nt; ++k) Ji.col(lin.coef_offset + k) = dz * dt[k];
+    }
     lin.to_vertical[static_cast<std::size_t>(i)] = (R.transpose() * gr.sigma_mm.asDiagonal()).row(2);
   }
   return lin;
 }
 
 Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Linearization& lin,
-                           const model::Model& terms) {
+                           const model::Model& model, int first_block) {
   const int n = lin.num_groups();
-  const int m = terms.num_coefficients();
+  const auto& blocks = model.blocks();
+  int m = 0;
+  for (std::size_t b = static_cast<std::size_t>(first_block); b < blocks.size(); ++b)
+    m += blocks[b].scales >= 0 ? blocks[b].size / blocks[static_cast<std::size_t>(blocks[b].scales)].size : blocks[b].size;
   Eigen::MatrixXd K(3 * n, m);
-  const std::vector<int> chmap = ModelChannelMap(p, terms);
-  std::vector<double> in, row(static_cast<std::size_t>(std::max(m, 1)));
+  const std::vector<int> chmap = ModelChannelMap(p, model);
+  const double* c = model.coefficients().data();
+  std::vector<double> in, row(static_cast<std::size_t>(std::max(model.num_coefficients(), 1)));
   for (int i = 0; i < n; ++i) {
     const int g = lin.groups[static_cast<std::size_t>(i)];
     const DwellGroup& gr = p.groups[static_cast<std::size_t>(g)];
@@ -115,10 +127,23 @@ Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Line
       K.middleRows(3 * i, 3).setConstant(std::numeric_limits<double>::quiet_NaN());
       continue;
     }
-    terms.DesignRow(in.data(), row.data());
+    model.DesignRow(in.data(), row.data());
     const Eigen::Matrix3d R = fit.poses[static_cast<std::size_t>(gr.station)].q.toRotationMatrix();
     const Eigen::Vector3d dz = lin.sqrt_weight[i] * gr.sigma_mm.cwiseInverse().cwiseProduct(R.col(2));
-    for (int k = 0; k < m; ++k) K.block<3, 1>(3 * i, k) = dz * row[static_cast<std::size_t>(k)];
+    int col = 0;
+    for (std::size_t b = static_cast<std::size_t>(first_block); b < blocks.size(); ++b) {
+      const model::Block& blk = blocks[b];
+      if (blk.scales < 0) {
+        for (int k = 0; k < blk.size; ++k) K.block<3, 1>(3 * i, col++) = dz * row[static_cast<std::size_t>(blk.offset + k)];
+        continue;
+      }
+      const model::Block& base = blocks[static_cast<std::size_t>(blk.scales)];
+      for (int j = 0; j < blk.size / base.size; ++j) {
+        double v = 0.0;
+        for (int k = 0; k < base.size; ++k) v += row[static_cast<std::size_t>(blk.offset + j * base.size + k)] * c[base.offset + k];
+        K.block<3, 1>(3 * i, col++) = dz * v;
+      }
+    }
   }
   return K;
 }

@@ -87,6 +87,33 @@ static json Eq9SecondOrder(const FitProblem& problem, const FitResult& r) {
   return ResidualStats(e);
 }
 
+std::vector<double> ExportedResidual(const FitProblem& problem, const FitResult& r) {
+  const model::Model& m = r.model;
+  std::vector<double> out;
+  if (r.residuals.size() != problem.groups.size()) return out;
+  const std::vector<int> chmap = ModelChannelMap(problem, m);
+  std::vector<double> in(chmap.size());
+  for (std::size_t g = 0; g < problem.groups.size(); ++g) {
+    const GroupResidual& res = r.residuals[g];
+    if (!res.active) continue;
+    for (std::size_t k = 0; k < chmap.size(); ++k) in[k] = problem.channel(static_cast<int>(g), chmap[k]);
+    // vertical = measured - (z - sag); leaving the nuisance sag out raises the
+    // prediction by it: residual - nuisance.
+    const double nuisance = m.Evaluate(in.data()) - m.EvaluateCompensable(in.data());
+    out.push_back(res.vertical_mm - (std::isfinite(nuisance) ? nuisance : 0.0));
+  }
+  return out;
+}
+
+json NoiseToJson(const NoiseFloor& n) {
+  json st = json::array();
+  for (const auto& s : n.stations)
+    st.push_back({{"station", s.label}, {"groups", s.groups}, {"floor_mm", Num(s.floor_mm)},
+                  {"sample_scatter_mm", Num(s.sample_scatter_mm)}, {"lag1", {s.lag1[0], s.lag1[1], s.lag1[2]}}});
+  return {{"floor_mm", Num(n.floor_mm)}, {"floor_se_mm", Num(n.floor_se_mm)}, {"groups", n.groups},
+          {"method", n.method}, {"stations", st}};
+}
+
 json FitToJson(const FitProblem& problem, const FitResult& r, bool with_groups) {
   json j;
   const auto& s = r.summary;
@@ -215,20 +242,42 @@ json BuildReport(const ReportInput& in) {
     for (const auto& m : in.candidates)
       c.push_back({{"name", m.name}, {"coefficients", m.fit.model.num_coefficients()},
                    {"usable", m.fit.summary.usable}, {"rms_mm", Num(m.fit.rms_vertical_mm)},
-                   {"holdout_rms_mm", Num(m.holdout.rms_mm)}, {"holdout_max_abs_mm", Num(m.holdout.max_abs_mm)},
-                   {"notes", m.notes}});
-    j["model_selection"] = {{"criterion", "minimum hold-out rms"}, {"candidates", c}, {"chosen", in.final_fit.name}};
+                   {"holdout_rms_mm", Num(m.holdout.rms_mm)}, {"holdout_rms_se_mm", Num(m.holdout.rms_se_mm)},
+                   {"holdout_max_abs_mm", Num(m.holdout.max_abs_mm)},
+                   {"unidentifiable_folds", m.holdout.unidentifiable_folds}, {"notes", m.notes}});
+    j["model_selection"] = {{"criterion", "hold-out rms by " + in.selection_folds +
+                                              " folds; the fewest coefficients within the best rms plus its standard error"},
+                            {"folds", in.selection_folds}, {"candidates", c}, {"chosen", in.final_fit.name}};
+    if (in.selection_folds == "theta")
+      j["model_selection"]["between_directions_rms_mm"] = Num(in.between_directions_rms_mm);
   }
+  // final: the exported compensation, what `deflect compensate` applies. Its
+  // residual is the fit's with the nuisance terms left uncompensated.
   json fin = FitToJson(p, in.final_fit.fit);
+  const HoldoutResult& eh = in.exported_holdout ? *in.exported_holdout : in.final_fit.holdout;
+  const std::vector<double> exported = ExportedResidual(p, in.final_fit.fit);
+  const json es = ResidualStats(exported);
   fin["name"] = in.final_fit.name;
-  fin["holdout_rms_mm"] = Num(in.final_fit.holdout.rms_mm);
-  fin["holdout_max_abs_mm"] = Num(in.final_fit.holdout.max_abs_mm);
-  fin["holdout"] = HoldoutToJson(in.final_fit.holdout);
-  fin["rms_mm"] = Num(in.final_fit.fit.rms_vertical_mm);
-  fin["max_abs_mm"] = Num(in.final_fit.fit.max_abs_vertical_mm);
+  fin["holdout_rms_mm"] = Num(eh.rms_mm);
+  fin["holdout_rms_se_mm"] = Num(eh.rms_se_mm);
+  fin["holdout_max_abs_mm"] = Num(eh.max_abs_mm);
+  fin["holdout"] = HoldoutToJson(eh);
+  fin["rms_mm"] = es["rms_mm"];
+  fin["max_abs_mm"] = es["max_abs_mm"];
+  // What a fresh log of the same program should show through `deflect check`.
+  fin["predicted_check_rms_mm"] = Num(eh.rms_mm);
+  fin["predicted_check_rms_se_mm"] = Num(eh.rms_se_mm);
+  // The fitted model with its nuisance terms (what the verdict judges).
+  fin["fitted"] = {{"rms_mm", Num(in.final_fit.fit.rms_vertical_mm)},
+                   {"max_abs_mm", Num(in.final_fit.fit.max_abs_vertical_mm)},
+                   {"holdout_rms_mm", Num(in.final_fit.holdout.rms_mm)},
+                   {"holdout_rms_se_mm", Num(in.final_fit.holdout.rms_se_mm)},
+                   {"holdout", HoldoutToJson(in.final_fit.holdout)}};
   fin["notes"] = in.final_fit.notes;
   fin["eq9_second_order"] = Eq9SecondOrder(p, in.final_fit.fit);
   j["final"] = fin;
+  if (in.noise) j["noise"] = NoiseToJson(*in.noise);
+  if (!in.verdict.is_null()) j["verdict"] = in.verdict;
   j["strokes"] = {{"x_max_mm", p.x_max_mm}, {"z_max_mm", p.z_max_mm}};
   j["inputs"] = in.inputs;
   if (!in.clock.is_null()) j["clock"] = in.clock;
@@ -240,6 +289,13 @@ std::string FormatTextReport(const json& r) {
   std::ostringstream os;
   const auto& s = r["samples"];
   os << "deflect fit report\n";
+  if (r.contains("verdict") && r["verdict"].is_object()) {
+    const auto& v = r["verdict"];
+    os << "  verdict: " << v.value("message", std::string("?")) << "\n";
+    os << "  after compensation (hold-out of the exported file): " << F(r["final"]["holdout_rms_mm"]) << " mm rms (+- "
+       << F(r["final"]["holdout_rms_se_mm"]) << "); uncompensated " << F(r["uncompensated"]["rms_mm"]) << " mm rms\n";
+    os << "  next step: " << v.value("next_step", std::string()) << "\n\n";
+  }
   os << "  samples: " << s["total"] << " total, " << s["used"] << " used in " << s["groups"] << " dwell groups ("
      << s["trimmed"] << " trimmed, " << s["downweighted_groups"] << " groups down-weighted)";
   os << "; by class:";

@@ -98,12 +98,13 @@ const char* ToString(BasisKind kind) noexcept {
     case BasisKind::kFourier: return "fourier";
     case BasisKind::kCubicSpline: return "cubic_spline";
     case BasisKind::kIndicator: return "indicator";
+    case BasisKind::kFourierAc: return "fourier_ac";
   }
   return "unknown";
 }
 
 bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept {
-  for (int k = 0; k <= static_cast<int>(BasisKind::kIndicator); ++k) {
+  for (int k = 0; k <= static_cast<int>(BasisKind::kFourierAc); ++k) {
     const auto b = static_cast<BasisKind>(k);
     if (name == ToString(b)) {
       if (kind) *kind = b;
@@ -114,7 +115,8 @@ bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept {
 }
 
 bool Basis::periodic() const noexcept {
-  return kind_ == BasisKind::kPaperSextic || kind_ == BasisKind::kPeriodicSpline || kind_ == BasisKind::kFourier;
+  return kind_ == BasisKind::kPaperSextic || kind_ == BasisKind::kPeriodicSpline || kind_ == BasisKind::kFourier ||
+         kind_ == BasisKind::kFourierAc;
 }
 
 Basis Basis::Power(std::vector<int> powers, double scale) {
@@ -202,6 +204,16 @@ Basis Basis::PeriodicSpline(int n_nodes) {
       for (int k = 0; k < n; ++k) s += inv[r * n + k] * rhs[k * n + c];
       b.aux_[r * n + c] = s;
     }
+  return b;
+}
+
+Basis Basis::FourierAc(int n_harmonics) {
+  if (n_harmonics < 1 || 2 * n_harmonics > kMaxBasisSize)
+    throw std::invalid_argument("basis fourier_ac: harmonics must be 1.." + std::to_string(kMaxBasisSize / 2));
+  Basis b;
+  b.kind_ = BasisKind::kFourierAc;
+  b.size_ = 2 * n_harmonics;
+  b.order_ = n_harmonics;
   return b;
 }
 
@@ -433,21 +445,25 @@ void Basis::Evaluate(double v, double* out, double* dout_dv) const noexcept {
       }
       return;
     }
-    case BasisKind::kFourier: {
+    case BasisKind::kFourier:
+    case BasisKind::kFourierAc: {
       const double th = WrapDeg(v) * kDegToRad;
       const double c1 = std::cos(th), s1 = std::sin(th);
-      out[0] = 1.0;
-      if (dout_dv) dout_dv[0] = 0.0;
+      const int o = kind_ == BasisKind::kFourier ? 0 : -1;  // index shift: the AC basis has no constant
+      if (o == 0) {
+        out[0] = 1.0;
+        if (dout_dv) dout_dv[0] = 0.0;
+      }
       double ck = 1.0, sk = 0.0;
       for (int k = 1; k <= order_; ++k) {
         const double cn = ck * c1 - sk * s1, sn = sk * c1 + ck * s1;
         ck = cn;
         sk = sn;
-        out[2 * k - 1] = ck;
-        out[2 * k] = sk;
+        out[2 * k - 1 + o] = ck;
+        out[2 * k + o] = sk;
         if (dout_dv) {
-          dout_dv[2 * k - 1] = -k * sk * kDegToRad;
-          dout_dv[2 * k] = k * ck * kDegToRad;
+          dout_dv[2 * k - 1 + o] = -k * sk * kDegToRad;
+          dout_dv[2 * k + o] = k * ck * kDegToRad;
         }
       }
       return;

@@ -227,7 +227,8 @@ Json BasisToJson(const Basis& b) {
       break;
     case BasisKind::kPaperSextic: break;
     case BasisKind::kPeriodicSpline:
-    case BasisKind::kFourier: j.Set("order", b.order()); break;
+    case BasisKind::kFourier:
+    case BasisKind::kFourierAc: j.Set("order", b.order()); break;
     case BasisKind::kIndicator:
       j.Set("levels", Json::NumberArray(b.params().begin(), b.params().end()));
       break;
@@ -519,11 +520,14 @@ class Reader {
           break;
         case BasisKind::kPeriodicSpline:
         case BasisKind::kFourier:
+        case BasisKind::kFourierAc:
           if (!OnlyKeys(jf, path, {"variable", "basis", "order"})) return false;
           if (!Integer(jf, path, "order", &n)) return false;
           if (n < 0 || n > 1000)
             return Fail(LoadStatus::kInvalidValue, jf.Find("order"), "\"" + path + ".order\" out of range: " + Num(static_cast<double>(n)));
-          *out = kind == BasisKind::kFourier ? Basis::Fourier(static_cast<int>(n)) : Basis::PeriodicSpline(static_cast<int>(n));
+          *out = kind == BasisKind::kFourier     ? Basis::Fourier(static_cast<int>(n))
+                 : kind == BasisKind::kFourierAc ? Basis::FourierAc(static_cast<int>(n))
+                                                 : Basis::PeriodicSpline(static_cast<int>(n));
           break;
         case BasisKind::kIndicator:
           if (!OnlyKeys(jf, path, {"variable", "basis", "levels"})) return false;

@@ -1,19 +1,30 @@
-// The candidate effects the diagnosis may add to a model (issue 5): a library
-// with physical meaning plus generic smooth terms on every channel, so an
-// effect nobody listed is still caught.
+// The candidate effects the diagnosis may add to a model, built from the
+// robot's kinematics and from the log's channels, not from channel names.
 //
-// Gauge: a block that can represent a constant sag is confounded with the
-// stations' vertical offsets (fit/identify.hpp refuses it). Smooth terms are
-// therefore v * q(v) (q a Chebyshev series over the data range, at most
-// levels - 1 functions): the smooth function minus its value at v = 0. The
-// constant the truth may carry there is not observable by a tracker.
+// Every channel c of the log (axes, extra channels, derived motion channels,
+// time) is a candidate on its own and times each shape of the reflector:
+//   1            a function of c alone (straightness of an axis, an offset)
+//   (x/xm)^k     k = 1, 2, 3: the fork's bending with c
+//   lever        {1, x} (x) {1, cos th, sin th}: c times the lever arms u, v,
+//                rho of the reflector about the carriage (the tilts of an
+//                axis reach the vertical through them: roll * v, pitch * u,
+//                wobble * rho)
+// plus the error motions of the axes themselves (x-only powers beyond the
+// paper's x^2, theta's axial runout and wobble) and, for channels other than
+// the axes, the sag scaled by the channel (a payload, a second arm).
+// Functions of c are polynomials without a constant (c q(c), q Chebyshev) or
+// the levels of a categorical channel beyond the first: a constant is the
+// stations' vertical offset (gauge). Shapes that the paper's block already
+// spans (theta or z with (x/xm)^2 up to z^2) are not offered.
+//
+// order 1: a function of one variable (main effect); 2: an interaction. The
+// selection prefers main effects when they explain as much.
 //
 // Compensable: every channel of the candidate is known to a controller at run
-// time: the axes (z_mm, x_mm, theta_deg, T_mm) and the extra log channels
-// (payload, arm id, temperature sensor, ...). Time (t_s) never is; derived
+// time: the axes and the extra log channels. Time (t_s) never is; derived
 // motion channels (COLUMN:direction, :velocity, :acceleration) only when the
-// controller has such an input (CandidateOptions::motion_inputs). A
-// nuisance stays in the fit (Block::compensable = false) and is not exported.
+// controller has such an input (CandidateOptions::motion_inputs). A nuisance
+// stays in the fit (Block::compensable = false) and is not exported.
 #pragma once
 
 #include <string>
@@ -27,26 +38,29 @@
 namespace libfit::diag {
 
 struct CandidateOptions {
-  int max_smooth_functions = 4;    // functions of a generic smooth term (fewer with fewer levels)
+  int max_smooth_functions = 3;    // polynomial degree of a channel's function (fewer with fewer levels)
+  int max_wave_functions = 8;      // axes T and z may be wavy: degrees up to this
   int max_categorical_levels = 8;  // integer channels with 2..this many levels are categorical
   // The controller provides direction / velocity / acceleration of the axes
   // at run time (then direction-dependent effects are compensable).
   bool motion_inputs = false;
   // Channels a controller never knows (besides t_s and derived channels).
   std::vector<std::string> unknown_channels;
-  bool generic = true;             // add the generic smooth terms
   bool IsValid(std::string* error) const;
 };
 
 struct Candidate {
   std::string name;                   // also the block name, unique
-  std::string kind;                   // bending, payload, rail, z_error, drift, thermal, direction, categorical, smooth, smooth_x2
-  std::vector<std::string> channels;  // log channels used (contract names), the model's x_mm included where a factor
+  std::string kind;                   // axis, bending, runout, scale, offset, interaction, drift, direction
+  std::vector<std::string> channels;  // log channels used, the primary (the effect's cause) first
   bool compensable = true;
   std::string advice;                 // nuisances: what the field engineer can do
   // Factors by variable name (Model::AddVariable adds missing slots).
   std::vector<std::pair<std::string, model::Basis>> factors;
-  int order = 1;                      // 1: main effect of one channel or axis; 2: an interaction (preferred less)
+  int order = 1;                      // 1: a function of one variable; 2: an interaction (preferred less)
+  // The sag scaled by the channel: the block is factors (x) the model's first
+  // block, its coefficients tied to that block's (Block::scales).
+  bool scales_base = false;
 };
 
 // Adds the candidate as one block (compensable flag set) to a copy of spec.
@@ -55,7 +69,7 @@ model::Model WithCandidate(const model::Model& spec, const Candidate& c);
 // Whether a controller knows this channel at run time.
 bool ChannelKnownAtRunTime(const std::string& channel, const CandidateOptions& options);
 
-// The library for this problem (channels with too few levels are skipped).
+// The candidates for this problem (channels with too few levels are skipped).
 std::vector<Candidate> BuildCandidates(const fit::FitProblem& problem, const CandidateOptions& options);
 
 }  // namespace libfit::diag

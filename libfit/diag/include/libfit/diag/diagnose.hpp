@@ -16,9 +16,9 @@
 //     floors of hold-out rms (sqrt(before^2 - after^2)) and min_explained_rms_mm,
 //     lower the hold-out rms by min_relative_improvement, and its hold-out
 //     mean-square gain must be min_z standard errors (sweeps as units). Among
-//     the accepted candidates whose hold-out is within one standard error of
-//     the best, the compensable one, then the main effect, then the one with
-//     fewer coefficients is taken (one-standard-error rule).
+//     the accepted candidates whose hold-out rms is within the best's plus its
+//     standard error, the compensable one, then the main effect, then the one
+//     with fewer coefficients is taken (one-standard-error rule).
 //  4. the chosen candidate is refitted by the nonlinear solver.
 // These thresholds are calibrated by simulation, not assumed from a p-value:
 // docs/validation.md gives the false-discovery rate on clean logs and the
@@ -68,7 +68,7 @@ struct ScreenResult {
 // Hold-out of the current model with one candidate added (linearised).
 struct CandidateHoldout {
   int candidate = -1;
-  double holdout_rms_mm = 0.0;
+  double holdout_rms_mm = 0.0, holdout_rms_se_mm = 0.0;
   double explained_rms_mm = 0.0;      // sqrt(before^2 - after^2), 0 when worse
   double relative_improvement = 0.0;
   double z = 0.0;                     // mean-square gain / its standard error

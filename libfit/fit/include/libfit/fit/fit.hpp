@@ -138,6 +138,10 @@ struct FitResult {
   double CoefficientStdError(int k) const;
 };
 
+// The solver's own messages (Ceres, through glog) go to stderr only when
+// verbose; otherwise errors only. Process-wide; call before fitting.
+void SetSolverLogging(bool verbose) noexcept;
+
 // Fits problem with the model structure of spec (its coefficients are the
 // start when warm_start is null and fit_model is false). mask (may be null):
 // groups with mask[g] == 0 are left out (hold-out). warm_start: start values

@@ -17,15 +17,17 @@
 
 namespace libfit::fit {
 
-enum class FoldKind : int { kAuto = 0, kPass = 1, kStation = 2, kTheta = 3, kSession = 4, kTimeBlock = 5, kSweep = 6 };
+enum class FoldKind : int { kAuto = 0, kPass = 1, kStation = 2, kTheta = 3, kSession = 4, kTimeBlock = 5, kSweep = 6, kGroup = 7 };
 const char* ToString(FoldKind k) noexcept;
 bool FoldKindFromString(const std::string& s, FoldKind* k) noexcept;
 
 struct HoldoutOptions {
   // kAuto: sweeps dealt round-robin into `folds` folds (every fold spans the
-  // program); one sweep only: groups dealt round-robin.
+  // program); when a fold without its sweeps cannot identify the model (e.g.
+  // only as many z levels as the model's z nodes), groups dealt round-robin
+  // (kGroup) instead.
   FoldKind kind = FoldKind::kAuto;
-  int folds = 10;            // kSweep / kAuto: number of folds (fewer when there are fewer sweeps)
+  int folds = 10;            // kSweep / kGroup / kAuto: number of folds (fewer when there are fewer units)
   int time_blocks = 5;
   bool progress = false;
   bool IsValid(std::string* error) const;

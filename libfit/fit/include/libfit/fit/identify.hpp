@@ -40,6 +40,12 @@ int DistinctLevels(const FitProblem& problem, int channel, double tol, const std
 // The paper's model (12 delta_ij, zero start) with the problem's strokes.
 model::Model PaperSpec(const FitProblem& problem);
 
+// Base models for 5 or more measured theta directions: the paper block's x^2
+// (x) Lagrange z factors times a periodic theta basis with fewer functions
+// than directions minus one (so a direction can be held out): Fourier with 1..3
+// harmonics, periodic splines with 4.. nodes, and the paper sextic itself.
+std::vector<model::Model> DirectionSpecs(const FitProblem& problem);
+
 // General models for `--model auto`: x powers {2}, {2,3}, {2,3,4} (scale
 // x_max) (x) z power {0..nz-1} (scale z_max, nz <= 3 so the forward kinematics
 // stays closed-form) (x) a theta basis (Fourier with 1..3 harmonics or a

@@ -4,7 +4,8 @@
 // Residual of active group g (tracker frame, whitened): r_g = W_g (M_g - R_s P_g - t_s),
 // W_g = diag(1 / sigma_g). Parameters, in FitResult::parameter_names order:
 // per observed station the rotation vector omega (rad, left: R' = Exp(omega) R)
-// and the translation t (mm); r0, e (mm); the model coefficients. A fold's
+// and the translation t (mm); r0, e (mm); the model's free coefficients and
+// the scales of scaling blocks (fit/ties.hpp). A fold's
 // refit is one Gauss-Newton step from the full solution without the fold's
 // groups: exact in t, r0, e and the coefficients (the residual is linear in
 // them), first order in the rotations, whose change between folds is
@@ -38,6 +39,10 @@ struct Linearization {
   std::vector<std::string> parameter_names;  // as FitResult::parameter_names
   int coef_offset = 0;                       // first model coefficient column
   Eigen::VectorXd coefficients;              // the model coefficients at the solution
+  // Column of model coefficient k relative to coef_offset, or -1 when it is
+  // tied (a scaling block's; its parameters are the scales, after the free
+  // coefficients: fit/ties.hpp).
+  std::vector<int> tangent_of_coefficient;
   int num_params() const noexcept { return static_cast<int>(J.cols()); }
   int num_groups() const noexcept { return static_cast<int>(groups.size()); }
 };
@@ -46,12 +51,14 @@ struct Linearization {
 Linearization Linearize(const FitProblem& problem, const FitResult& fit, const FitOptions& options,
                         WeightMode weights = WeightMode::kRobust);
 
-// Columns of extra sag terms (the blocks of `terms`, coefficient order) on the
+// Columns of extra sag terms, the blocks first_block.. of `model`, on the
 // linearisation's rows: d r_g / d c = sqrt(w) W_g R_s e_z row_g (sag in mm per
-// unit coefficient at the motor z). Rows whose term inputs are not finite are
-// NaN. Throws std::invalid_argument if a variable of `terms` is not a channel.
+// unit coefficient at the motor z), coefficient order; a scaling block
+// (Block::scales) gives one column per scale function, its base block's sag
+// (model's coefficients) times the function. Rows whose term inputs are not
+// finite are NaN. Throws std::invalid_argument if a variable is not a channel.
 Eigen::MatrixXd SagColumns(const FitProblem& problem, const FitResult& fit, const Linearization& lin,
-                           const model::Model& terms);
+                           const model::Model& model, int first_block = 0);
 
 // Columns of extra 3-D displacement terms of the reflector, given per group
 // in the robot base frame as dP/dc (3 x m per group, lin.groups order, mm per

@@ -31,10 +31,20 @@ ModelFit FitModel(const FitProblem& problem, const model::Model& spec, const std
 
 struct PipelineResult {
   ModelFit baseline;                // the paper's model
-  ModelFit final_fit;               // the baseline, or the best candidate (--model auto)
-  std::vector<ModelFit> candidates; // --model auto only
+  ModelFit final_fit;               // the base model to diagnose and export
+  // Base model selection (--model auto, or 5 or more theta directions):
+  // every candidate with its hold-out, the folds used and the choice.
+  std::vector<ModelFit> candidates;
+  std::string selection_folds;      // "theta" (a direction held out) or the default folds
+  double between_directions_rms_mm = 0.0;  // theta folds: the chosen model's hold-out at unmeasured directions
 };
 
+// The paper's model (baseline), then the base model: with exactly 4 theta
+// directions the paper's; with 5 or more a periodic theta basis chosen by a
+// leave-one-direction-out hold-out and the one-standard-error rule (the
+// fewest functions within the best hold-out rms plus its standard error);
+// --model auto also tries richer x and z bases (identify.hpp). Fewer than 4
+// directions or 3 z levels: io::InputError saying what to measure.
 PipelineResult RunFit(const FitProblem& problem, const PipelineOptions& options);
 
 }  // namespace libfit::fit

@@ -9,6 +9,7 @@
 
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/holdout.hpp"
+#include "libfit/fit/noise.hpp"
 #include "libfit/fit/problem.hpp"
 
 namespace libfit::fit {
@@ -26,12 +27,19 @@ struct ReportInput {
   const FitProblem* problem = nullptr;
   ModelFit baseline;                           // the paper model (contract: "baseline")
   ModelFit final_fit;                          // what is exported
-  std::vector<ModelFit> candidates;            // --model auto: every candidate tried (may be empty)
+  std::vector<ModelFit> candidates;            // base model candidates (--model auto, >= 5 directions; may be empty)
+  std::string selection_folds;                 // their hold-out folds
+  double between_directions_rms_mm = 0.0;      // theta folds: the chosen model's hold-out at unmeasured directions
   nlohmann::json effects = nlohmann::json::array();  // filled by the diagnosis (issue 5); [] without it
   nlohmann::json diagnosis = nlohmann::json();       // diagnosis details (free form), null without it
   nlohmann::json inputs = nlohmann::json::array();   // per log: path, sha256, rows, ...
   nlohmann::json clock = nlohmann::json();           // merge summary (clock offset) when merged
   nlohmann::json options = nlohmann::json::object(); // options used
+  const NoiseFloor* noise = nullptr;                 // REPORT.json "noise" (may be null)
+  nlohmann::json verdict = nlohmann::json();         // REPORT.json "verdict" (diag/verdict.hpp), null without it
+  // Hold-out of the exported compensation (nuisance terms not applied); null:
+  // final_fit.holdout (no nuisance terms).
+  const HoldoutResult* exported_holdout = nullptr;
 };
 
 // Figures of a fit in the report's units: {"rms_mm", "max_abs_mm", ...}.
@@ -42,6 +50,12 @@ nlohmann::json BuildReport(const ReportInput& in);
 
 // Readable text report (stdout of `deflect fit`).
 std::string FormatTextReport(const nlohmann::json& report);
+
+// Per active group: the vertical residual the exported compensation leaves
+// (the fit's, with the nuisance blocks' sag not compensated), mm.
+std::vector<double> ExportedResidual(const FitProblem& problem, const FitResult& fit);
+
+nlohmann::json NoiseToJson(const NoiseFloor& noise);
 
 // Summary/estimates/correlation/observability of one fit as JSON.
 nlohmann::json FitToJson(const FitProblem& problem, const FitResult& fit, bool with_groups = false);

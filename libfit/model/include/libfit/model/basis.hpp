@@ -25,6 +25,7 @@ enum class BasisKind : int {
   kFourier = 5,         // 1, cos(th), sin(th), cos(2 th), sin(2 th), ... up to k = n, v in deg
   kCubicSpline = 6,     // natural cubic spline cardinal basis at nodes(); linear outside
   kIndicator = 7,       // categorical channel: 1 where round(v) == level, per level
+  kFourierAc = 8,       // cos(th), sin(th), ..., cos(n th), sin(n th): Fourier without the constant, v in deg
 };
 
 const char* ToString(BasisKind kind) noexcept;
@@ -41,6 +42,9 @@ class Basis {
   static Basis PaperSextic();
   static Basis PeriodicSpline(int n_nodes);
   static Basis Fourier(int n_harmonics);
+  // Without the constant: a periodic function of theta that a tracker can
+  // tell from the stations' vertical offsets (e.g. the axial runout of theta).
+  static Basis FourierAc(int n_harmonics);
   static Basis CubicSpline(std::vector<double> nodes);
   static Basis Indicator(std::vector<double> levels);
 

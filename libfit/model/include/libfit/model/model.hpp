@@ -39,6 +39,12 @@ struct Block {
   bool compensable = true;       // false: nuisance, fitted but not exported
   int offset = 0;                // index of the block's first coefficient (set by Model)
   int size = 0;                  // product of factor sizes (set by Model)
+  // Fit-time structure, not used by evaluation nor stored in compensation
+  // files: >= 0 when this block scales block `scales` (e.g. the sag times a
+  // payload): its first factor holds the scale functions s_j(v), its other
+  // factors are that block's, and the fit ties its coefficients,
+  // c[j n + i] = k_j c_scales[i] (n: that block's size, k_j free).
+  int scales = -1;
 };
 
 enum class ForwardStatus : int {

@@ -1,0 +1,73 @@
+// The fit's verdict: is what the model leaves at the measurement noise?
+//
+//   explained    the hold-out rms of the fitted model (its compensable terms
+//                and the nuisance terms it names) is within `explained_factor`
+//                of the noise floor estimated from the same data
+//                (fit/noise.hpp);
+//   unexplained  structure remains that no term of the model holds: "X mm
+//                held out, Y times the noise floor", with the channels the
+//                remaining residual depends on most.
+// Separately, what the exported compensation leaves on the robot: the same
+// hold-out with the nuisance terms left uncompensated (what `deflect check`
+// measures on a fresh log), and the share of groups the robust loss
+// down-weights (beyond a few percent it is absorbing misfit, not outliers).
+// The factor is calibrated on clean logs of two independent generators
+// (docs/validation.md).
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "libfit/diag/profile.hpp"
+#include "libfit/fit/noise.hpp"
+#include "libfit/fit/report.hpp"
+
+namespace libfit::diag {
+
+struct VerdictOptions {
+  double explained_factor = 2.0;            // explained when hold-out rms <= factor * noise floor
+  double max_downweighted_fraction = 0.05;  // beyond: the verdict says the robust loss absorbs misfit
+  int max_correlates = 3;
+  double correlate_p_max = 1e-3;            // a channel the residual depends on (binned ANOVA, groups as units)
+  ProfileOptions profile;
+  bool IsValid(std::string* error) const;
+};
+
+struct Correlate {
+  std::string channel;
+  double variance_explained = 0.0;  // share of the hold-out residual's variance the channel's bins explain
+  double p_value = 1.0;
+};
+
+struct Verdict {
+  bool explained = false;
+  double noise_floor_mm = 0.0, noise_floor_se_mm = 0.0;
+  // The fitted model, nuisance terms included, over the groups the robust
+  // loss keeps when it down-weights at most max_downweighted_fraction.
+  double holdout_rms_mm = 0.0, holdout_rms_se_mm = 0.0;
+  double ratio = 0.0;                                     // holdout / noise floor
+  double factor = 0.0;
+  // What the exported compensation leaves (nuisance terms not compensated).
+  double exported_holdout_rms_mm = 0.0, exported_holdout_rms_se_mm = 0.0;
+  int groups = 0, downweighted_groups = 0;
+  double downweighted_fraction = 0.0;
+  int outliers_excluded = 0;  // down-weighted groups left out of holdout_rms_mm (when few)
+  std::vector<Correlate> correlates;  // of the fitted model's hold-out residual, strongest first
+  std::string message;                // one line
+  std::string next_step;              // one line
+  fit::HoldoutResult exported_holdout;  // per group, for the report and plots
+};
+
+// final_fit: the model to export (with its hold-out); advice: the nuisance
+// effects' advice lines (may be empty). Throws std::invalid_argument on
+// invalid options.
+Verdict MakeVerdict(const fit::FitProblem& problem, const fit::ModelFit& final_fit, const fit::NoiseFloor& noise,
+                    const fit::FitOptions& fit_options, const std::vector<std::string>& advice,
+                    const VerdictOptions& options);
+
+// REPORT.json "verdict".
+nlohmann::json ToJson(const Verdict& v);
+
+}  // namespace libfit::diag

@@ -1,0 +1,175 @@
+#include "libfit/diag/verdict.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include "libfit/fit/holdout.hpp"
+#include "libfit/fit/linearized.hpp"
+
+namespace libfit::diag {
+namespace {
+
+using nlohmann::json;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string Mm(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4f mm", v);
+  return b;
+}
+
+}  // namespace
+
+bool VerdictOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(explained_factor >= 1.0)) return fail("explained_factor must be >= 1");
+  if (!(max_downweighted_fraction >= 0.0 && max_downweighted_fraction <= 1.0))
+    return fail("max_downweighted_fraction must be in [0, 1]");
+  if (max_correlates < 0) return fail("max_correlates must be >= 0");
+  if (!(correlate_p_max > 0.0 && correlate_p_max <= 1.0)) return fail("correlate_p_max must be in (0, 1]");
+  return profile.IsValid(error);
+}
+
+Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit::NoiseFloor& noise,
+                    const fit::FitOptions& fit_options, const std::vector<std::string>& advice,
+                    const VerdictOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("VerdictOptions: " + why);
+  Verdict v;
+  v.factor = o.explained_factor;
+  v.noise_floor_mm = noise.floor_mm;
+  v.noise_floor_se_mm = noise.floor_se_mm;
+  v.holdout_rms_mm = m.holdout.rms_mm;
+  v.holdout_rms_se_mm = m.holdout.rms_se_mm;
+  v.groups = m.fit.summary.groups;
+  v.downweighted_groups = m.fit.summary.downweighted_groups;
+  v.downweighted_fraction = v.groups > 0 ? static_cast<double>(v.downweighted_groups) / v.groups : 0.0;
+  // A few groups the robust loss down-weights are outliers (a beam-break
+  // glitch, a state seen once): left out of the verdict's rms and counted.
+  // Many are misfit: then every group counts.
+  if (v.downweighted_fraction <= o.max_downweighted_fraction && v.downweighted_groups > 0 &&
+      m.holdout.vertical_mm.size() == m.fit.residuals.size()) {
+    double ss = 0.0;
+    int n = 0;
+    for (std::size_t g = 0; g < m.fit.residuals.size(); ++g) {
+      const double e = m.holdout.vertical_mm[g];
+      if (!std::isfinite(e)) continue;
+      if (m.fit.residuals[g].weight < 1.0) {
+        ++v.outliers_excluded;
+        continue;
+      }
+      ss += e * e;
+      ++n;
+    }
+    if (n > 0) v.holdout_rms_mm = std::sqrt(ss / n);
+  }
+  v.ratio = noise.floor_mm > 0 ? v.holdout_rms_mm / noise.floor_mm : kNaN;
+  v.explained = std::isfinite(v.ratio) && v.ratio <= o.explained_factor;
+
+  // The exported compensation's hold-out: nuisance blocks fitted, not applied.
+  std::vector<int> nuisance;
+  for (const auto& b : m.fit.model.blocks())
+    if (!b.compensable)
+      for (int k = 0; k < b.size; ++k) nuisance.push_back(b.offset + k);
+  if (nuisance.empty()) {
+    v.exported_holdout = m.holdout;
+  } else {
+    fit::HoldoutOptions ho;
+    ho.kind = m.holdout.kind;
+    fit::FoldKind kind = ho.kind;
+    const std::vector<int> fold = fit::MakeFolds(p, ho, &kind);
+    const fit::Linearization lin = fit::Linearize(p, m.fit, fit_options, fit::WeightMode::kRobust);
+    v.exported_holdout = fit::LinearCrossValidate(p, lin, fold, kind, nullptr, &nuisance);
+  }
+  v.exported_holdout_rms_mm = v.exported_holdout.rms_mm;
+  v.exported_holdout_rms_se_mm = v.exported_holdout.rms_se_mm;
+
+  // What the remaining residual depends on.
+  if (static_cast<int>(m.holdout.vertical_mm.size()) == p.num_groups()) {
+    std::vector<ResidualProfile> prof = ProfileAll(p, m.holdout.vertical_mm, o.profile);
+    std::sort(prof.begin(), prof.end(),
+              [](const ResidualProfile& a, const ResidualProfile& b) { return a.variance_explained > b.variance_explained; });
+    for (const auto& pr : prof) {
+      if (static_cast<int>(v.correlates.size()) >= o.max_correlates) break;
+      if (pr.channel == "station" || pr.levels < 2 || !(pr.p_value < o.correlate_p_max)) continue;
+      v.correlates.push_back({pr.channel, pr.variance_explained, pr.p_value});
+    }
+  }
+
+  char b[512];
+  if (!std::isfinite(v.ratio)) {
+    v.message = "no verdict: the noise floor could not be estimated (no dwell group has two samples)";
+  } else if (v.explained) {
+    std::snprintf(b, sizeof b, "explained: %s held out, %.2f times the noise floor (%s)", Mm(v.holdout_rms_mm).c_str(),
+                  v.ratio, Mm(v.noise_floor_mm).c_str());
+    v.message = b;
+  } else {
+    std::snprintf(b, sizeof b, "unexplained structure remains: %s held out, %.1f times the noise floor (%s)",
+                  Mm(v.holdout_rms_mm).c_str(), v.ratio, Mm(v.noise_floor_mm).c_str());
+    v.message = b;
+    if (!v.correlates.empty()) {
+      v.message += "; it depends most on";
+      for (std::size_t k = 0; k < v.correlates.size(); ++k) {
+        std::snprintf(b, sizeof b, "%s %s (%.0f %% of its variance)", k ? "," : "", v.correlates[k].channel.c_str(),
+                      100.0 * v.correlates[k].variance_explained);
+        v.message += b;
+      }
+    }
+  }
+  if (v.outliers_excluded > 0) {
+    std::snprintf(b, sizeof b, " (%d outlier group%s left out)", v.outliers_excluded, v.outliers_excluded > 1 ? "s" : "");
+    v.message += b;
+  }
+  if (v.downweighted_fraction > o.max_downweighted_fraction) {
+    std::snprintf(b, sizeof b, "; the robust loss down-weights %d of %d groups (%.0f %%): misfit, not outliers",
+                  v.downweighted_groups, v.groups, 100.0 * v.downweighted_fraction);
+    v.message += b;
+  }
+  if (v.explained) {
+    v.next_step = "export the compensation file and verify it on a fresh log with `deflect check`";
+    if (!nuisance.empty()) {
+      std::snprintf(b, sizeof b, "; the nuisance terms leave %s after compensation", Mm(v.exported_holdout_rms_mm).c_str());
+      v.next_step += b;
+      for (const auto& a : advice) v.next_step += "; " + a;
+    }
+  } else if (std::isfinite(v.ratio)) {
+    v.next_step = "the compensation holds only what the model holds: look at the residual against " +
+                  (v.correlates.empty() ? std::string("each channel") : v.correlates.front().channel) +
+                  " (the report's residual plots), measure more levels of it or log the quantity that drives it, and refit";
+  } else {
+    v.next_step = "log settled dwells of at least two tracker samples so the noise can be estimated";
+  }
+  return v;
+}
+
+nlohmann::json ToJson(const Verdict& v) {
+  json c = json::array();
+  for (const auto& k : v.correlates)
+    c.push_back({{"channel", k.channel}, {"variance_explained", k.variance_explained}, {"p_value", Num(k.p_value)}});
+  return {{"status", v.explained ? "explained" : "unexplained"},
+          {"noise_floor_mm", Num(v.noise_floor_mm)},
+          {"noise_floor_se_mm", Num(v.noise_floor_se_mm)},
+          {"holdout_rms_mm", Num(v.holdout_rms_mm)},
+          {"holdout_rms_se_mm", Num(v.holdout_rms_se_mm)},
+          {"ratio", Num(v.ratio)},
+          {"factor", v.factor},
+          {"exported_holdout_rms_mm", Num(v.exported_holdout_rms_mm)},
+          {"exported_holdout_rms_se_mm", Num(v.exported_holdout_rms_se_mm)},
+          {"groups", v.groups},
+          {"downweighted_groups", v.downweighted_groups},
+          {"downweighted_fraction", v.downweighted_fraction},
+          {"outliers_excluded", v.outliers_excluded},
+          {"correlates", c},
+          {"message", v.message},
+          {"next_step", v.next_step}};
+}
+
+}  // namespace libfit::diag

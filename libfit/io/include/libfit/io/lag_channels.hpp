@@ -1,0 +1,22 @@
+// Lagged copies of a log's sensor channels (model/lag.hpp): the structure
+// follows a temperature through a first-order lag of tens of minutes, so the
+// sensor reading itself is not what the sag depends on. Each continuous extra
+// channel (not an axis, not integer-valued, at least kMinLevels distinct
+// values) gets "COLUMN:lag<tau>s" for every tau up to twice the log's
+// duration; the diagnosis chooses tau by hold-out, and the runtime runs the
+// same filter on the controller's own sensor.
+#pragma once
+
+#include <vector>
+
+#include "libfit/io/log.hpp"
+
+namespace libfit::io {
+
+// Time constants offered by default, s: 5 min to 80 min.
+std::vector<double> DefaultLagTimes();
+
+// Adds (or recomputes) the lag channels into log.derived. Returns how many.
+int AddLagChannels(Log& log, const std::vector<double>& taus_s);
+
+}  // namespace libfit::io
