@@ -1,4 +1,5 @@
 // deflect check COMP.json LOG.csv [--max-rms MM] [--max-abs MM] [--json OUT.json]
+// deflect check COMP.json --tracker T.csv [--tracker T2.csv ...] --controller C.csv [...]
 // Evaluates a compensation against a recorded log (issue 4; contract section 3):
 //  - a verification run recorded with compensation on (a nonzero comp_mm
 //    column): the fork should sit at the target z_mm - comp_mm; the tracker
@@ -11,8 +12,10 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,7 +27,9 @@
 #include "libfit/io/classify.hpp"
 #include "libfit/io/derived.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/log_consistency.hpp"
 #include "libfit/io/reader.hpp"
+#include "libfit/io/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
 
 namespace {
@@ -33,7 +38,10 @@ namespace fit = libfit::fit;
 namespace io = libfit::io;
 
 struct Args {
-  std::string comp, log, json_out;
+  std::string comp, log, json_out, controller;
+  std::vector<std::string> trackers;
+  double clock_offset_s = std::numeric_limits<double>::quiet_NaN();
+  double clock_window_s = io::StationMergeOptions{}.clock_window_s;
   double max_rms_mm = std::numeric_limits<double>::infinity();
   double max_abs_mm = std::numeric_limits<double>::infinity();
 };
@@ -44,13 +52,39 @@ int Run(const Args& a) {
   libfit::runtime::LoadError le;
   if (libfit::runtime::LoadCompFilePath(a.comp, &cf, &le) != libfit::runtime::LoadStatus::kOk)
     throw io::InputError(a.comp, le.line, le.column, le.message);
-  io::Log log = io::ReadLog(a.log, io::ReadOptions{});
-  io::AddDerivedChannels(log);
-  const std::vector<std::vector<io::SampleClass>> classes = {io::ClassifySamples(log, io::ClassifyOptions{})};
-  fit::FitProblem problem = fit::MakeFitProblem({log}, classes, fit::GroupingOptions{}, cf.x_max_mm, cf.z_max_mm);
+  if (a.log.empty() == a.trackers.empty() || a.trackers.empty() != a.controller.empty())
+    throw io::InputError("", 0, 0, "check: give LOG.csv, or --tracker T.csv ... --controller C.csv");
+  if (a.trackers.size() > 1 && !std::isnan(a.clock_offset_s))
+    throw io::InputError("", 0, 0, "check: --clock-offset with one --tracker only");
+  if (!(a.clock_window_s > 0)) throw io::InputError("", 0, 0, "check: --clock-window must be > 0 s");
+  std::vector<io::Log> logs;
+  if (!a.log.empty()) {
+    logs.push_back(io::ReadLog(a.log, io::ReadOptions{}));
+  } else {
+    std::vector<io::Log> ts;
+    for (std::size_t k = 0; k < a.trackers.size(); ++k) ts.push_back(io::ReadTrackerInput(a.trackers[k], static_cast<int>(k)));
+    io::ReadOptions rc;
+    rc.kind = io::LogKind::kController;
+    const io::Log c = io::ReadLog(a.controller, rc);
+    io::StationMergeOptions so;
+    so.merge.offset_s = a.clock_offset_s;
+    so.clock_window_s = a.clock_window_s;
+    logs = io::MergeStations(ts, c, so);
+  }
+  std::vector<const io::Log*> all;
+  for (const auto& l : logs) all.push_back(&l);
+  io::CheckSameRobot(all);
+  for (const auto& l : logs) io::CheckLogRobot(l, cf.provenance.robot_id, a.comp);
+  std::vector<std::vector<io::SampleClass>> classes;
+  for (auto& l : logs) {
+    io::AddDerivedChannels(l);
+    classes.push_back(io::ClassifySamples(l, io::ClassifyOptionsFor(l)));
+  }
+  const std::string log_name = a.log.empty() ? a.controller : a.log;
+  fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, cf.x_max_mm, cf.z_max_mm);
   for (const auto& v : cf.model.variables())
     if (problem.FindChannel(v) < 0)
-      throw io::InputError(a.log, 0, 0, "the compensation needs channel '" + v + "', which the log lacks");
+      throw io::InputError(log_name, 0, 0, "the compensation needs channel '" + v + "', which the log lacks");
 
   bool verification = false;
   for (const auto& g : problem.groups) verification = verification || g.comp_mm != 0.0;
@@ -69,7 +103,7 @@ int Run(const Args& a) {
     model = libfit::model::Model({"z_mm", "x_mm", "theta_deg"});
   }
   const fit::FitResult r = fit::Fit(problem, model, fo);
-  if (!r.summary.usable) throw io::InputError(a.log, 0, 0, "registration failed: " + r.summary.message);
+  if (!r.summary.usable) throw io::InputError(log_name, 0, 0, "registration failed: " + r.summary.message);
   std::vector<double> vert, unc;
   for (const auto& g : r.residuals)
     if (g.active) {
@@ -79,7 +113,7 @@ int Run(const Args& a) {
   const auto stats = fit::ResidualStats(vert);
   const double rms = stats["rms_mm"].get<double>(), mx = stats["max_abs_mm"].get<double>();
   const bool rms_ok = rms <= a.max_rms_mm, abs_ok = mx <= a.max_abs_mm;
-  std::printf("check %s against %s (%s)\n", a.comp.c_str(), a.log.c_str(),
+  std::printf("check %s against %s (%s)\n", a.comp.c_str(), log_name.c_str(),
               verification ? "verification run, compensation on" : "fresh log, compensation predicted");
   std::printf("  groups %d, samples %zu, stations %zu, down-weighted %d\n", r.summary.groups, problem.counts.used,
               problem.stations.size(), r.summary.downweighted_groups);
@@ -108,7 +142,13 @@ int Run(const Args& a) {
 DEFLECT_COMMAND("check", "Evaluate a compensation file against a recorded log (CI gate)", [](CLI::App& sub) {
   auto a = std::make_shared<Args>();
   sub.add_option("comp", a->comp, "Compensation file (COMP.json)")->required();
-  sub.add_option("log", a->log, "Recorded log: a verification run (comp_mm) or a fresh log")->required();
+  sub.add_option("log", a->log, "Recorded log: a verification run (comp_mm) or a fresh log");
+  sub.add_option("--tracker", a->trackers, "Instead of LOG.csv: tracker log or the instrument's export, one per station (repeatable)")
+      ->check(CLI::ExistingFile);
+  sub.add_option("--controller", a->controller, "Controller log (with --tracker)")->check(CLI::ExistingFile);
+  sub.add_option("--clock-offset", a->clock_offset_s, "Known tracker/controller clock offset (s)");
+  sub.add_option("--clock-window", a->clock_window_s,
+                 "Search +- this (s) around the offset the logs' time origins give (default 60)");
   sub.add_option("--max-rms", a->max_rms_mm, "Gate: residual rms (mm)");
   sub.add_option("--max-abs", a->max_abs_mm, "Gate: residual max |.| (mm)");
   sub.add_option("--json", a->json_out, "Also write the figures as JSON");

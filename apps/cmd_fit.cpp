@@ -1,5 +1,5 @@
 // deflect fit LOG.csv [LOG2.csv ...] --out COMP.json --report REPORT.json
-//   [--tracker T.csv --controller C.csv] [--model paper|auto] [--no-diagnose]
+//   [--tracker T.csv [--tracker T2.csv ...] --controller C.csv] [--model paper|auto] [--no-diagnose]
 // Joint tracker registration + deflection fit (issue 4; contract sections 3, 4).
 #include <chrono>
 #include <ctime>
@@ -19,9 +19,10 @@
 #include "libfit/io/classify.hpp"
 #include "libfit/io/derived.hpp"
 #include "libfit/io/error.hpp"
-#include "libfit/io/merge.hpp"
+#include "libfit/io/log_consistency.hpp"
 #include "libfit/io/progress.hpp"
 #include "libfit/io/reader.hpp"
+#include "libfit/io/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
 #ifdef LIBFIT_PLOT_HAS_FIT
 #include <filesystem>
@@ -36,10 +37,12 @@ namespace io = libfit::io;
 using nlohmann::json;
 
 struct Args {
-  std::vector<std::string> logs;
-  std::string tracker, controller, out, report, model = "paper", folds = "auto", loss = "huber";
+  std::vector<std::string> logs, trackers;
+  std::string controller, out, report, model = "paper", folds = "auto", loss = "huber";
   std::string plots_dir, html;  // --plots DIR, --html FILE (issue 8)
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
+  double clock_window_s = io::StationMergeOptions{}.clock_window_s;
+  double level_sigma_arcsec = fit::FitOptions{}.level_sigma_arcsec;
   bool no_diagnose = false, quiet = false;
 };
 
@@ -54,10 +57,15 @@ std::string NowUtc() {
 
 int Run(const Args& a) {
   if (a.out.empty() || a.report.empty()) throw io::InputError("", 0, 0, "fit: --out COMP.json and --report REPORT.json are required");
-  if (a.logs.empty() && (a.tracker.empty() || a.controller.empty()))
+  if (a.logs.empty() && (a.trackers.empty() || a.controller.empty()))
     throw io::InputError("", 0, 0, "fit: give LOG.csv files and/or --tracker T.csv --controller C.csv");
-  if (a.tracker.empty() != a.controller.empty())
+  if (a.trackers.empty() != a.controller.empty())
     throw io::InputError("", 0, 0, "fit: --tracker and --controller go together");
+  if (a.trackers.size() > 1 && !std::isnan(a.clock_offset_s))
+    throw io::InputError("", 0, 0, "fit: --clock-offset with one --tracker only (several: time origins or the estimate)");
+  if (!(a.clock_window_s > 0)) throw io::InputError("", 0, 0, "fit: --clock-window must be > 0 s");
+  if (!(a.level_sigma_arcsec >= 0) || !std::isfinite(a.level_sigma_arcsec))
+    throw io::InputError("", 0, 0, "fit: --level-sigma must be >= 0 arcsec");
   fit::PipelineOptions po;
   if (a.model == "auto") po.auto_model = true;
   else if (a.model != "paper") throw io::InputError("", 0, 0, "fit: --model must be paper or auto, got '" + a.model + "'");
@@ -68,6 +76,7 @@ int Run(const Args& a) {
   else if (a.loss == "none") po.fit.loss = fit::LossKind::kNone;
   else throw io::InputError("", 0, 0, "fit: --loss must be huber, cauchy or none");
   po.fit.progress = true;
+  po.fit.level_sigma_arcsec = a.level_sigma_arcsec;
   po.holdout.progress = true;
 
   // Read (the reader throws InputError with file, line, column).
@@ -81,28 +90,48 @@ int Run(const Args& a) {
     inputs.push_back({{"path", path}, {"sha256", logs.back().sha256}, {"rows", rs.rows},
                       {"missing_measurements", rs.missing_measurements}});
   }
-  if (!a.tracker.empty()) {
-    io::Progress pr("fit: reading and merging " + a.tracker + " + " + a.controller, 0);
-    io::ReadOptions rt = ro, rc = ro;
-    rt.kind = io::LogKind::kTracker;
+  std::vector<std::string> tracker_channels;  // measured by the instrument: unknown to the controller
+  if (!a.trackers.empty()) {
+    io::Progress pr("fit: reading and merging " + std::to_string(a.trackers.size()) + " tracker log(s) + " + a.controller, 0);
+    std::vector<io::Log> ts;
+    for (std::size_t k = 0; k < a.trackers.size(); ++k) ts.push_back(io::ReadTrackerInput(a.trackers[k], static_cast<int>(k)));
+    io::ReadOptions rc = ro;
     rc.kind = io::LogKind::kController;
-    const io::Log t = io::ReadLog(a.tracker, rt);
     const io::Log c = io::ReadLog(a.controller, rc);
-    io::MergeOptions mo;
-    mo.offset_s = a.clock_offset_s;
-    io::MergeSummary ms;
-    logs.push_back(io::MergeLogs(t, c, mo, &ms));
-    logs.back().path = a.controller;
-    inputs.push_back({{"path", a.tracker}, {"sha256", t.sha256}, {"rows", t.size()}, {"role", "tracker"}});
+    io::StationMergeOptions so;
+    so.merge.offset_s = a.clock_offset_s;
+    so.clock_window_s = a.clock_window_s;
+    std::vector<io::StationMergeSummary> ms;
+    for (io::Log& m : io::MergeStations(ts, c, so, &ms)) logs.push_back(std::move(m));
+    for (std::size_t k = 0; k < ts.size(); ++k) {
+      inputs.push_back({{"path", a.trackers[k]}, {"sha256", ts[k].sha256}, {"rows", ts[k].size()}, {"role", "tracker"},
+                        {"format", ts[k].metadata.count("source_format") ? ts[k].metadata.at("source_format") : "log"}});
+      for (const auto& ch : ts[k].extra) tracker_channels.push_back(ch.name);
+    }
     inputs.push_back({{"path", a.controller}, {"sha256", c.sha256}, {"rows", c.size()}, {"role", "controller"}});
-    clock = {{"offset_s", ms.offset_s}, {"offset_sigma_s", ms.offset_sigma_s}, {"estimated", ms.estimated},
-             {"correlation", ms.correlation}, {"rows", ms.rows}, {"interpolated", ms.interpolated},
-             {"message", ms.message}};
+    json per = json::array();
+    for (const auto& m : ms)
+      per.push_back({{"tracker", m.tracker_path}, {"mode", m.merge.point_mode ? "points" : "continuous"},
+                     {"source", m.offset_source},
+                     {"origin_offset_s", std::isfinite(m.origin_offset_s) ? json(m.origin_offset_s) : json()},
+                     {"offset_s", m.merge.offset_s}, {"offset_sigma_s", m.merge.offset_sigma_s},
+                     {"estimated", m.merge.estimated}, {"correlation", m.merge.correlation},
+                     {"points_at_rest", m.merge.points_at_rest}, {"rows", m.rows}, {"interpolated", m.merge.interpolated},
+                     {"message", m.merge.message}});
+    const auto& m0 = ms.front().merge;
+    clock = {{"offset_s", m0.offset_s}, {"offset_sigma_s", m0.offset_sigma_s}, {"estimated", m0.estimated},
+             {"correlation", m0.correlation}, {"rows", m0.rows}, {"interpolated", m0.interpolated},
+             {"message", m0.message}, {"trackers", per}};
+  }
+  {
+    std::vector<const io::Log*> all;
+    for (const auto& l : logs) all.push_back(&l);
+    io::CheckSameRobot(all);  // logs that contradict each other are refused, naming both
   }
   std::vector<std::vector<io::SampleClass>> classes;
   for (auto& log : logs) {
     io::AddDerivedChannels(log);
-    classes.push_back(io::ClassifySamples(log, io::ClassifyOptions{}));
+    classes.push_back(io::ClassifySamples(log, io::ClassifyOptionsFor(log)));
   }
   const fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, a.x_max_mm, a.z_max_mm);
 
@@ -126,6 +155,7 @@ int Run(const Args& a) {
     libfit::diag::DiagnosisOptions dopt;
     dopt.pipeline = po;
     dopt.progress = true;
+    for (const auto& ch : tracker_channels) dopt.candidates.unknown_channels.push_back(ch);
     libfit::diag::DiagnosisResult dr = libfit::diag::Diagnose(problem, pr.final_fit, dopt);
     ri.final_fit = dr.final_fit;
     ri.effects = dr.effects_json;
@@ -207,7 +237,8 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                 [](CLI::App& sub) {
                   auto a = std::make_shared<Args>();
                   sub.add_option("logs", a->logs, "Combined measurement logs (contract section 1)");
-                  sub.add_option("--tracker", a->tracker, "Separate tracker log")->check(CLI::ExistingFile);
+                  sub.add_option("--tracker", a->trackers, "Tracker log or the instrument's export, one per station (repeatable)")
+                      ->check(CLI::ExistingFile);
                   sub.add_option("--controller", a->controller, "Separate controller log")->check(CLI::ExistingFile);
                   sub.add_option("--out", a->out, "Compensation file to write (COMP.json)");
                   sub.add_option("--report", a->report, "Fit report to write (REPORT.json)");
@@ -217,6 +248,10 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   sub.add_option("--x-max", a->x_max_mm, "x stroke x_m (mm); default: metadata or data maximum");
                   sub.add_option("--z-max", a->z_max_mm, "z stroke z_m (mm); default: metadata or data maximum");
                   sub.add_option("--clock-offset", a->clock_offset_s, "Known tracker/controller clock offset (s)");
+                  sub.add_option("--clock-window", a->clock_window_s,
+                                 "Search +- this (s) around the offset the logs' time origins give (default 60)");
+                  sub.add_option("--level-sigma", a->level_sigma_arcsec,
+                                 "Level accuracy of a leveled tracker (arcsec, default 2; 0: no level prior)");
                   sub.add_flag("--no-diagnose", a->no_diagnose, "Skip the residual diagnosis");
                   sub.add_option("--plots", a->plots_dir, "Directory for the diagnostic plots (PNG, created if missing)");
                   sub.add_option("--html", a->html, "Self-contained HTML report (tables, text report, plots)");

@@ -1,5 +1,7 @@
 #include "libfit/fit/cost.hpp"
 
+#include <ceres/autodiff_cost_function.h>
+
 #include <Eigen/Geometry>
 #include <cmath>
 
@@ -109,6 +111,28 @@ bool GroupCost::Evaluate(double const* const* parameters, double* residuals, dou
     for (int k = 0; k < nc_; ++k) J.col(k) = col * ds_dc[static_cast<std::size_t>(k)];
   }
   return std::isfinite(r[0]) && std::isfinite(r[1]) && std::isfinite(r[2]);
+}
+
+namespace {
+struct LevelPrior {
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* q, const T* g2, T* r) const {
+    using std::sqrt;
+    const T n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    const T v[3] = {q[0] / n, q[1] / n, q[2] / n}, w = q[3] / n;
+    const T g[3] = {g2[0], g2[1], sqrt(T(1) - g2[0] * g2[0] - g2[1] * g2[1])};
+    // u = R g = g + 2 w (v x g) + 2 v x (v x g)
+    const T c[3] = {v[1] * g[2] - v[2] * g[1], v[2] * g[0] - v[0] * g[2], v[0] * g[1] - v[1] * g[0]};
+    const T cc[3] = {v[1] * c[2] - v[2] * c[1], v[2] * c[0] - v[0] * c[2], v[0] * c[1] - v[1] * c[0]};
+    for (int k = 0; k < 2; ++k) r[k] = (g[k] + T(2) * (w * c[k] + cc[k])) * inv_sigma;
+    return true;
+  }
+};
+}  // namespace
+
+ceres::CostFunction* MakeLevelPrior(double sigma_rad) {
+  return new ceres::AutoDiffCostFunction<LevelPrior, 2, 4, 2>(new LevelPrior{1.0 / sigma_rad});
 }
 
 }  // namespace libfit::fit

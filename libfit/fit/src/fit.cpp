@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -88,7 +89,13 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("tolerances must be > 0");
   if (!(null_space_rel_tol > 0.0 && null_space_rel_tol < 1.0)) return fail("null_space_rel_tol must be in (0, 1)");
   if (num_threads < 1) return fail("num_threads must be >= 1");
+  if (!(level_sigma_arcsec >= 0.0) || !std::isfinite(level_sigma_arcsec)) return fail("level_sigma_arcsec must be finite and >= 0");
   return true;
+}
+
+double RobotTilt::angle_deg() const noexcept {
+  const double s = std::hypot(slope_x_mm_per_m, slope_y_mm_per_m) * 1e-3;
+  return std::asin(std::min(s, 1.0)) * kRadToDeg;
 }
 
 bool Kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
@@ -286,6 +293,26 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       for (int k = 0; k < nc; ++k) coef[static_cast<std::size_t>(k)] = x[col_c + k];
   }
 
+  // Leveled stations: the gravity up direction in the robot frame (g_x, g_y),
+  // started at the mean of their registrations' view of the tracker's Z.
+  std::vector<int> leveled;
+  if (options.level_sigma_arcsec > 0.0)
+    for (int s = 0; s < S; ++s)
+      if (problem.stations[static_cast<std::size_t>(s)].leveled && res.poses[static_cast<std::size_t>(s)].observed)
+        leveled.push_back(s);
+  std::array<double, 2> grav{0.0, 0.0};
+  if (!leveled.empty()) {
+    if (warm_start && warm_start->robot_tilt.estimated) {
+      grav = {warm_start->robot_tilt.slope_x_mm_per_m * 1e-3, warm_start->robot_tilt.slope_y_mm_per_m * 1e-3};
+    } else {
+      Eigen::Vector3d up = Eigen::Vector3d::Zero();
+      for (int s : leveled) up += res.poses[static_cast<std::size_t>(s)].q.conjugate() * Eigen::Vector3d::UnitZ();
+      up.normalize();
+      grav = {up.x(), up.y()};
+    }
+  }
+  const double level_sigma_rad = options.level_sigma_arcsec / 3600.0 / kRadToDeg;
+
   // 3. Ceres: all parameters, robust loss.
   ceres::Problem::Options popt;
   popt.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -345,6 +372,16 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       blocks.push_back(qs[static_cast<std::size_t>(s)].data());
       blocks.push_back(ts[static_cast<std::size_t>(s)].data());
     }
+    if (!leveled.empty()) {
+      cp->AddParameterBlock(grav.data(), 2);
+      for (int k = 0; k < 2; ++k) {  // |g_xy| < 1 keeps g_z real; tilts are far smaller
+        cp->SetParameterLowerBound(grav.data(), k, -0.5);
+        cp->SetParameterUpperBound(grav.data(), k, 0.5);
+      }
+      blocks.push_back(grav.data());
+      for (int s : leveled)
+        cp->AddResidualBlock(MakeLevelPrior(level_sigma_rad), nullptr, qs[static_cast<std::size_t>(s)].data(), grav.data());
+    }
     cp->AddParameterBlock(off.data(), 2);
     if (!options.fit_offsets) cp->SetParameterBlockConstant(off.data());
     else blocks.push_back(off.data());
@@ -399,6 +436,13 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
   }
   res.r0_mm = off[0];
   res.e_mm = off[1];
+  if (!leveled.empty()) {
+    res.robot_tilt.estimated = true;
+    res.robot_tilt.leveled_stations = static_cast<int>(leveled.size());
+    res.robot_tilt.level_sigma_arcsec = options.level_sigma_arcsec;
+    res.robot_tilt.slope_x_mm_per_m = grav[0] * 1e3;
+    res.robot_tilt.slope_y_mm_per_m = grav[1] * 1e3;
+  }
 
   // Residuals for every group whose station has a pose.
   res.residuals.assign(static_cast<std::size_t>(G), GroupResidual{});
@@ -446,6 +490,10 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
     const std::string p = "station[" + problem.stations[static_cast<std::size_t>(s)].label + "].";
     for (const char* n : {"rot_x", "rot_y", "rot_z", "t_x_mm", "t_y_mm", "t_z_mm"}) res.parameter_names.push_back(p + n);
   }
+  if (!leveled.empty()) {
+    res.parameter_names.push_back("gravity_x");
+    res.parameter_names.push_back("gravity_y");
+  }
   if (options.fit_offsets) {
     res.parameter_names.push_back("r0_mm");
     res.parameter_names.push_back("e_mm");
@@ -461,7 +509,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
   const int np = static_cast<int>(res.parameter_names.size());
   const int inliers = static_cast<int>(active.size()) - down;
   res.summary.chi2 = chi2;
-  res.summary.dof = 3 * static_cast<int>(active.size()) - np;
+  res.summary.dof = 3 * static_cast<int>(active.size()) + 2 * static_cast<int>(leveled.size()) - np;
   res.summary.reduced_chi2 = res.summary.dof > 0 ? 2.0 * last.final_cost / res.summary.dof : kNaN;
   (void)inliers;
 
@@ -590,6 +638,14 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
       res.estimates.push_back({p + "rotvec_" + ax[a] + "_deg", rv[a], 2.0 * sd(base + a) * kRadToDeg});
     for (int a = 0; a < 3; ++a) res.estimates.push_back({p + "c_" + std::string(ax[a]) + "_mm", c[a], csd[a]});
     base += 6;
+  }
+  if (!leveled.empty()) {
+    auto& rt = res.robot_tilt;
+    rt.slope_x_std_mm_per_m = sd(base) * 1e3;
+    rt.slope_y_std_mm_per_m = sd(base + 1) * 1e3;
+    res.estimates.push_back({"robot_slope_x_mm_per_m", rt.slope_x_mm_per_m, rt.slope_x_std_mm_per_m});
+    res.estimates.push_back({"robot_slope_y_mm_per_m", rt.slope_y_mm_per_m, rt.slope_y_std_mm_per_m});
+    base += 2;
   }
   if (options.fit_offsets) {
     res.estimates.push_back({"r0_mm", res.r0_mm, sd(base)});

@@ -75,6 +75,7 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
   std::vector<double> pooled_std[3];  // per-sample std of groups with >= 3 samples
   std::vector<std::vector<double>> group_ch;
   std::vector<double> group_std[3];
+  std::vector<double> group_u[3];  // rms of the instrument's per-sample uncertainty (NaN: none)
 
   for (std::size_t li = 0; li < logs.size(); ++li) {
     const io::Log& log = logs[li];
@@ -123,6 +124,17 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       return true;
     };
 
+    // The tracker's per-sample standard uncertainty, per axis (mm).
+    const std::vector<double>* u_axis[3] = {nullptr, nullptr, nullptr};
+    double u_split = 1.0;
+    for (int a = 0; a < 3; ++a) u_axis[a] = log.Find(io::kAxisUncertaintyChannels[a]);
+    if (!u_axis[0] || !u_axis[1] || !u_axis[2]) {
+      const std::vector<double>* u = log.Find(io::kUncertaintyChannel);
+      for (auto& ua : u_axis) ua = u;
+      u_split = 1.0 / std::sqrt(3.0);  // a 3-D uncertainty spread equally over the axes
+    }
+    auto it_lev = log.metadata.find(io::kLeveledKey);
+    const bool leveled = it_lev != log.metadata.end() && it_lev->second == "true";
     std::map<int, int> station_index;  // log station id -> problem station index
     std::size_t i = 0;
     std::vector<double> ax[3];
@@ -166,7 +178,7 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       const int sid = station_of(i);
       auto it = station_index.find(sid);
       if (it == station_index.end()) {
-        Station st{session, sid, p.sessions.back() + "#" + std::to_string(sid)};
+        Station st{session, sid, p.sessions.back() + "#" + std::to_string(sid), leveled};
         it = station_index.emplace(sid, static_cast<int>(p.stations.size())).first;
         p.stations.push_back(st);
       }
@@ -186,6 +198,11 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
         g.mean_mm[a] = mean;
         sd[a] = kept.size() > 1 ? std::sqrt(ss / static_cast<double>(kept.size() - 1)) : kNaN;
         group_std[a].push_back(sd[a]);
+        double uu = 0.0;
+        if (u_axis[a])
+          for (std::size_t k : kept) uu += (*u_axis[a])[rows[k]] * (*u_axis[a])[rows[k]];
+        const double u = u_axis[a] ? u_split * std::sqrt(uu / static_cast<double>(kept.size())) : kNaN;
+        group_u[a].push_back(u > 0.0 ? u : kNaN);
         if (kept.size() >= 3) pooled_std[a].push_back(sd[a]);
       }
       // Axis and channel means over all rows of the group.
@@ -252,8 +269,10 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       auto& g = p.groups[gi];
       const double n = g.count;
       const double s = group_std[a][gi];
-      double var = pooled * pooled;
-      if (n > 1 && std::isfinite(s)) var = ((n - 1.0) * s * s + kPrior * pooled * pooled) / (n - 1.0 + kPrior);
+      // Prior per-sample std: the instrument's stated uncertainty where the log has it.
+      const double prior = std::isfinite(group_u[a][gi]) ? group_u[a][gi] : pooled;
+      double var = prior * prior;
+      if (n > 1 && std::isfinite(s)) var = ((n - 1.0) * s * s + kPrior * prior * prior) / (n - 1.0 + kPrior);
       g.sigma_mm[a] = std::max(std::sqrt(var / n), options.sigma_min_mm / std::sqrt(n));
     }
   }

@@ -142,12 +142,23 @@ json FitToJson(const FitProblem& problem, const FitResult& r, bool with_groups) 
       if (problem.groups[static_cast<std::size_t>(g)].station == static_cast<int>(si) && r.residuals[static_cast<std::size_t>(g)].active)
         res.push_back(r.residuals[static_cast<std::size_t>(g)].r_tracker_mm.norm());
     reg.push_back({{"station", problem.stations[si].label}, {"observed", p.observed},
+                   {"leveled", problem.stations[si].leveled},
                    {"c_mm", {c.x(), c.y(), c.z()}}, {"quaternion_xyzw", {p.q.x(), p.q.y(), p.q.z(), p.q.w()}},
                    {"rotation_angle_deg", aa.angle() * 180.0 / M_PI},
                    {"rotation_axis", {aa.axis().x(), aa.axis().y(), aa.axis().z()}},
                    {"residual_3d", ResidualStats(res)}});
   }
   j["registration"] = reg;
+  if (r.robot_tilt.estimated) {
+    const RobotTilt& t = r.robot_tilt;
+    json st = json::array();
+    for (std::size_t si = 0; si < problem.stations.size(); ++si)
+      if (problem.stations[si].leveled && si < r.poses.size() && r.poses[si].observed) st.push_back(problem.stations[si].label);
+    j["robot_tilt"] = {{"leveled_stations", st}, {"level_sigma_arcsec", t.level_sigma_arcsec},
+                       {"slope_x_mm_per_m", t.slope_x_mm_per_m}, {"slope_x_std_mm_per_m", Num(t.slope_x_std_mm_per_m)},
+                       {"slope_y_mm_per_m", t.slope_y_mm_per_m}, {"slope_y_std_mm_per_m", Num(t.slope_y_std_mm_per_m)},
+                       {"angle_deg", t.angle_deg()}};
+  }
   j["offsets"] = {{"r0_mm", r.r0_mm}, {"e_mm", r.e_mm}};
   std::vector<double> vert;
   for (const auto& g : r.residuals)
@@ -293,7 +304,14 @@ std::string FormatTextReport(const json& r) {
   for (const auto& st : f["registration"])
     os << "    " << st["station"].get<std::string>() << ": c = (" << F(st["c_mm"][0], 3) << ", " << F(st["c_mm"][1], 3)
        << ", " << F(st["c_mm"][2], 3) << "), angle " << F(st["rotation_angle_deg"], 5) << ", 3-D residual rms "
-       << F(st["residual_3d"]["rms_mm"]) << "\n";
+       << F(st["residual_3d"]["rms_mm"]) << (st.value("leveled", false) ? " [leveled]" : "") << "\n";
+  if (f.contains("robot_tilt")) {
+    const auto& t = f["robot_tilt"];
+    os << "  robot tilt from gravity (leveled stations, level sigma " << F(t["level_sigma_arcsec"], 1)
+       << " arcsec): rise " << F(t["slope_x_mm_per_m"], 4) << " +- " << F(t["slope_x_std_mm_per_m"], 4)
+       << " mm/m along robot +X, " << F(t["slope_y_mm_per_m"], 4) << " +- " << F(t["slope_y_std_mm_per_m"], 4)
+       << " mm/m along +Y\n";
+  }
   os << "\n  estimates (value +- std error):\n";
   for (const auto& e : f["estimates"]) {
     const std::string n = e["name"].get<std::string>();

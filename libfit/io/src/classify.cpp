@@ -35,6 +35,13 @@ std::size_t ClassifySummary::count(SampleClass c) const noexcept {
 }
 
 
+ClassifyOptions ClassifyOptionsFor(const Log& log) {
+  ClassifyOptions o;
+  auto it = log.metadata.find("tracker_sampling");
+  if (it != log.metadata.end() && it->second == "points") o.relock_samples = 0, o.relock_s = 0.0;
+  return o;
+}
+
 std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& o, ClassifySummary* summary) {
   std::string err;
   if (!o.IsValid(&err)) throw std::invalid_argument(err);

@@ -172,6 +172,8 @@ void WriteTrackerLog(std::ostream& out, const Log& log, double clock_offset_s, c
   std::vector<Col> cols{D("t_s", log.t_s, o.time_decimals, false, clock_offset_s)};
   AddTrackerColumns(cols, log, o);
   AddStationValid(cols, log);
+  if (o.tracker_channels)
+    for (const Channel& ch : log.extra) cols.push_back(D(ch.name, ch.values, o.extra_decimals));
   WriteColumns(out, log, cols, "");
 }
 

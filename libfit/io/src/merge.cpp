@@ -498,6 +498,8 @@ double EstimateClockOffset(const Log& tracker, const Log& controller, const Merg
 Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, MergeSummary* summary) {
   CheckInputs(tracker, controller, o);
   MergeSummary s;
+  if (o.points && std::isnan(o.offset_s))
+    throw std::invalid_argument("MergeOptions: point mode needs offset_s (EstimatePointClockOffset)");
   if (std::isnan(o.offset_s)) {
     EstimateClockOffset(tracker, controller, o, &s);
   } else {
@@ -519,7 +521,9 @@ Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, 
   for (const Channel& c : tracker.extra)
     if (controller.Find(c.name) != nullptr)
       throw InputError(tracker.path, 0, 0, "channel '" + c.name + "' is in both the tracker and the controller log");
-  for (const auto& [k, v] : tracker.metadata) {
+  for (const auto& [key, v] : tracker.metadata) {
+    // The tracker's time origin is of its clock, not the controller's.
+    const std::string k = key == kTimeOriginKey ? std::string("tracker_") + key : key;
     auto it = out.metadata.find(k);
     if (it != out.metadata.end() && it->second != v)
       throw InputError(tracker.path, 0, 0,
@@ -563,6 +567,7 @@ Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, 
       ++s.missing_outside;
       continue;
     }
+    if (o.points) continue;  // placed below
     std::size_t a = i, b = i;
     double w = 0;
     if (tt[i] == tau) {
@@ -586,9 +591,42 @@ Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, 
     out.station[j] = tracker.station[a];
     ++s.interpolated;
   }
+  if (o.points) {
+    // Each measured point to the nearest controller row within one controller period.
+    s.point_mode = true;
+    const double tol = s.controller_period_s > 0 ? s.controller_period_s : 0.0;
+    const std::vector<double>& tc = controller.t_s;
+    for (std::size_t k = 0; k < m; ++k) {
+      if (!tracker.measured(k)) continue;
+      ++s.points;
+      const double t = tt[k] + s.offset_s;
+      auto it = std::lower_bound(tc.begin(), tc.end(), t);
+      std::size_t j = static_cast<std::size_t>(it - tc.begin());
+      if (j == n || (j > 0 && t - tc[j - 1] <= tc[j] - t)) j = j == 0 ? 0 : j - 1;
+      if (!(std::abs(tc[j] - t) <= tol)) {
+        ++s.points_unmatched;
+        continue;
+      }
+      if (out.valid[j]) {
+        ++s.points_duplicate;
+        continue;
+      }
+      out.X_mm[j] = tracker.X_mm[k], out.Y_mm[j] = tracker.Y_mm[k], out.Z_mm[j] = tracker.Z_mm[k];
+      out.valid[j] = 1;
+      out.station[j] = tracker.station[k];
+      ++s.interpolated;
+    }
+    s.missing_outside = s.missing_gap = 0;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (out.valid[j]) continue;
+      const double tau = tc[j] - s.offset_s;
+      ++(tau < tt[0] || tau > tt[m - 1] ? s.missing_outside : s.missing_gap);
+    }
+  }
   s.rows = n;
   char buf[64];
   out.metadata["tracker_file"] = tracker.path;
+  if (o.points) out.metadata["tracker_sampling"] = "points";
   if (!tracker.sha256.empty()) out.metadata["tracker_sha256"] = tracker.sha256;
   std::snprintf(buf, sizeof buf, "%.9g", s.offset_s);
   out.metadata["clock_offset_s"] = buf;

@@ -40,4 +40,12 @@ class GroupCost final : public ceres::CostFunction {
   bool implicit_;
 };
 
+// Level prior of a leveled station (tracker Z up, against gravity): the
+// gravity up direction g in the robot frame (parameter block of 2: g_x, g_y;
+// g_z = sqrt(1 - g_x^2 - g_y^2)) seen from the tracker, R_s g, is (0, 0, 1)
+// within the tracker's level accuracy. Residuals (R_s g)_x / sigma and
+// (R_s g)_y / sigma (sigma in rad, small angles). Parameter blocks: q (4,
+// Eigen order x, y, z, w), g (2).
+ceres::CostFunction* MakeLevelPrior(double sigma_rad);
+
 }  // namespace libfit::fit

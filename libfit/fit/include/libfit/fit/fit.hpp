@@ -14,7 +14,16 @@
 // confounded with the stations' vertical offsets), see identify.hpp.
 //
 // Residuals: (M_g - R_s P - t_s) / sigma_g per axis, a robust loss on the
-// 3-D whitened residual with a scale estimated from the data. Start values
+// 3-D whitened residual with a scale estimated from the data.
+//
+// Leveled stations (Station::leveled: the tracker's Z is up): R_s maps the
+// robot frame to a frame whose Z is gravity's, so R_s = Rz(yaw) R_level
+// R_robot, R_level the tracker's leveling error, R_robot the robot's tilt
+// from gravity. Two more unknowns, the gravity up direction g in the robot
+// frame (shared by all stations: one robot), and per leveled station a prior
+// residual (R_s g)_xy / sigma_level (cost.hpp MakeLevelPrior). One leveled
+// station makes the robot's tilt observable to within sigma_level; a
+// non-leveled station's R_s absorbs it (no prior, no g). Start values
 // come from a closed-form registration (Kabsch, no scale) on the nominal
 // kinematics and a linear solve; no manual values.
 #pragma once
@@ -22,6 +31,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -55,6 +65,11 @@ struct FitOptions {
   double null_space_rel_tol = 1e-10;  // eigenvalue / max of the scaled J^T J below this: not identifiable
   int num_threads = 2;
   bool progress = false;            // solver iterations on stderr (terminal only)
+  // 1-sigma of a leveled tracker's level (its Z axis against gravity), arc
+  // seconds; 0: leveled stations are fitted like any other. Default: 2 arcsec
+  // (~10 urad, 0.01 mm/m), of the order of a laser tracker's built-in level
+  // (set it from the instrument's data sheet).
+  double level_sigma_arcsec = 2.0;
 
   bool IsValid(std::string* error) const;
 };
@@ -115,14 +130,29 @@ struct GroupResidual {
   bool has_pose = false;      // station pose known; residuals meaningful
 };
 
+// The robot's tilt from gravity (leveled stations only) as the rise of the
+// robot's XY plane: a point at robot (X, Y, 0) is (X sx + Y sy) / 1000 mm
+// higher than the origin, in the gravity frame.
+struct RobotTilt {
+  bool estimated = false;           // at least one leveled station was fitted
+  int leveled_stations = 0;
+  double level_sigma_arcsec = 0.0;  // the prior used
+  double slope_x_mm_per_m = 0.0, slope_y_mm_per_m = 0.0;
+  double slope_x_std_mm_per_m = std::numeric_limits<double>::quiet_NaN();
+  double slope_y_std_mm_per_m = std::numeric_limits<double>::quiet_NaN();
+  double angle_deg() const noexcept;  // tilt of the theta axis from vertical
+};
+
 struct FitResult {
   model::Model model;                     // fitted coefficients
   std::vector<StationPose> poses;         // per FitProblem::stations
   double r0_mm = 0.0, e_mm = 0.0;
+  RobotTilt robot_tilt;
   FitSummary summary;
   // Parameter order of covariance/observability (tangent space): per station
-  // rot_x, rot_y, rot_z (rad, left perturbation), t_x, t_y, t_z (mm); r0, e;
-  // model coefficients. Fixed parameters are left out.
+  // rot_x, rot_y, rot_z (rad, left perturbation), t_x, t_y, t_z (mm); with
+  // leveled stations gravity_x, gravity_y (rad); r0, e; model coefficients.
+  // Fixed parameters are left out.
   std::vector<std::string> parameter_names;
   Eigen::MatrixXd covariance;             // scaled; empty when not computed
   std::vector<Estimate> estimates;        // readable: rotations in deg, c_s in mm, r0, e, coefficients

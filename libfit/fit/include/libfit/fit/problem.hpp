@@ -6,6 +6,11 @@
 // (median / MAD trimmed) with its standard error. The fit works on groups, so
 // a 1M-row log costs little more than reading it, and the groups (not the
 // correlated samples) are the independent units of hold-out and diagnosis.
+//
+// Where a log carries the tracker's per-sample standard uncertainty (u_X_mm,
+// u_Y_mm, u_Z_mm, or u_mm split as u / sqrt(3) per axis; io/log.hpp), it
+// replaces the pooled scatter as the prior of each group's per-sample std: a
+// group of one stop-and-measure point then has the instrument's u.
 #pragma once
 
 #include <Eigen/Core>
@@ -38,6 +43,7 @@ struct Station {
   int session = 0;     // index into FitProblem::sessions
   int id = 0;          // the log's station number
   std::string label;   // "<log file>#<id>"
+  bool leveled = false;  // log metadata oriented_to_gravity: true (the tracker's Z is up)
 };
 
 struct DwellGroup {

@@ -40,6 +40,12 @@ struct ClassifySummary {
   std::size_t count(SampleClass c) const noexcept;
 };
 
+// The options `deflect fit` and `check` classify a log with: the defaults,
+// without the re-lock rule for a stop-and-measure point log (metadata
+// tracker_sampling: points, merge.hpp): each point is its own measurement
+// between rows without one, not a beam coming back.
+ClassifyOptions ClassifyOptionsFor(const Log& log);
+
 // One class per row of `log` (needs t_s, z_mm, theta_deg, x_mm; T_mm if
 // has_T). Throws std::invalid_argument on invalid options or a log without
 // the controller columns.

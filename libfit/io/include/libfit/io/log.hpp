@@ -26,6 +26,19 @@ enum class SampleClass : std::uint8_t {
 };
 const char* ToString(SampleClass c) noexcept;
 
+// Channel and metadata names with a meaning beyond "an extra channel".
+// Per-sample standard uncertainty of the measured point (mm), per axis of the
+// tracker frame, or of the 3-D point (u_mm, taken as u / sqrt(3) per axis):
+// the fit weights dwell groups with it (problem.hpp).
+inline constexpr const char* kUncertaintyChannel = "u_mm";
+inline constexpr const char* kAxisUncertaintyChannels[3] = {"u_X_mm", "u_Y_mm", "u_Z_mm"};
+// Absolute time of t_s = 0 (ISO 8601, time_stamp.hpp); a tracker log's and a
+// controller log's give the merge its starting clock offset.
+inline constexpr const char* kTimeOriginKey = "time_origin";
+// "true": the tracker frame's Z axis points up, against gravity (a leveled
+// station; the fit gives its rotation a level prior).
+inline constexpr const char* kLeveledKey = "oriented_to_gravity";
+
 struct Log {
   std::string path;                              // source file ("" if synthetic)
   std::string sha256;                            // of the source bytes (provenance)

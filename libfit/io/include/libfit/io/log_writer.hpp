@@ -20,6 +20,9 @@ struct WriteOptions {
   int axis_decimals = 4;   // z_mm, theta_deg, x_mm, T_mm, comp_mm
   int xyz_decimals = 4;    // X_mm, Y_mm, Z_mm: 0.1 um
   int extra_decimals = 4;  // extra channels
+  // WriteTrackerLog: also the extra channels (an imported export's u_mm,
+  // air_temp_C, ...; a simulated combined log's extras are the controller's).
+  bool tracker_channels = false;
   // Optional columns: written when the Log says it has them (has_T, ...).
   // Derived channels (Log::derived) are never written: readers derive them.
   bool IsValid(std::string* error) const;
@@ -30,7 +33,8 @@ struct WriteOptions {
 // Throws std::invalid_argument when a column's length differs from t_s.
 void WriteLog(std::ostream& out, const Log& log, const WriteOptions& options = {});
 
-// Tracker log: t_s (+ clock_offset_s), X_mm, Y_mm, Z_mm, [valid], [station].
+// Tracker log: t_s (+ clock_offset_s), X_mm, Y_mm, Z_mm, [valid], [station]
+// [, extra channels with WriteOptions::tracker_channels].
 void WriteTrackerLog(std::ostream& out, const Log& log, double clock_offset_s,
                      const WriteOptions& options = {});
 

@@ -17,6 +17,15 @@
 // inside continuous measurement: both bracketing tracker samples measured,
 // same station, step <= gap_factor x the tracker's median period. Other rows
 // become missing measurements (valid = 0, X/Y/Z NaN), counted.
+//
+// Point mode (MergeOptions::points): a stop-and-measure tracker whose samples
+// are seconds apart sees no motion to correlate, and interpolating between
+// two stops would mix poses. Each measured point goes to the nearest
+// controller row instead (within one controller period), and the offset comes
+// from EstimatePointClockOffset: the offset that puts the most points inside
+// the controller's rest intervals (all axes still), the middle of that
+// feasible interval, its width / sqrt(12) as 1-sigma. The merged log says
+// `tracker_sampling: points` (classify.hpp ClassifyOptionsFor).
 #pragma once
 
 #include <cstddef>
@@ -49,6 +58,8 @@ struct MergeOptions {
   int bootstrap_blocks = 20;
   int bootstrap_samples = 200;
   std::uint64_t seed = 1;
+  // Point mode (see above): needs offset_s (EstimatePointClockOffset).
+  bool points = false;
 
   bool IsValid(std::string* error) const;
 };
@@ -73,6 +84,11 @@ struct MergeSummary {
   std::size_t interpolated = 0;    // rows with a measurement
   std::size_t missing_gap = 0;     // inside the tracker's time span, in a gap
   std::size_t missing_outside = 0; // outside the tracker's time span
+  // Point mode: points placed on a controller row (= interpolated), points no
+  // row was near, points sharing a row with an earlier one (the first kept),
+  // and from the estimate: points inside a rest interval at the offset.
+  bool point_mode = false;
+  std::size_t points = 0, points_unmatched = 0, points_duplicate = 0, points_at_rest = 0;
   std::string message;
 };
 
@@ -80,6 +96,16 @@ struct MergeSummary {
 // Throws InputError when the logs share no usable motion.
 double EstimateClockOffset(const Log& tracker, const Log& controller, const MergeOptions& options,
                            MergeSummary* summary = nullptr);
+
+// Point mode: the clock offset that places the tracker's measured points in
+// the controller's rest intervals (rows with every axis below the classifier's
+// velocity thresholds, ClassifyOptions), searched over start_s +- window_s
+// (start_s NaN: every offset keeping the points inside the controller's time
+// span). Fills offset_s, offset_sigma_s, points, points_at_rest, message.
+// Throws InputError when fewer than half the points fit, or without a start
+// when several separate offsets fit equally well (give the offset or time origins).
+double EstimatePointClockOffset(const Log& tracker, const Log& controller, double start_s, double window_s,
+                                MergeSummary* summary = nullptr);
 
 // One Log on the controller's rows and clock: controller columns, extras and
 // line numbers, plus X/Y/Z, valid, station and the tracker's extra channels
