@@ -11,5 +11,8 @@ foreach(t libfit_runtime libfit_interp libfit_sim libfit_fit libfit_diag libfit_
     target_link_libraries(deflect PRIVATE ${t})
   endif()
 endforeach()
+if(TARGET libfit_plot)
+  target_compile_definitions(deflect PRIVATE DEFLECT_HAS_PLOT=1)  # deflect diff --plot
+endif()
 libfit_warnings(deflect)
 install(TARGETS deflect RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,9 +1,9 @@
-#include "envelope_grid.hpp"
+#include "libfit/runtime/envelope_grid.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-namespace libfit::runtime::internal {
+namespace libfit::runtime {
 
 const ChannelRange* FindRange(const std::vector<ChannelRange>& envelope, const std::string& name) noexcept {
   for (const auto& r : envelope)
@@ -74,4 +74,4 @@ long GridPoints(const std::vector<GridAxis>& axes) noexcept {
   return n;
 }
 
-}  // namespace libfit::runtime::internal
+}  // namespace libfit::runtime
