@@ -842,8 +842,10 @@ ExportFormat DetectFromTable(const Table& t) {
     if (s == "t_s" || s == "X_mm") tracker_contract = tracker_contract || s == "t_s";
     auto [nm, unit] = NameUnit(c.text);
     const std::string k = Lower(nm);
-    if (!unit.empty() && (k == "x" || k == "y" || k == "z")) bracket_xyz[k[0] - 'x'] = true;
-    if (k == "time stamp" || k == "otg applied" || k.rfind("u(95)", 0) == 0) leica_name = true;
+    // Leica writes two blanks before the unit: "X  [mm]".
+    if (!unit.empty() && (k == "x" || k == "y" || k == "z") && s.find("  [") != std::string::npos)
+      bracket_xyz[k[0] - 'x'] = true;
+    if (k == "time stamp" || k == "otg applied" || k.rfind("u(95)", 0) == 0 || k == "image rms") leica_name = true;
     char axis;
     double scale;
     if (AxisName(c.text, &axis, &scale)) ++axes;

@@ -67,8 +67,11 @@ struct ExportSummary {
   std::vector<std::string> columns;
 };
 
-// The format of an export's bytes from its first non-blank line: kLeica,
-// kPoints, or kAuto when it is neither (e.g. a contract log: t_s, X_mm, ...).
+// The format of an export's bytes from its first non-blank line: kLeica
+// (bracketed units after two blanks, `X  [mm]`, or a Leica column such as
+// `Time Stamp`, `U(95)`, `OTG Applied`), kPoints (X, Y, Z columns, or no
+// header: text then three numbers), or kAuto when it is neither; a header
+// with `t_s` is a contract log (kAuto).
 ExportFormat DetectExportFormat(std::string_view bytes);
 
 // Parses an export into a tracker log (Log::path = name, sha256 of the
