@@ -1,3 +1,6 @@
 libfit_test(fit_cost_test cost_test.cpp LIBS libfit::fit)
 libfit_test(fit_sim_test sim_test.cpp LIBS libfit::fit libfit::sim)
 libfit_test(fit_cli_test cli_test.cpp LIBS libfit::fit libfit::sim libfit::runtime)
+libfit_test(fit_level_test level_test.cpp LIBS libfit::fit libfit::sim)
+find_package(nlohmann_json REQUIRED)
+libfit_test(fit_diff_cli_test diff_cli_test.cpp LIBS libfit::runtime libfit::model nlohmann_json::nlohmann_json)
