@@ -63,7 +63,8 @@ struct Point {
 
 // A Leica export of points whose stamps are the tracker PC's clock:
 // program time + pc_ahead_s (to the ms). Returns its first stamp, s after Base().
-double WriteExport(const fs::path& path, const std::vector<Point>& pts, double pc_ahead_s, bool with_u) {
+double WriteExport(const fs::path& path, const std::vector<Point>& pts, double pc_ahead_s, bool with_u,
+                   bool leveled = false) {
   std::string s = "X  [mm],Y  [mm],Z  [mm],";
   if (with_u) s += "U(95)  [mm],U(95) X  [mm],U(95) Y  [mm],U(95) Z  [mm],";
   s += "Temperature  [\xB0" "C],Time Stamp,OTG Applied,Delete\r\n";  // 0xB0: Windows-1252 degree sign
@@ -76,7 +77,7 @@ double WriteExport(const fs::path& path, const std::vector<Point>& pts, double p
       std::snprintf(b, sizeof b, "%.5f,%.5f,%.5f,%.5f,", 2.0 * std::sqrt(3.0) * p.u_mm, 2 * p.u_mm, 2 * p.u_mm, 2 * p.u_mm);
       s += b;
     }
-    s += "22.8," + LeicaStamp(p.t_s + pc_ahead_s) + ",FALSE,\r\n";
+    s += "22.8," + LeicaStamp(p.t_s + pc_ahead_s) + (leveled ? ",TRUE,\r\n" : ",FALSE,\r\n");
   }
   std::ofstream(path, std::ios::binary) << s;
   return static_cast<double>(std::llround((pts.front().t_s + pc_ahead_s) * 1000.0)) / 1000.0;
@@ -194,6 +195,52 @@ TEST_F(ExportCli, ContinuousExportsPerStation) {
   const auto [rms, mx] = TruthError(comp);
   std::printf("continuous exports: dz vs truth rms %.4f max %.4f mm\n", rms, mx);
   EXPECT_LT(rms, 0.005);  // as the combined-log fit (fit_cli_test, fit_sim_test)
+  EXPECT_LT(mx, 0.02);
+  EXPECT_FALSE(r["final"]["registration"][0]["leveled"].get<bool>());
+  EXPECT_FALSE(r["final"].contains("robot_tilt"));
+  // check takes the exports as they are: a fresh log the fit saw, at its own noise level.
+  EXPECT_EQ(Deflect("check " + comp + " --tracker " + (dir_ / "st0.csv").string() + " --tracker " +
+                    (dir_ / "st1.csv").string() + " --controller " + (dir_ / "controller.csv").string() + " --max-rms 0.02"),
+            0);
+}
+
+// OTG Applied TRUE: the tracker frame's Z is up. The simulated stations are
+// re-oriented (each point rotated by R_leveled R_s^T, exact) as if both
+// trackers had been leveled beside a robot tilted by 0.15 / 0.4 mm/m.
+TEST_F(ExportCli, LeveledExportsReportTheRobotsTilt) {
+  const Eigen::Vector3d g = libfit::fit::test::GravityInRobot(0.15, 0.4);
+  std::string args;
+  for (int k = 0; k < 2; ++k) {
+    const auto& st = scenario_->stations[static_cast<std::size_t>(k)];
+    const Eigen::Matrix3d Rs = libfit::fit::test::TruthRotation(st);
+    const Eigen::Matrix3d C = libfit::fit::test::LeveledRotation(st.yaw_deg, 0.0, g) * Rs.transpose();
+    std::vector<Point> pts = StationRows(k);
+    for (Point& p : pts) {
+      if (!p.valid) continue;
+      const Eigen::Vector3d v = C * Eigen::Vector3d(p.X, p.Y, p.Z);
+      p.X = v.x(), p.Y = v.y(), p.Z = v.z();
+    }
+    const fs::path f = dir_ / ("lev" + std::to_string(k) + ".csv");
+    WriteExport(f, pts, kPcAhead, false, true);
+    args += " --tracker " + f.string();
+  }
+  const std::string comp = (dir_ / "cl.json").string(), rep = (dir_ / "rl.json").string();
+  ASSERT_EQ(Deflect("fit" + args + " --controller " + (dir_ / "controller.csv").string() + " --out " + comp +
+                    " --report " + rep + " --no-diagnose --quiet"),
+            0);
+  const nlohmann::json r = Report(rep);
+  const auto& t = r["final"]["robot_tilt"];
+  std::printf("leveled exports: slope x %.5f (truth 0.15), y %.5f (truth 0.40) mm/m; level residuals %s arcsec\n",
+              t["slope_x_mm_per_m"].get<double>(), t["slope_y_mm_per_m"].get<double>(), t["level_residual_arcsec"].dump().c_str());
+  EXPECT_EQ(t["leveled_stations"].size(), 2u);
+  for (const auto& reg : r["final"]["registration"]) EXPECT_TRUE(reg["leveled"].get<bool>());
+  // The 4 decimals of the export (0.1 um) and the data fix each tilt to ~1e-6 rad (0.001 mm/m).
+  EXPECT_NEAR(t["slope_x_mm_per_m"].get<double>(), 0.15, 0.003);
+  EXPECT_NEAR(t["slope_y_mm_per_m"].get<double>(), 0.40, 0.003);
+  for (const auto& a : t["level_residual_arcsec"]) EXPECT_LT(a.get<double>(), 1.0);  // consistent levels
+  // The deflection is that of the unleveled fit.
+  const auto [rms, mx] = TruthError(comp);
+  EXPECT_LT(rms, 0.005);
   EXPECT_LT(mx, 0.02);
 }
 

@@ -62,4 +62,29 @@ inline Eigen::Matrix3d TruthRotation(const sim::Station& st) {
   return m;
 }
 
+// Truth: gravity up in the robot frame for slopes sx, sy (mm/m): a robot point
+// (X, Y, 0) is (X sx + Y sy) / 1000 mm higher than the origin.
+inline Eigen::Vector3d GravityInRobot(double sx_mm_per_m, double sy_mm_per_m) {
+  const double gx = sx_mm_per_m * 1e-3, gy = sy_mm_per_m * 1e-3;
+  return {gx, gy, std::sqrt(1.0 - gx * gx - gy * gy)};
+}
+
+// roll, pitch, yaw (deg) with Rx(roll) Ry(pitch) Rz(yaw) = R (the simulator's convention).
+inline void ToStation(const Eigen::Matrix3d& R, sim::Station* st) {
+  st->pitch_deg = std::asin(R(0, 2)) / (M_PI / 180.0);
+  st->roll_deg = std::atan2(-R(1, 2), R(2, 2)) / (M_PI / 180.0);
+  st->yaw_deg = std::atan2(-R(0, 1), R(0, 0)) / (M_PI / 180.0);
+}
+
+// Robot frame -> leveled tracker frame: R = Rz(yaw) Rlevel Rtilt, Rtilt taking
+// the gravity up g (robot frame) to +Z, Rlevel the tracker's leveling error
+// (a rotation about the tracker's X axis by level_rad).
+inline Eigen::Matrix3d LeveledRotation(double yaw_deg, double level_rad, const Eigen::Vector3d& g) {
+  const Eigen::Matrix3d tilt = Eigen::Quaterniond::FromTwoVectors(g, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return (Eigen::AngleAxisd(yaw_deg * (M_PI / 180.0), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(level_rad, Eigen::Vector3d::UnitX()))
+             .toRotationMatrix() *
+         tilt;
+}
+
 }  // namespace libfit::fit::test

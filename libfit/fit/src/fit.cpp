@@ -442,6 +442,12 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
     res.robot_tilt.level_sigma_arcsec = options.level_sigma_arcsec;
     res.robot_tilt.slope_x_mm_per_m = grav[0] * 1e3;
     res.robot_tilt.slope_y_mm_per_m = grav[1] * 1e3;
+    const Eigen::Vector3d g(grav[0], grav[1], std::sqrt(std::max(0.0, 1.0 - grav[0] * grav[0] - grav[1] * grav[1])));
+    for (int s : leveled) {
+      const Eigen::Vector3d u = res.poses[static_cast<std::size_t>(s)].q * g;
+      res.robot_tilt.stations.push_back(s);
+      res.robot_tilt.level_residual_arcsec.push_back(std::atan2(u.head<2>().norm(), u.z()) * kRadToDeg * 3600.0);
+    }
   }
 
   // Residuals for every group whose station has a pose.

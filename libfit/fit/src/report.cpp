@@ -151,10 +151,12 @@ json FitToJson(const FitProblem& problem, const FitResult& r, bool with_groups) 
   j["registration"] = reg;
   if (r.robot_tilt.estimated) {
     const RobotTilt& t = r.robot_tilt;
-    json st = json::array();
-    for (std::size_t si = 0; si < problem.stations.size(); ++si)
-      if (problem.stations[si].leveled && si < r.poses.size() && r.poses[si].observed) st.push_back(problem.stations[si].label);
-    j["robot_tilt"] = {{"leveled_stations", st}, {"level_sigma_arcsec", t.level_sigma_arcsec},
+    json st = json::array(), res = json::array();
+    for (std::size_t k = 0; k < t.stations.size(); ++k) {
+      st.push_back(problem.stations[static_cast<std::size_t>(t.stations[k])].label);
+      res.push_back(t.level_residual_arcsec[k]);
+    }
+    j["robot_tilt"] = {{"leveled_stations", st}, {"level_residual_arcsec", res}, {"level_sigma_arcsec", t.level_sigma_arcsec},
                        {"slope_x_mm_per_m", t.slope_x_mm_per_m}, {"slope_x_std_mm_per_m", Num(t.slope_x_std_mm_per_m)},
                        {"slope_y_mm_per_m", t.slope_y_mm_per_m}, {"slope_y_std_mm_per_m", Num(t.slope_y_std_mm_per_m)},
                        {"angle_deg", t.angle_deg()}};
@@ -311,6 +313,13 @@ std::string FormatTextReport(const json& r) {
        << " arcsec): rise " << F(t["slope_x_mm_per_m"], 4) << " +- " << F(t["slope_x_std_mm_per_m"], 4)
        << " mm/m along robot +X, " << F(t["slope_y_mm_per_m"], 4) << " +- " << F(t["slope_y_std_mm_per_m"], 4)
        << " mm/m along +Y\n";
+    const double sig = t["level_sigma_arcsec"].get<double>();
+    for (std::size_t k = 0; k < t["leveled_stations"].size(); ++k) {
+      const double res = t["level_residual_arcsec"][k].get<double>();
+      os << "    " << t["leveled_stations"][k].get<std::string>() << ": Z axis " << F(t["level_residual_arcsec"][k], 2)
+         << " arcsec from gravity" << (res > 3.0 * sig ? " -- more than 3 level sigmas: was it leveled? did it move?" : "")
+         << "\n";
+    }
   }
   os << "\n  estimates (value +- std error):\n";
   for (const auto& e : f["estimates"]) {

@@ -140,6 +140,11 @@ struct RobotTilt {
   double slope_x_mm_per_m = 0.0, slope_y_mm_per_m = 0.0;
   double slope_x_std_mm_per_m = std::numeric_limits<double>::quiet_NaN();
   double slope_y_std_mm_per_m = std::numeric_limits<double>::quiet_NaN();
+  // Per leveled station (FitProblem order): the angle between its Z axis and
+  // the fitted gravity direction (arcsec), its prior's residual; many level
+  // sigmas mean the station was not leveled as its log says, or moved.
+  std::vector<int> stations;
+  std::vector<double> level_residual_arcsec;
   double angle_deg() const noexcept;  // tilt of the theta axis from vertical
 };
 
