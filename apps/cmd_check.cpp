@@ -144,6 +144,7 @@ DEFLECT_COMMAND("check", "Evaluate a compensation file against a recorded log (C
   sub.add_option("comp", a->comp, "Compensation file (COMP.json)")->required();
   sub.add_option("log", a->log, "Recorded log: a verification run (comp_mm) or a fresh log");
   sub.add_option("--tracker", a->trackers, "Instead of LOG.csv: tracker log or the instrument's export, one per station (repeatable)")
+      ->allow_extra_args(false)  // one file per --tracker: a positional after it stays a positional
       ->check(CLI::ExistingFile);
   sub.add_option("--controller", a->controller, "Controller log (with --tracker)")->check(CLI::ExistingFile);
   sub.add_option("--clock-offset", a->clock_offset_s, "Known tracker/controller clock offset (s)");

@@ -238,6 +238,7 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   auto a = std::make_shared<Args>();
                   sub.add_option("logs", a->logs, "Combined measurement logs (contract section 1)");
                   sub.add_option("--tracker", a->trackers, "Tracker log or the instrument's export, one per station (repeatable)")
+                      ->allow_extra_args(false)  // one file per --tracker: a positional after it stays a positional
                       ->check(CLI::ExistingFile);
                   sub.add_option("--controller", a->controller, "Separate controller log")->check(CLI::ExistingFile);
                   sub.add_option("--out", a->out, "Compensation file to write (COMP.json)");

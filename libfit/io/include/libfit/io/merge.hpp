@@ -109,7 +109,8 @@ double EstimatePointClockOffset(const Log& tracker, const Log& controller, doubl
 
 // One Log on the controller's rows and clock: controller columns, extras and
 // line numbers, plus X/Y/Z, valid, station and the tracker's extra channels
-// interpolated. Metadata of both (a conflict is an InputError) plus
+// interpolated. Metadata of both (a conflict is an InputError; the tracker's
+// time_origin is kept as tracker_time_origin) plus
 // tracker_file, tracker_sha256, clock_offset_s, clock_offset_sigma_s.
 // `tracker` is read with LogKind::kTracker, `controller` with kController.
 Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& options,

@@ -1,5 +1,5 @@
-// A laser tracker's own export files, read as a tracker log (contract
-// section 1: t_s, X_mm, Y_mm, Z_mm, valid, extra channels) so that
+// A laser tracker's own export files, read as a tracker log (t_s, X_mm,
+// Y_mm, Z_mm, valid, extra channels; docs/formats.md) so that
 // `deflect import`, `fit --tracker` and `check --tracker` take them as the
 // instrument wrote them. Format and encoding are recognised from the text.
 //
