@@ -612,6 +612,8 @@ Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, 
         continue;
       }
       out.X_mm[j] = tracker.X_mm[k], out.Y_mm[j] = tracker.Y_mm[k], out.Z_mm[j] = tracker.Z_mm[k];
+      for (std::size_t e = 0; e < tracker.extra.size(); ++e)  // the point's own channels (u_mm, ...)
+        out.extra[first_extra + e].values[j] = tracker.extra[e].values[k];
       out.valid[j] = 1;
       out.station[j] = tracker.station[k];
       ++s.interpolated;
