@@ -175,7 +175,7 @@ HoldoutResult LinearCrossValidate(const FitProblem& problem, const Linearization
   std::vector<char> usable(static_cast<std::size_t>(n), 1);
   if (extra)
     for (int i = 0; i < n; ++i) usable[static_cast<std::size_t>(i)] = extra->middleRows(3 * i, 3).allFinite();
-  Eigen::MatrixXd Jt(3 * n, P + m);
+  Eigen::MatrixXd Jt(lin.J.rows(), P + m);
   Jt.leftCols(P) = lin.J;
   if (m > 0) Jt.rightCols(m) = *extra;
   Eigen::VectorXd r = lin.r;

@@ -47,6 +47,15 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
       for (int k = 0; k < 6; ++k) lin.param_station.push_back(s);
       col += 6;
     }
+  // Leveled stations: the gravity direction (g_x, g_y) and one level prior
+  // (2 rows) per leveled station, appended after the groups' rows.
+  const bool leveled = fit.robot_tilt.estimated;
+  const int col_grav = leveled ? col : -1;
+  if (leveled) {
+    lin.param_station.push_back(-1);
+    lin.param_station.push_back(-1);
+    col += 2;
+  }
   const int col_off = options.fit_offsets ? col : -1;
   if (options.fit_offsets) {
     lin.param_station.push_back(-1);
@@ -63,8 +72,9 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
   for (int g = 0; g < p.num_groups(); ++g)
     if (fit.residuals[static_cast<std::size_t>(g)].active) lin.groups.push_back(g);
   const int n = lin.num_groups();
-  lin.J = Eigen::MatrixXd::Zero(3 * n, np);
-  lin.r.resize(3 * n);
+  const int prior_rows = leveled ? 2 * static_cast<int>(fit.robot_tilt.stations.size()) : 0;
+  lin.J = Eigen::MatrixXd::Zero(3 * n + prior_rows, np);
+  lin.r = Eigen::VectorXd::Zero(3 * n + prior_rows);
   lin.sqrt_weight.resize(n);
   lin.to_vertical.resize(static_cast<std::size_t>(n));
   const std::vector<int> chmap = ModelChannelMap(p, m);
@@ -103,6 +113,24 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
     }
     lin.to_vertical[static_cast<std::size_t>(i)] = (R.transpose() * gr.sigma_mm.asDiagonal()).row(2);
   }
+  if (leveled) {
+    // Prior of a leveled station: r = (R g)_xy / sigma (fit/cost.hpp MakeLevelPrior).
+    const double gx = fit.robot_tilt.slope_x_mm_per_m * 1e-3, gy = fit.robot_tilt.slope_y_mm_per_m * 1e-3;
+    const double gz = std::sqrt(std::max(0.0, 1.0 - gx * gx - gy * gy));
+    const Eigen::Vector3d g(gx, gy, gz);
+    const double inv = 1.0 / (fit.robot_tilt.level_sigma_arcsec / 3600.0 * M_PI / 180.0);
+    int row = 3 * n;
+    for (int s : fit.robot_tilt.stations) {
+      const Eigen::Matrix3d R = fit.poses[static_cast<std::size_t>(s)].q.toRotationMatrix();
+      const Eigen::Vector3d Rg = R * g;
+      lin.r.segment<2>(row) = inv * Rg.head<2>();
+      const int cs = col_station[static_cast<std::size_t>(s)];
+      lin.J.block<2, 3>(row, cs) = -inv * Skew(Rg).topRows<2>();  // d(Rg)/d omega = -[Rg]x
+      lin.J.block<2, 1>(row, col_grav) = inv * (R * Eigen::Vector3d(1.0, 0.0, -gx / gz)).head<2>();
+      lin.J.block<2, 1>(row, col_grav + 1) = inv * (R * Eigen::Vector3d(0.0, 1.0, -gy / gz)).head<2>();
+      row += 2;
+    }
+  }
   return lin;
 }
 
@@ -113,7 +141,7 @@ Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Line
   int m = 0;
   for (std::size_t b = static_cast<std::size_t>(first_block); b < blocks.size(); ++b)
     m += blocks[b].scales >= 0 ? blocks[b].size / blocks[static_cast<std::size_t>(blocks[b].scales)].size : blocks[b].size;
-  Eigen::MatrixXd K(3 * n, m);
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(lin.J.rows(), m);  // prior rows: 0
   const std::vector<int> chmap = ModelChannelMap(p, model);
   const double* c = model.coefficients().data();
   std::vector<double> in, row(static_cast<std::size_t>(std::max(model.num_coefficients(), 1)));
@@ -153,7 +181,7 @@ Eigen::MatrixXd DisplacementColumns(const FitProblem& p, const FitResult& fit, c
   const int n = lin.num_groups();
   if (static_cast<int>(dP_dc.size()) != n) throw std::invalid_argument("DisplacementColumns: one matrix per group");
   const int m = n > 0 ? static_cast<int>(dP_dc.front().cols()) : 0;
-  Eigen::MatrixXd K(3 * n, m);
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(lin.J.rows(), m);  // prior rows: 0
   for (int i = 0; i < n; ++i) {
     const DwellGroup& gr = p.groups[static_cast<std::size_t>(lin.groups[static_cast<std::size_t>(i)])];
     if (dP_dc[static_cast<std::size_t>(i)].cols() != m)

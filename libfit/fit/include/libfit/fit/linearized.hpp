@@ -28,8 +28,10 @@ enum class WeightMode : int {
 
 struct Linearization {
   std::vector<int> groups;                   // active groups (FitProblem indices), row blocks of J
-  Eigen::MatrixXd J;                         // (3 groups) x parameters, whitened, times sqrt(weight)
-  Eigen::VectorXd r;                         // 3 groups, whitened residual at the solution, times sqrt(weight)
+  // Rows: 3 per group (whitened, times sqrt(weight)), then 2 per leveled
+  // station (its level prior), which every fold keeps.
+  Eigen::MatrixXd J;                         // rows x parameters
+  Eigen::VectorXd r;                         // residual at the solution
   Eigen::VectorXd sqrt_weight;               // per group
   // Per group: maps the 3 unweighted whitened residual rows to the vertical
   // residual in the robot frame (mm, + = fork higher than the model):
