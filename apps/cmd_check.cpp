@@ -20,7 +20,7 @@
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/classify.hpp"
 #include "libfit/io/derived.hpp"
 #include "libfit/io/error.hpp"
@@ -40,6 +40,10 @@ struct Args {
 
 int Run(const Args& a) {
   if (!(a.max_rms_mm > 0.0) || !(a.max_abs_mm > 0.0)) throw io::InputError("", 0, 0, "check: gates must be > 0 mm");
+  io::OutputSet outputs;
+  outputs.AddInput(a.comp);
+  outputs.AddInput(a.log);
+  if (!a.json_out.empty()) outputs.Reserve(a.json_out);
   libfit::runtime::CompFile cf;
   libfit::runtime::LoadError le;
   if (libfit::runtime::LoadCompFilePath(a.comp, &cf, &le) != libfit::runtime::LoadStatus::kOk)
@@ -98,8 +102,9 @@ int Run(const Args& a) {
                         {"gates", {{"max_rms_mm", std::isfinite(a.max_rms_mm) ? nlohmann::json(a.max_rms_mm) : nlohmann::json()},
                                    {"max_abs_mm", std::isfinite(a.max_abs_mm) ? nlohmann::json(a.max_abs_mm) : nlohmann::json()},
                                    {"pass", rms_ok && abs_ok}}}};
-    io::WriteFileAtomic(a.json_out, j.dump(1) + "\n");
+    outputs.Add(a.json_out) << j.dump(1) << "\n";
   }
+  outputs.Commit();
   return rms_ok && abs_ok ? deflect::kExitOk : deflect::kExitGateFailed;
 }
 

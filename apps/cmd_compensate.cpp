@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "command.hpp"
-#include "libfit/io/atomic_file.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/table.hpp"
 #include "libfit/runtime/compensator.hpp"
 
@@ -45,6 +45,10 @@ int Run(const Args& a) {
   options.exact_motor_sag = a.exact;
   std::string why;
   if (!options.IsValid(&why)) throw InputError("", 0, 0, "invalid option: " + why);
+  libfit::io::OutputSet outputs;
+  outputs.AddInput(a.comp);
+  outputs.AddInput(a.in);
+  if (!a.out.empty()) outputs.Reserve(a.out);
   rt::Compensator comp;
   rt::LoadError le;
   if (comp.LoadPath(a.comp, options, &le) != rt::LoadStatus::kOk)
@@ -112,14 +116,8 @@ int Run(const Args& a) {
   if (capped > 0)
     std::cerr << "deflect: warning: " << capped << " of " << t.rows() << " rows had |dz| capped at "
               << Shortest(options.max_abs_dz_mm) << " mm (first: " << t.name() << ":" << first_capped << ")\n";
-  if (a.out.empty()) {
-    std::cout << out << std::flush;
-    if (!std::cout) throw InputError("<stdout>", 0, 0, "write failed");
-  } else {
-    libfit::io::AtomicFile f(a.out);
-    f.stream() << out;
-    f.Commit();
-  }
+  (a.out.empty() ? outputs.Stdout() : outputs.Add(a.out)) << out;
+  outputs.Commit();
   return deflect::kExitOk;
 }
 

@@ -7,8 +7,8 @@
 #include <string>
 
 #include "command.hpp"
-#include "libfit/io/atomic_file.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/runtime/comp_file.hpp"
 #include "libfit/runtime/legacy.hpp"
 
@@ -21,16 +21,16 @@ struct Args {
 };
 
 int Run(const Args& a) {
+  libfit::io::OutputSet outputs;
+  outputs.AddInput(a.comp);
+  if (!a.out.empty()) outputs.Reserve(a.out);
   rt::CompFile f;
   rt::LoadError e;
   if (rt::LoadCompFilePath(a.comp, &f, &e) != rt::LoadStatus::kOk)
     throw libfit::io::InputError(a.comp, e.line, e.column, e.message);
   const std::string text = a.format == "c-header" ? rt::LegacyCHeader(f) : rt::LegacyCsv(f);
-  if (a.out.empty()) {
-    std::cout << text << std::flush;
-  } else {
-    libfit::io::WriteFileAtomic(a.out, text);
-  }
+  (a.out.empty() ? outputs.Stdout() : outputs.Add(a.out)) << text;
+  outputs.Commit();
   return deflect::kExitOk;
 }
 

@@ -2,6 +2,7 @@
 //   [--tracker T.csv --controller C.csv] [--model paper|auto] [--no-diagnose]
 // Joint tracker registration + deflection fit (issue 4; contract sections 3, 4).
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <iostream>
 #include <memory>
@@ -15,11 +16,11 @@
 #include "libfit/fit/pipeline.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
-#include "libfit/io/atomic_file.hpp"
 #include "libfit/io/classify.hpp"
 #include "libfit/io/derived.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/merge.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/progress.hpp"
 #include "libfit/io/reader.hpp"
 #include "libfit/runtime/comp_file.hpp"
@@ -52,12 +53,36 @@ std::string NowUtc() {
   return b;
 }
 
+// --x-max/--z-max: a stroke is a finite length > 0.
+const CLI::Validator kStrokeMm(
+    [](std::string& s) -> std::string {
+      double v = 0.0;
+      try {
+        std::size_t used = 0;
+        v = std::stod(s, &used);
+        if (used != s.size()) v = 0.0;
+      } catch (const std::exception&) {
+      }
+      return std::isfinite(v) && v > 0.0 ? std::string() : "must be a finite stroke > 0 mm, got '" + s + "'";
+    },
+    "MM>0");
+
 int Run(const Args& a) {
   if (a.out.empty() || a.report.empty()) throw io::InputError("", 0, 0, "fit: --out COMP.json and --report REPORT.json are required");
   if (a.logs.empty() && (a.tracker.empty() || a.controller.empty()))
     throw io::InputError("", 0, 0, "fit: give LOG.csv files and/or --tracker T.csv --controller C.csv");
   if (a.tracker.empty() != a.controller.empty())
     throw io::InputError("", 0, 0, "fit: --tracker and --controller go together");
+  if (std::isinf(a.clock_offset_s))
+    throw io::InputError("", 0, 0, "fit: --clock-offset must be a finite number of seconds");
+  // Every output of the run, committed together at the end; checked now.
+  io::OutputSet outputs;
+  for (const auto& path : a.logs) outputs.AddInput(path);
+  outputs.AddInput(a.tracker);
+  outputs.AddInput(a.controller);
+  outputs.Reserve(a.out);
+  outputs.Reserve(a.report);
+  if (!a.html.empty()) outputs.Reserve(a.html);
   fit::PipelineOptions po;
   if (a.model == "auto") po.auto_model = true;
   else if (a.model != "paper") throw io::InputError("", 0, 0, "fit: --model must be paper or auto, got '" + a.model + "'");
@@ -159,7 +184,7 @@ int Run(const Args& a) {
   prov.fit_summary.Set("groups", ri.final_fit.fit.summary.groups);
   prov.fit_summary.Set("samples_used", static_cast<long>(problem.counts.used));
 
-  // Plots and HTML report (issue 8): rendered and staged now, committed with the report.
+  // Plots and HTML report (issue 8): rendered and staged with the other outputs.
 #ifdef LIBFIT_PLOT_HAS_FIT
   std::unique_ptr<libfit::plot::FitVisuals> visuals;
   if (!a.plots_dir.empty() || !a.html.empty()) {
@@ -175,29 +200,29 @@ int Run(const Args& a) {
     vr.options.flagged = libfit::plot::FlaggedFromReport(report);
     vr.plots_dir = a.plots_dir;
     vr.html_path = a.html;
-    visuals = std::make_unique<libfit::plot::FitVisuals>(vr);
+    visuals = std::make_unique<libfit::plot::FitVisuals>(vr, outputs);
   }
 #else
   if (!a.plots_dir.empty() || !a.html.empty())
     throw io::InputError("", 0, 0, "fit: --plots and --html need the plot module, not in this build");
 #endif
 
-  // Write: report to a temporary first, then COMP (atomic), then commit the report.
-  io::AtomicFile rep(a.report);
-  rep.stream() << report.dump(1) << "\n";
+  // COMP, REPORT, plots, HTML and the text report: all complete, then renamed.
+  std::string comp_text;
   try {
-    libfit::runtime::WriteCompFile(cf, a.out);
+    comp_text = libfit::runtime::SerializeCompFile(cf);
   } catch (const std::invalid_argument& e) {
     throw io::InputError(a.out, 0, 0, std::string("compensation file not written: ") + e.what());
   }
-  rep.Commit();
-#ifdef LIBFIT_PLOT_HAS_FIT
-  if (visuals) visuals->Commit();
-#endif
+  for (const auto& w : problem.warnings) std::cerr << "deflect: warning: " << w << "\n";
+  outputs.Add(a.out) << comp_text;
+  outputs.Add(a.report) << report.dump(1) << "\n";
   if (!a.quiet) {
-    std::cout << fit::FormatTextReport(report);
-    if (report.contains("diagnosis")) std::cout << libfit::diag::FormatDiagnosisText(report["diagnosis"], report["effects"]);
+    outputs.Stdout() << fit::FormatTextReport(report);
+    if (report.contains("diagnosis"))
+      outputs.Stdout() << libfit::diag::FormatDiagnosisText(report["diagnosis"], report["effects"]);
   }
+  outputs.Commit();
   return deflect::kExitOk;
 }
 
@@ -214,8 +239,10 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   sub.add_option("--model", a->model, "paper (the 12-delta model) or auto (orders by hold-out)");
                   sub.add_option("--folds", a->folds, "Hold-out folds: auto, pass, station, theta, session, time_block");
                   sub.add_option("--loss", a->loss, "Robust loss: huber, cauchy, none");
-                  sub.add_option("--x-max", a->x_max_mm, "x stroke x_m (mm); default: metadata or data maximum");
-                  sub.add_option("--z-max", a->z_max_mm, "z stroke z_m (mm); default: metadata or data maximum");
+                  sub.add_option("--x-max", a->x_max_mm, "x stroke x_m (mm); default: metadata or data maximum")
+                      ->check(kStrokeMm);
+                  sub.add_option("--z-max", a->z_max_mm, "z stroke z_m (mm); default: metadata or data maximum")
+                      ->check(kStrokeMm);
                   sub.add_option("--clock-offset", a->clock_offset_s, "Known tracker/controller clock offset (s)");
                   sub.add_flag("--no-diagnose", a->no_diagnose, "Skip the residual diagnosis");
                   sub.add_option("--plots", a->plots_dir, "Directory for the diagnostic plots (PNG, created if missing)");

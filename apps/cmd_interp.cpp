@@ -17,8 +17,8 @@
 #include "libfit/interp/interpolator.hpp"
 #include "libfit/interp/path_error.hpp"
 #include "libfit/interp/tuner.hpp"
-#include "libfit/io/atomic_file.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/path_file.hpp"
 #ifdef LIBFIT_PLOT_HAS_INTERP
 #include <filesystem>
@@ -48,6 +48,12 @@ struct Window {
 
 int Run(const std::string& path_file, const std::string& method_name, const std::string& out_file,
         const std::string& report_file, double tune_tol_mm, const std::string& plot_file) {
+  // TRAJ, report and plot, committed together; checked before the work.
+  libfit::io::OutputSet outputs;
+  outputs.AddInput(path_file);
+  outputs.Reserve(out_file);
+  if (!report_file.empty()) outputs.Reserve(report_file);
+  if (!plot_file.empty()) outputs.Reserve(plot_file);
   const std::string path_text = ReadFile(path_file);
   li::Program prog = libfit::io::ReadPathFile(path_text, path_file);
   const li::Method method = method_name == "single" ? li::Method::kSingle : li::Method::kDual;
@@ -70,8 +76,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   const auto geo = ip.geometry();
   const int n = static_cast<int>(geo.size());
 
-  libfit::io::AtomicFile out(out_file);
-  std::ostream& os = out.stream();
+  std::ostream& os = outputs.Add(out_file);
   os << "t_s,q1_deg,q2_deg,q3_deg,z_mm,x_mm,y_mm,phi_deg,err_mm\n";
   li::PathErrorStats all, outside;
   std::vector<double> seg_t0(n, -1.0), seg_t1(n, -1.0);
@@ -152,27 +157,16 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   rep["max_override_pct"] = ip.plan().max_override_pct;
   if (!tuned.is_null()) rep["tuned_junctions"] = tuned;
 
-  std::optional<libfit::io::AtomicFile> rf;
-  if (!report_file.empty()) {
-    rf.emplace(report_file);
-    rf->stream() << rep.dump(2) << "\n";
-  }
+  if (!report_file.empty()) outputs.Add(report_file) << rep.dump(2) << "\n";
   // --plot: programmed vs single vs dual and the path error (issue 8), staged with the other outputs.
 #ifdef LIBFIT_PLOT_HAS_INTERP
-  std::optional<libfit::io::AtomicFile> pf;
-  if (!plot_file.empty()) {
-    pf.emplace(plot_file);
-    libfit::plot::WriteInterpPlot(prog, pf->stream(), std::filesystem::path(path_file).filename().string() +
-                                                          ": programmed vs single vs dual");
-  }
+  if (!plot_file.empty())
+    libfit::plot::WriteInterpPlot(prog, outputs.Add(plot_file), std::filesystem::path(path_file).filename().string() +
+                                                                    ": programmed vs single vs dual");
 #else
   if (!plot_file.empty()) throw InputError(plot_file, 0, 0, "--plot needs the plot module, not in this build");
 #endif
-  out.Commit();
-  if (rf) rf->Commit();
-#ifdef LIBFIT_PLOT_HAS_INTERP
-  if (pf) pf->Commit();
-#endif
+  outputs.Commit();
   return deflect::kExitOk;
 }
 

@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "command.hpp"
-#include "libfit/io/atomic_file.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/log_writer.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/sim/scenario.hpp"
 #include "libfit/sim/simulator.hpp"
 
@@ -27,17 +27,18 @@ int Run(const Args& a) {
     throw libfit::io::InputError("", 0, 0, "simulate: give --out LOG.csv and/or --split TRACKER.csv CONTROLLER.csv");
   if (!a.split.empty() && a.split.size() != 2)
     throw libfit::io::InputError("", 0, 0, "simulate: --split takes two files: TRACKER.csv CONTROLLER.csv");
+  // Every output checked now, written together at the end.
+  libfit::io::OutputSet outputs;
+  outputs.AddInput(a.scenario);
+  for (const auto* p : {&a.out, &a.truth, &a.truth_rows})
+    if (!p->empty()) outputs.Reserve(*p);
+  for (const auto& p : a.split) outputs.Reserve(p);
   const libfit::sim::Scenario s = libfit::sim::ReadScenarioFile(a.scenario);
   libfit::sim::SimOptions opt;
   opt.split = !a.split.empty();
   const libfit::sim::SimOutput r = libfit::sim::Simulate(s, a.seed, opt);
 
-  // Open every output first, then commit them all: a failure leaves none behind.
-  std::vector<std::unique_ptr<libfit::io::AtomicFile>> files;
-  auto open = [&](const std::string& path) -> std::ostream& {
-    files.push_back(std::make_unique<libfit::io::AtomicFile>(path));
-    return files.back()->stream();
-  };
+  auto open = [&](const std::string& path) -> std::ostream& { return outputs.Add(path); };
   if (!a.out.empty()) libfit::io::WriteLog(open(a.out), r.log);
   if (opt.split) {
     libfit::io::WriteTrackerLog(open(a.split[0]), r.tracker_log, r.clock_offset_s);
@@ -48,7 +49,7 @@ int Run(const Args& a) {
   if (opt.split) truth["files"]["tracker"] = a.split[0], truth["files"]["controller"] = a.split[1];
   if (!a.truth.empty()) open(a.truth) << truth.dump(1) << "\n";
   if (!a.truth_rows.empty()) libfit::sim::WriteTruthRows(open(a.truth_rows), r.rows);
-  for (auto& f : files) f->Commit();
+  outputs.Commit();
   const auto& c = r.truth["samples"];
   std::cerr << "simulate: " << r.log.size() << " rows, " << c["duration_s"].get<double>() << " s; settled "
             << c["settled"] << ", dynamic " << c["dynamic"] << ", relock " << c["relock"] << ", no measurement "

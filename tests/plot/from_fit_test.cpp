@@ -171,15 +171,18 @@ TEST(FitVisuals, StagedUntilCommitThenAllInPlace) {
   r.plots_dir = (dir / "plots").string();
   r.html_path = (dir / "report.html").string();
   {
-    FitVisuals abandoned(r);  // a run that fails later: nothing may remain
+    libfit::io::OutputSet abandoned;  // a run that fails later: nothing may remain, not even the directory
+    FitVisuals v(r, abandoned);
     EXPECT_FALSE(fs::exists(dir / "report.html"));
   }
-  EXPECT_EQ(CountFiles(dir / "plots"), 0);
+  EXPECT_FALSE(fs::exists(dir / "plots"));
   EXPECT_FALSE(fs::exists(dir / "report.html"));
+  EXPECT_EQ(CountFiles(dir), 0);
   {
-    FitVisuals v(r);
+    libfit::io::OutputSet out;
+    FitVisuals v(r, out);
     EXPECT_EQ(v.files().size(), 4u + 1u + 3u + 1u);  // x, z, theta, payload; histogram; 3 surfaces; stations
-    v.Commit();
+    out.Commit();
     for (const auto& f : v.files()) EXPECT_TRUE(fs::exists(dir / "plots" / f.file)) << f.file;
     EXPECT_EQ(CountFiles(dir / "plots"), static_cast<int>(v.files().size()));  // no temporaries
   }
@@ -203,13 +206,15 @@ TEST(FitVisuals, OneModelHasNoBeforeAfterPair) {
   const fs::path dir = fs::temp_directory_path() / ("libfit_visuals1_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   r.plots_dir = dir.string();
-  FitVisuals v(r);
-  v.Commit();
+  libfit::io::OutputSet out;
+  FitVisuals v(r, out);
+  out.Commit();
   EXPECT_EQ(v.files().size(), 3u + 1u + 3u + 1u);
   EXPECT_EQ(v.files()[0].skipped_points, 0u);  // no NaN "final" residuals drawn or counted
   fs::remove_all(dir);
   r.baseline = nullptr;
-  EXPECT_THROW(FitVisuals{r}, std::invalid_argument);
+  libfit::io::OutputSet none;
+  EXPECT_THROW(FitVisuals(r, none), std::invalid_argument);
 }
 
 }  // namespace

@@ -36,7 +36,7 @@ class Cli : public ::testing::Test {
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     comp_ = dir_ + "/comp.json";
-    WriteCompFile(testing::GeneralComp(), comp_);
+    std::ofstream(comp_, std::ios::binary) << SerializeCompFile(testing::GeneralComp());
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
   // Runs deflect with args (a shell string); returns the exit status, fills stderr.

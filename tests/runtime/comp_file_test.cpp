@@ -59,23 +59,23 @@ TEST(CompFile, RoundTripGeneralDropsNuisance) {
   EXPECT_EQ(SerializeCompFile(g), text);
 }
 
-TEST(CompFile, WriteIsAtomic) {
+// The writer is SerializeCompFile (the CLI writes its text atomically with
+// its other outputs: tests/cli); invalid content never becomes text.
+TEST(CompFile, SerializeRefusesInvalidContentAndPathLoads) {
   const std::string dir = std::string(LIBFIT_BINARY_DIR) + "/comp_file_test_dir";
   std::filesystem::create_directories(dir);
   const std::string path = dir + "/comp.json";
-  WriteCompFile(PaperComp(), path);
-  const std::string first = ReadAll(path);
+  std::ofstream(path, std::ios::binary) << SerializeCompFile(PaperComp());
   CompFile g;
   ASSERT_EQ(LoadCompFilePath(path, &g, static_cast<LoadError*>(nullptr)), LoadStatus::kOk);
-  // Invalid content: throws, the existing file is untouched, no temp left.
+  EXPECT_EQ(SerializeCompFile(g), ReadAll(path));
   CompFile bad = PaperComp();
   bad.x_max_mm = -1.0;
-  EXPECT_THROW(WriteCompFile(bad, path), std::invalid_argument);
-  EXPECT_EQ(ReadAll(path), first);
-  EXPECT_THROW(WriteCompFile(PaperComp(), dir + "/no/such/dir/comp.json"), std::runtime_error);
-  int files = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) files += entry.is_regular_file();
-  EXPECT_EQ(files, 1);
+  EXPECT_THROW(SerializeCompFile(bad), std::invalid_argument);
+  // A directory is named as one, not parsed as a truncated file.
+  LoadError e;
+  EXPECT_EQ(LoadCompFilePath(dir, &g, &e), LoadStatus::kIoError);
+  EXPECT_NE(e.Format().find("is a directory"), std::string::npos) << e.Format();
   std::filesystem::remove_all(dir);
 }
 

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <string_view>
 #include <tuple>
+#include <unordered_map>
 
 #include "libfit/io/error.hpp"
 #include "libfit/model/basis.hpp"
@@ -64,14 +67,21 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
   FitProblem p;
   p.channel_names = {"t_s", "z_mm", "x_mm", "theta_deg", "T_mm", "comp_mm", "station"};
   constexpr int kFixed = 7;
+  std::unordered_map<std::string, int> channel_index;  // by name: a log of 10^5 columns stays linear
+  for (int c = 0; c < kFixed; ++c) channel_index.emplace(p.channel_names[static_cast<std::size_t>(c)], c);
   for (const auto& log : logs) {
     for (const auto* list : {&log.extra, &log.derived})
       for (const auto& ch : *list)
-        if (p.FindChannel(ch.name) < 0) p.channel_names.push_back(ch.name);
+        if (channel_index.emplace(ch.name, static_cast<int>(p.channel_names.size())).second)
+          p.channel_names.push_back(ch.name);
   }
   const std::size_t nc = p.channel_names.size();
 
   double data_x_max = 0.0, data_z_max = 0.0, meta_x = 0.0, meta_z = 0.0;
+  struct Source {
+    std::string path;
+    long line = 0;
+  } meta_x_src, meta_z_src, data_x_src, data_z_src;  // where each maximum comes from
   std::vector<double> pooled_std[3];  // per-sample std of groups with >= 3 samples
   std::vector<std::vector<double>> group_ch;
   std::vector<double> group_std[3];
@@ -80,8 +90,15 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
     const io::Log& log = logs[li];
     const int session = static_cast<int>(p.sessions.size());
     p.sessions.push_back(log.path.empty() ? ("log" + std::to_string(li + 1)) : log.path);
-    meta_x = std::max(meta_x, ParseMeta(log, "x_max_mm"));
-    meta_z = std::max(meta_z, ParseMeta(log, "z_max_mm"));
+    auto meta = [&](const char* key, double* m, Source* src) {
+      const double v = ParseMeta(log, key);
+      if (!(v > *m)) return;
+      *m = v;
+      const auto it = log.metadata_line.find(key);
+      *src = {log.path, it == log.metadata_line.end() ? 0 : it->second};
+    };
+    meta("x_max_mm", &meta_x, &meta_x_src);
+    meta("z_max_mm", &meta_z, &meta_z_src);
     const std::size_t n = log.size();
     p.counts.total += n;
     const std::vector<io::SampleClass>* cls = li < classes.size() && !classes[li].empty() ? &classes[li] : nullptr;
@@ -90,7 +107,13 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
 
     // Channel column pointers for this log.
     std::vector<const std::vector<double>*> cols(nc, nullptr);
-    for (std::size_t c = kFixed; c < nc; ++c) cols[c] = log.Find(p.channel_names[c]);
+    std::unordered_map<std::string_view, const std::vector<double>*> by_name;  // Log::Find's order: extra, derived
+    for (const auto* list : {&log.extra, &log.derived})
+      for (const auto& ch : *list) by_name.emplace(ch.name, ch.values.size() == n ? &ch.values : nullptr);
+    for (std::size_t c = kFixed; c < nc; ++c) {
+      const auto it = by_name.find(p.channel_names[c]);
+      cols[c] = it != by_name.end() ? it->second : log.Find(p.channel_names[c]);
+    }
     std::vector<int> split_cols;
     for (const auto& name : options.split_channels) {
       const int c = p.FindChannel(name);
@@ -230,8 +253,8 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
         }
         ch[c] = constant ? col[rows.front()] : s * inv;
       }
-      data_x_max = std::max(data_x_max, std::abs(g.x_mm));
-      data_z_max = std::max(data_z_max, std::abs(g.z_mm));
+      if (std::abs(g.x_mm) > data_x_max) data_x_max = std::abs(g.x_mm), data_x_src = {p.sessions.back(), g.first_line};
+      if (std::abs(g.z_mm) > data_z_max) data_z_max = std::abs(g.z_mm), data_z_src = {p.sessions.back(), g.first_line};
       p.counts.used += kept.size();
       p.counts.trimmed += static_cast<std::size_t>(trimmed);
       p.groups.push_back(g);
@@ -279,6 +302,22 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
     }
     if (lo <= hi) p.ranges[p.channel_names[c]] = {lo, hi};
   }
+  // A metadata stroke is meant to be the axis' full travel: settled data
+  // beyond it (by more than kStrokeSlack) suggests a wrong value or unit. The
+  // stroke only normalises the model, so the fit goes on, warned. Given strokes win.
+  constexpr double kStrokeSlack = 1e-3;
+  auto check_stroke = [&p](const char* key, const char* flag, double meta, const Source& ms, double data,
+                           const Source& ds) {
+    if (!(meta > 0.0) || !(data > meta * (1.0 + kStrokeSlack))) return;
+    char msg[512];
+    std::snprintf(msg, sizeof msg,
+                  "%s: metadata %s %g mm is smaller than the data: a settled pose at %g mm (%s:%ld); "
+                  "check the value and its unit, or give %s",
+                  io::FormatLocation(ms.path, ms.line, 0).c_str(), key, meta, data, ds.path.c_str(), ds.line, flag);
+    p.warnings.emplace_back(msg);
+  };
+  if (!(x_max_mm > 0.0)) check_stroke("x_max_mm", "--x-max", meta_x, meta_x_src, data_x_max, data_x_src);
+  if (!(z_max_mm > 0.0)) check_stroke("z_max_mm", "--z-max", meta_z, meta_z_src, data_z_max, data_z_src);
   p.x_max_mm = x_max_mm > 0.0 ? x_max_mm : (meta_x > 0.0 ? meta_x : data_x_max);
   p.z_max_mm = z_max_mm > 0.0 ? z_max_mm : (meta_z > 0.0 ? meta_z : data_z_max);
   if (!(p.x_max_mm > 0.0)) throw io::InputError(p.sessions.front(), 0, 0, "x stroke is zero: no settled sample with x != 0");

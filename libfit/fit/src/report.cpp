@@ -230,6 +230,7 @@ json BuildReport(const ReportInput& in) {
   fin["eq9_second_order"] = Eq9SecondOrder(p, in.final_fit.fit);
   j["final"] = fin;
   j["strokes"] = {{"x_max_mm", p.x_max_mm}, {"z_max_mm", p.z_max_mm}};
+  j["warnings"] = p.warnings;
   j["inputs"] = in.inputs;
   if (!in.clock.is_null()) j["clock"] = in.clock;
   j["options"] = in.options;
@@ -246,7 +247,9 @@ std::string FormatTextReport(const json& r) {
   for (const auto& [k, v] : s["by_class"].items()) os << " " << k << " " << v;
   os << "\n";
   if (r.contains("clock")) os << "  clock offset: " << F(r["clock"].value("offset_s", json()), 6) << " s\n";
-  os << "  strokes: x_max " << F(r["strokes"]["x_max_mm"], 1) << " mm, z_max " << F(r["strokes"]["z_max_mm"], 1) << " mm\n\n";
+  os << "  strokes: x_max " << F(r["strokes"]["x_max_mm"], 1) << " mm, z_max " << F(r["strokes"]["z_max_mm"], 1) << " mm\n";
+  for (const auto& w : r.value("warnings", json::array())) os << "  warning: " << w.get<std::string>() << "\n";
+  os << "\n";
   os << "  vertical error (mm)          rms      max |.|   hold-out rms\n";
   auto line = [&](const char* name, const json& rms, const json& mx, const json& ho) {
     char b[160];

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 
 namespace libfit::io {
 
@@ -184,22 +184,22 @@ void WriteControllerLog(std::ostream& out, const Log& log, double clock_offset_s
 }
 
 void WriteLogFile(const std::string& path, const Log& log, const WriteOptions& o) {
-  AtomicFile f(path);
-  WriteLog(f.stream(), log, o);
-  f.Commit();
+  OutputSet out;
+  WriteLog(out.Add(path), log, o);
+  out.Commit();
 }
 
 void WriteTrackerLogFile(const std::string& path, const Log& log, double clock_offset_s, const WriteOptions& o) {
-  AtomicFile f(path);
-  WriteTrackerLog(f.stream(), log, clock_offset_s, o);
-  f.Commit();
+  OutputSet out;
+  WriteTrackerLog(out.Add(path), log, clock_offset_s, o);
+  out.Commit();
 }
 
 void WriteControllerLogFile(const std::string& path, const Log& log, double clock_offset_s,
                             const WriteOptions& o) {
-  AtomicFile f(path);
-  WriteControllerLog(f.stream(), log, clock_offset_s, o);
-  f.Commit();
+  OutputSet out;
+  WriteControllerLog(out.Add(path), log, clock_offset_s, o);
+  out.Commit();
 }
 
 }  // namespace libfit::io

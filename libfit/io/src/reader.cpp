@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cstdint>
@@ -15,9 +16,13 @@
 #include <map>
 #include <memory>
 #include <stdexcept>
+#include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "libfit/io/error.hpp"
+#include "libfit/io/number.hpp"
+#include "libfit/io/reading.hpp"
 #include "libfit/runtime/sha256.hpp"
 
 namespace libfit::io {
@@ -34,6 +39,10 @@ const char* ToString(LogKind k) noexcept {
 bool ReadOptions::IsValid(std::string* error) const {
   if (block_bytes < 4096) {
     if (error) *error = "ReadOptions::block_bytes must be >= 4096";
+    return false;
+  }
+  if (max_line_bytes < 1) {
+    if (error) *error = "ReadOptions::max_line_bytes must be >= 1";
     return false;
   }
   return true;
@@ -121,9 +130,14 @@ class Parser {
   // Parses the complete lines in [p, end) (and the last, unterminated one if
   // final); returns the first byte not consumed.
   const char* Consume(const char* p, const char* end, bool final) {
+    const std::size_t max = opt_.max_line_bytes;
     while (p < end) {
-      const char* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+      // Search at most one line's worth: a file without line breaks is refused
+      // after max_line_bytes, not read whole.
+      const std::size_t span = std::min(static_cast<std::size_t>(end - p), max + 1);
+      const char* nl = static_cast<const char*>(std::memchr(p, '\n', span));
       if (nl == nullptr) {
+        if (span > max) LineTooLong(p);
         if (!final) return p;
         consumed_ += static_cast<std::size_t>(end - p);
         Line(p, end);
@@ -163,6 +177,12 @@ class Parser {
   [[noreturn]] void FailAt(const char* b, const char* at, const std::string& msg) const {
     Fail(line_no_, CharColumn(b, at), msg);
   }
+  [[noreturn]] void LineTooLong(const char* b) const {
+    const bool binary = std::memchr(b, '\0', std::min<std::size_t>(opt_.max_line_bytes, 4096)) != nullptr;
+    Fail(line_no_ + 1, 1,
+         "line longer than " + std::to_string(opt_.max_line_bytes) + " bytes (the longest a log line may be)" +
+             (binary ? "; NUL bytes: not a text file" : ""));
+  }
   // The text of the field starting at f (up to the next comma), for messages.
   static std::string FieldText(const char* f, const char* e) {
     const char* q = f;
@@ -178,6 +198,10 @@ class Parser {
       --e;
       sum_.crlf = true;
     }
+    if (const char* cr = static_cast<const char*>(std::memchr(b, '\r', static_cast<std::size_t>(e - b))))
+      FailAt(b, cr,
+             "carriage return inside a line: the file's line breaks are CR only (classic Mac); "
+             "convert it to LF or CRLF line endings");
     if (line_no_ == 1 && e - b >= 3 && static_cast<unsigned char>(b[0]) == 0xEF &&
         static_cast<unsigned char>(b[1]) == 0xBB && static_cast<unsigned char>(b[2]) == 0xBF) {
       b += 3;
@@ -224,8 +248,8 @@ class Parser {
     ++sum_.metadata_lines;
     if (key == "x_max_mm" || key == "z_max_mm") {
       double d = 0;
-      auto r = std::from_chars(v, ve, d);
-      if (r.ec != std::errc() || r.ptr != ve || !std::isfinite(d) || d <= 0)
+      const char* end = v;
+      if (ParseNumber(v, ve, &d, &end) != NumberStatus::kOk || end != ve || !std::isfinite(d) || d <= 0)
         FailAt(b, v, "metadata " + key + " must be a positive number, got '" + value + "'");
     }
     auto it = log_.metadata.find(key);
@@ -233,11 +257,11 @@ class Parser {
       if (it->second != value)
         FailAt(b, k,
                "metadata key '" + key + "' repeated with a different value (first at line " +
-                   std::to_string(metadata_line_[key]) + ")");
+                   std::to_string(log_.metadata_line[key]) + ")");
       return;
     }
     log_.metadata.emplace(key, value);
-    metadata_line_[key] = line_no_;
+    log_.metadata_line[key] = line_no_;
   }
 
   bool Known(Role r) const {
@@ -273,6 +297,9 @@ class Parser {
     header_done_ = true;
     header_line_ = line_no_;
     std::vector<long> first_col;
+    std::unordered_map<std::string_view, std::size_t> index;  // name -> column (views into the line)
+    long col = 1;                                              // character column of col_at
+    const char* col_at = b;
     const char* p = b;
     std::size_t n_extra = 0;
     std::vector<Role> roles;
@@ -286,11 +313,13 @@ class Parser {
       while (t > s && IsSpace(t[-1])) --t;
       std::string nm(s, t);
       if (nm.empty()) FailAt(b, f, "empty column name");
-      for (std::size_t i = 0; i < log_.header.size(); ++i)
-        if (log_.header[i] == nm)
-          FailAt(b, f, "duplicate column '" + nm + "' (first at column " + std::to_string(first_col[i]) + ")");
+      const auto [it, fresh] = index.emplace(std::string_view(s, static_cast<std::size_t>(t - s)), log_.header.size());
+      if (!fresh)
+        FailAt(b, f, "duplicate column '" + nm + "' (first at column " + std::to_string(first_col[it->second]) + ")");
       log_.header.push_back(nm);
-      first_col.push_back(CharColumn(b, f));
+      col += CharColumn(col_at, f) - 1;  // incremental: a wide header stays linear
+      col_at = f;
+      first_col.push_back(col);
       Role r = RoleOf(nm);
       if (!Known(r)) r = Role::kExtra;
       if (r == Role::kExtra) ++n_extra;
@@ -316,8 +345,19 @@ class Parser {
       required.push_back({Role::kYm, "Y_mm"});
       required.push_back({Role::kZm, "Z_mm"});
     }
-    for (const auto& [r, nm] : required)
-      if (!has(r)) Fail(line_no_, 1, std::string("missing required column '") + nm + "'");
+    for (const auto& [r, nm] : required) {
+      if (has(r)) continue;
+      // A log written with another separator reads as one odd column: say so.
+      const auto commas = std::count(b, e, ','), tabs = std::count(b, e, '\t'), semis = std::count(b, e, ';');
+      if (std::max(tabs, semis) > commas) {
+        const char sep = semis >= tabs ? ';' : '\t';
+        FailAt(b, static_cast<const char*>(std::memchr(b, sep, static_cast<std::size_t>(e - b))),
+               std::string("the header is separated by ") + (sep == ';' ? "';'" : "tabs") + " (" +
+                   std::to_string(sep == ';' ? semis : tabs) + ", against " + std::to_string(commas) +
+                   " commas): the log must be comma-separated; missing required column '" + nm + "'");
+      }
+      Fail(line_no_, 1, std::string("missing required column '") + nm + "'");
+    }
     log_.has_T = has(Role::kTT);
     log_.has_station = has(Role::kStation);
     log_.has_valid = has(Role::kValid);
@@ -405,14 +445,11 @@ class Parser {
           if (!is_xyz) FailAt(b, f, "empty value in column '" + log_.header[c] + "'");
           q = p;
         } else {
-          const char* s = p;
-          if (*s == '+' && s + 1 < e && *(s + 1) != '-' && *(s + 1) != '+') ++s;
-          auto r = std::from_chars(s, e, v);
-          q = r.ptr;
+          const NumberStatus ns = ParseNumber(p, e, &v, &q);
           while (q < e && IsSpace(*q)) ++q;
-          if (r.ec == std::errc::result_out_of_range)
+          if (ns == NumberStatus::kOverflow)
             FailAt(b, f, "value out of range '" + FieldText(f, e) + "' in column '" + log_.header[c] + "'");
-          if (r.ec != std::errc() || (q < e && *q != ','))
+          if (ns != NumberStatus::kOk || (q < e && *q != ','))
             FailAt(b, f, "non-numeric value '" + FieldText(f, e) + "' in column '" + log_.header[c] + "'");
           if (!std::isfinite(v) && !(is_xyz && std::isnan(v)))
             FailAt(b, f, "non-finite value '" + FieldText(f, e) + "' in column '" + log_.header[c] + "'");
@@ -471,7 +508,6 @@ class Parser {
   Log log_;
   ReadSummary sum_;
   std::vector<Column> cols_;
-  std::map<std::string, long> metadata_line_;
   long line_no_ = 0;
   long header_line_ = 0;
   bool header_done_ = false;
@@ -515,6 +551,7 @@ Log ParseLog(std::string_view bytes, const std::string& name, const ReadOptions&
 
 Log ReadLog(const std::string& path, const ReadOptions& options, ReadSummary* summary) {
   CheckOptions(options);
+  const ReadingScope reading(path);
   Fd fd{::open(path.c_str(), O_RDONLY | O_CLOEXEC)};
   if (fd.fd < 0) throw InputError(path, 0, 0, std::string("cannot open: ") + std::strerror(errno));
   struct stat st {};

@@ -6,7 +6,7 @@
 #include <stdexcept>
 
 #include "draw.hpp"
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
 
 namespace libfit::plot {
@@ -56,9 +56,7 @@ std::vector<unsigned char> Figure::EncodePng() {
 
 void Figure::Save(const std::string& path) {
   const std::vector<unsigned char> png = EncodePng();
-  io::AtomicFile f(path);
-  f.stream().write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  f.Commit();
+  io::WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
 std::size_t Figure::skipped_points() const {

@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <system_error>
 
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/plot/labels.hpp"
 #include "libfit/plot/profile.hpp"
@@ -322,14 +322,12 @@ std::vector<RenderedPlot> RenderFitPlots(const FitPlotData& data, int w, int h) 
 }
 
 void WritePlots(const std::vector<RenderedPlot>& plots, const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir)) throw io::InputError(dir, 0, 0, "cannot create plot directory: " + ec.message());
-  for (const auto& p : plots) {
-    io::AtomicFile f((std::filesystem::path(dir) / p.info.file).string());
-    f.stream().write(reinterpret_cast<const char*>(p.png.data()), static_cast<std::streamsize>(p.png.size()));
-    f.Commit();
-  }
+  io::OutputSet out;
+  out.AddDirectory(dir);
+  for (const auto& p : plots)
+    out.Add((std::filesystem::path(dir) / p.info.file).string())
+        .write(reinterpret_cast<const char*>(p.png.data()), static_cast<std::streamsize>(p.png.size()));
+  out.Commit();
 }
 
 std::vector<PlotFile> WriteFitPlots(const FitPlotData& data, const std::string& dir) {

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 
 namespace libfit::plot {
 

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <set>
 
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/plot/html.hpp"
 
 namespace libfit::plot {

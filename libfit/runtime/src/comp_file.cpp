@@ -1,6 +1,5 @@
 #include "libfit/runtime/comp_file.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,7 +7,6 @@
 #include <limits>
 #include <new>
 #include <set>
-#include <sstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -290,7 +288,7 @@ Json ProvenanceToJson(const Provenance& p) {
   }
   j.Set("inputs", std::move(inputs));
   Json meta = Json::Object();
-  for (const auto& kv : p.metadata) meta.Set(kv.first, kv.second);
+  for (const auto& kv : p.metadata) meta.members().emplace_back(kv.first, kv.second);  // map keys: unique
   j.Set("log_metadata", std::move(meta));
   j.Set("fit_summary", p.fit_summary.is_null() ? Json::Object() : p.fit_summary);
   return j;
@@ -346,31 +344,6 @@ std::string SerializeCompFile(const CompFile& file) {
   const std::string sum = Checksum(root);
   root.Set(kChecksumKey, sum);
   return WriteJson(root, JsonStyle::kPretty);
-}
-
-void WriteCompFile(const CompFile& file, const std::string& path) {
-  const std::string text = SerializeCompFile(file);
-  const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-  const std::string tmp = path + ".tmp." + std::to_string(stamp);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot create temporary file " + tmp);
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ec2;
-    std::filesystem::remove(tmp, ec2);
-    throw std::runtime_error(path + ": cannot rename temporary file: " + ec.message());
-  }
 }
 
 // ------------------------------------------------------------ loader
@@ -685,7 +658,7 @@ class Reader {
     return true;
   }
 
-  bool ReadProvenance(const Json& root, CompFile* f) {
+  bool ReadProvenance(Json& root, CompFile* f) {
     const Json* jp = Get(root, "", "provenance", Json::Type::kObject);
     if (jp == nullptr) return false;
     Provenance& p = f->provenance;
@@ -716,7 +689,7 @@ class Reader {
     }
     const Json* js = Get(*jp, "provenance", "fit_summary", Json::Type::kObject);
     if (js == nullptr) return false;
-    p.fit_summary = *js;
+    p.fit_summary = std::move(*const_cast<Json*>(js));  // root is the loader's own: moved, not copied
     return true;
   }
 
@@ -765,12 +738,16 @@ LoadStatus LoadImpl(std::string_view text, CompFile* out, LoadError* e) {
   const Json* sum = r.Get(root, "", kChecksumKey, Json::Type::kString);
   if (sum == nullptr) return e->status;
   {
-    Json content = root;
-    content.Erase(kChecksumKey);
-    const std::string actual = Checksum(content);
-    if (actual != sum->string()) {
-      r.Fail(LoadStatus::kChecksumMismatch, sum,
-             "checksum mismatch: the file says " + sum->string() + ", its content hashes to " + actual);
+    // The checksum covers the document without its own member: take it out
+    // (no copy of the document: a large file stays one DOM in memory).
+    const std::string said = sum->string();
+    const std::size_t sum_offset = sum->offset();
+    root.Erase(kChecksumKey);
+    const std::string actual = Checksum(root);
+    if (actual != said) {
+      e->status = LoadStatus::kChecksumMismatch;
+      LineColumn(text, sum_offset, &e->line, &e->column);
+      e->message = "checksum mismatch: the file says " + said + ", its content hashes to " + actual;
       return e->status;
     }
   }
@@ -779,6 +756,14 @@ LoadStatus LoadImpl(std::string_view text, CompFile* out, LoadError* e) {
   if (!r.ReadModel(root, &f) || !r.ReadEnvelope(root, &f) || !r.ReadLegacy(root, &f) || !r.ReadProvenance(root, &f))
     return e->status;
   if (ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
+  {
+    std::string why;
+    if (!internal::LegacyAgrees(f.model, f.envelope, f.x_max_mm, f.z_max_mm, f.legacy, &why)) {
+      const Json* jl = root.Find("legacy");
+      r.Fail(LoadStatus::kInvalidValue, jl != nullptr && jl->Find("delta_mm") != nullptr ? jl->Find("delta_mm") : jl, why);
+      return e->status;
+    }
+  }
   *out = std::move(f);
   return LoadStatus::kOk;
 }
@@ -813,25 +798,45 @@ LoadStatus LoadCompFile(std::string_view text, CompFile* out, std::string* error
 LoadStatus LoadCompFilePath(const std::string& path, CompFile* out, LoadError* error) {
   LoadError local;
   LoadError* e = error != nullptr ? error : &local;
+  std::string text;
   try {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) {
+      *e = LoadError{LoadStatus::kIoError, 0, 0, "is a directory, not a compensation file", path};
+      return e->status;
+    }
     std::ifstream in(path, std::ios::binary);
     if (!in) {
       *e = LoadError{LoadStatus::kIoError, 0, 0, "cannot open file", path};
       return e->status;
     }
-    std::ostringstream ss;
-    ss << in.rdbuf();
+    // Chunks up to the size limit: a pipe or /dev/zero must not fill memory.
+    constexpr std::size_t kChunk = 1 << 16;
+    while (in) {
+      const std::size_t have = text.size();
+      if (have > kMaxCompFileBytes) {
+        *e = LoadError{LoadStatus::kIoError, 0, 0,
+                       "larger than " + std::to_string(kMaxCompFileBytes >> 20) + " MiB: not a compensation file", path};
+        return e->status;
+      }
+      text.resize(have + kChunk);
+      in.read(text.data() + have, static_cast<std::streamsize>(kChunk));
+      text.resize(have + static_cast<std::size_t>(in.gcount()));
+    }
     if (in.bad()) {
       *e = LoadError{LoadStatus::kIoError, 0, 0, "read error", path};
       return e->status;
     }
-    const LoadStatus st = LoadCompFile(ss.str(), out, e);
-    e->file = path;
-    return st;
+  } catch (const std::bad_alloc&) {
+    *e = LoadError{LoadStatus::kIoError, 0, 0, "out of memory while reading", path};
+    return e->status;
   } catch (...) {
     *e = LoadError{LoadStatus::kIoError, 0, 0, "read error", path};
     return e->status;
   }
+  const LoadStatus st = LoadCompFile(text, out, e);
+  e->file = path;
+  return st;
 }
 
 }  // namespace libfit::runtime

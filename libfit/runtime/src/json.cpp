@@ -4,34 +4,118 @@
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
+#include <cstdlib>
 #include <system_error>
+#include <unordered_set>
 
 namespace libfit::runtime {
 
+struct Json::Content {
+  std::string string;
+  std::vector<Json> array;
+  std::vector<Member> members;
+};
+
+Json::Json(std::string s) : type_(static_cast<std::uint8_t>(Type::kString)) {
+  content_ = nullptr;
+  if (!s.empty()) content_ = new Content{std::move(s), {}, {}};
+}
+
+Json::Json(const Json& o) : offset_(o.offset_), type_(o.type_), bool_(o.bool_) {
+  if (o.HasContent())
+    content_ = o.content_ != nullptr ? new Content(*o.content_) : nullptr;
+  else
+    number_ = o.number_;
+}
+
+Json::Json(Json&& o) noexcept : offset_(o.offset_), type_(o.type_), bool_(o.bool_) {
+  if (o.HasContent()) {
+    content_ = o.content_;
+    o.content_ = nullptr;
+  } else {
+    number_ = o.number_;
+  }
+}
+
+Json& Json::operator=(const Json& o) {
+  if (this != &o) *this = Json(o);
+  return *this;
+}
+
+Json& Json::operator=(Json&& o) noexcept {
+  if (this == &o) return *this;
+  Release();
+  offset_ = o.offset_;
+  type_ = o.type_;
+  bool_ = o.bool_;
+  if (o.HasContent()) {
+    content_ = o.content_;
+    o.content_ = nullptr;
+  } else {
+    number_ = o.number_;
+  }
+  return *this;
+}
+
+Json::~Json() { Release(); }
+
+void Json::Release() noexcept {
+  if (HasContent()) delete content_;
+  number_ = 0.0;
+}
+
+Json::Content& Json::MutableContent() {
+  if (content_ == nullptr) content_ = new Content;
+  return *content_;
+}
+
+const std::string& Json::string() const noexcept {
+  static const std::string kEmpty;
+  return is_string() && content_ != nullptr ? content_->string : kEmpty;
+}
+const std::vector<Json>& Json::array() const noexcept {
+  static const std::vector<Json> kEmpty;
+  return is_array() && content_ != nullptr ? content_->array : kEmpty;
+}
+const std::vector<Json::Member>& Json::members() const noexcept {
+  static const std::vector<Member> kEmpty;
+  return is_object() && content_ != nullptr ? content_->members : kEmpty;
+}
+std::vector<Json>& Json::array() {
+  if (!is_array()) *this = Array();
+  return MutableContent().array;
+}
+std::vector<Json::Member>& Json::members() {
+  if (!is_object()) *this = Object();
+  return MutableContent().members;
+}
+
 const Json* Json::Find(std::string_view key) const noexcept {
-  if (type_ != Type::kObject) return nullptr;
-  for (const auto& m : members_) {
+  for (const auto& m : members()) {
     if (m.first == key) return &m.second;
   }
   return nullptr;
 }
 
 Json& Json::Set(std::string key, Json value) {
-  if (type_ == Type::kNull) type_ = Type::kObject;
-  for (auto& m : members_) {
+  if (is_null()) *this = Object();
+  auto& ms = members();
+  for (auto& m : ms) {
     if (m.first == key) {
       m.second = std::move(value);
       return m.second;
     }
   }
-  members_.emplace_back(std::move(key), std::move(value));
-  return members_.back().second;
+  ms.emplace_back(std::move(key), std::move(value));
+  return ms.back().second;
 }
 
 bool Json::Erase(std::string_view key) {
-  for (auto it = members_.begin(); it != members_.end(); ++it) {
+  if (!is_object() || content_ == nullptr) return false;
+  auto& ms = content_->members;
+  for (auto it = ms.begin(); it != ms.end(); ++it) {
     if (it->first == key) {
-      members_.erase(it);
+      ms.erase(it);
       return true;
     }
   }
@@ -39,20 +123,20 @@ bool Json::Erase(std::string_view key) {
 }
 
 Json& Json::Push(Json value) {
-  if (type_ == Type::kNull) type_ = Type::kArray;
-  array_.push_back(std::move(value));
-  return array_.back();
+  auto& a = array();
+  a.push_back(std::move(value));
+  return a.back();
 }
 
 bool operator==(const Json& a, const Json& b) noexcept {
   if (a.type_ != b.type_) return false;
-  switch (a.type_) {
+  switch (a.type()) {
     case Json::Type::kNull: return true;
     case Json::Type::kBool: return a.bool_ == b.bool_;
     case Json::Type::kNumber: return a.number_ == b.number_;
-    case Json::Type::kString: return a.string_ == b.string_;
-    case Json::Type::kArray: return a.array_ == b.array_;
-    case Json::Type::kObject: return a.members_ == b.members_;
+    case Json::Type::kString: return a.string() == b.string();
+    case Json::Type::kArray: return a.array() == b.array();
+    case Json::Type::kObject: return a.members() == b.members();
   }
   return false;
 }
@@ -80,6 +164,10 @@ class JsonParser {
   explicit JsonParser(std::string_view text) : s_(text) {}
 
   bool Parse(Json* out, JsonError* error) {
+    if (s_.size() > UINT32_MAX) {
+      msg_ = "document larger than 4 GiB";
+      return Fail(error);
+    }
     SkipWs();
     if (!Value(out, 0)) return Fail(error);
     SkipWs();
@@ -120,40 +208,53 @@ class JsonParser {
 
   bool Value(Json* out, int depth) {
     if (pos_ >= s_.size()) return Err("unexpected end of input, expected a value");
-    out->offset_ = pos_;
+    const auto at = static_cast<std::uint32_t>(pos_);
     const char c = s_[pos_];
+    bool ok = false;
     switch (c) {
-      case '{': return Object(out, depth);
-      case '[': return ArrayValue(out, depth);
-      case '"':
-        out->type_ = Json::Type::kString;
-        return String(&out->string_);
+      case '{': ok = Object(out, depth); break;
+      case '[': ok = ArrayValue(out, depth); break;
+      case '"': {
+        std::string str;
+        ok = String(&str);
+        *out = Json(std::move(str));
+        break;
+      }
       case 't':
-        out->type_ = Json::Type::kBool;
-        out->bool_ = true;
-        return Literal("true");
+        *out = Json(true);
+        ok = Literal("true");
+        break;
       case 'f':
-        out->type_ = Json::Type::kBool;
-        out->bool_ = false;
-        return Literal("false");
+        *out = Json(false);
+        ok = Literal("false");
+        break;
       case 'n':
-        out->type_ = Json::Type::kNull;
-        return Literal("null");
+        *out = Json();
+        ok = Literal("null");
+        break;
       default:
-        if (c == '-' || (c >= '0' && c <= '9')) return Number(out);
+        if (c == '-' || (c >= '0' && c <= '9')) {
+          ok = Number(out);
+          break;
+        }
         return Err("unexpected character, expected a value");
     }
+    out->offset_ = at;
+    return ok;
   }
 
   bool Object(Json* out, int depth) {
     if (depth >= kMaxDepth) return Err("nesting deeper than 64 levels");
-    out->type_ = Json::Type::kObject;
+    *out = Json::Object();
     ++pos_;  // '{'
     SkipWs();
     if (pos_ < s_.size() && s_[pos_] == '}') {
       ++pos_;
       return true;
     }
+    auto& members = out->members();
+    std::unordered_set<std::string> keys;  // beyond a few members: duplicates in linear time
+    constexpr std::size_t kLinearKeys = 16;
     for (;;) {
       SkipWs();
       if (pos_ >= s_.size()) return Err("unexpected end of input, expected a key");
@@ -161,19 +262,25 @@ class JsonParser {
       const std::size_t key_pos = pos_;
       std::string key;
       if (!String(&key)) return false;
-      for (const auto& m : out->members_) {
-        if (m.first == key) {
-          pos_ = key_pos;
-          return Err("duplicate key");
-        }
+      bool dup = false;
+      if (members.size() < kLinearKeys) {
+        for (const auto& m : members) dup = dup || m.first == key;
+      } else {
+        if (keys.empty())
+          for (const auto& m : members) keys.insert(m.first);
+        dup = !keys.insert(key).second;
+      }
+      if (dup) {
+        pos_ = key_pos;
+        return Err("duplicate key");
       }
       SkipWs();
       if (pos_ >= s_.size()) return Err("unexpected end of input, expected ':'");
       if (s_[pos_] != ':') return Err("expected ':'");
       ++pos_;
       SkipWs();
-      out->members_.emplace_back(std::move(key), Json());
-      if (!Value(&out->members_.back().second, depth + 1)) return false;
+      members.emplace_back(std::move(key), Json());
+      if (!Value(&members.back().second, depth + 1)) return false;
       SkipWs();
       if (pos_ >= s_.size()) return Err("unexpected end of input, expected ',' or '}'");
       if (s_[pos_] == ',') {
@@ -190,17 +297,18 @@ class JsonParser {
 
   bool ArrayValue(Json* out, int depth) {
     if (depth >= kMaxDepth) return Err("nesting deeper than 64 levels");
-    out->type_ = Json::Type::kArray;
+    *out = Json::Array();
     ++pos_;  // '['
     SkipWs();
     if (pos_ < s_.size() && s_[pos_] == ']') {
       ++pos_;
       return true;
     }
+    auto& array = out->array();
     for (;;) {
       SkipWs();
-      out->array_.emplace_back();
-      if (!Value(&out->array_.back(), depth + 1)) return false;
+      array.emplace_back();
+      if (!Value(&array.back(), depth + 1)) return false;
       SkipWs();
       if (pos_ >= s_.size()) return Err("unexpected end of input, expected ',' or ']'");
       if (s_[pos_] == ',') {
@@ -369,14 +477,18 @@ class JsonParser {
     const char* last = s_.data() + pos_;
     const auto r = std::from_chars(first, last, v);
     if (r.ec == std::errc::result_out_of_range) {
-      pos_ = start;
-      return Err("number out of range of a double");
+      // Below the smallest double (1e-400) reads as 0 or a subnormal; beyond the largest is an error.
+      const std::string token(first, last);
+      v = std::strtod(token.c_str(), nullptr);
+      if (!std::isfinite(v)) {
+        pos_ = start;
+        return Err("number out of range of a double");
+      }
     } else if (r.ec != std::errc() || r.ptr != last) {
       pos_ = start;
       return Err("invalid number");
     }
-    out->type_ = Json::Type::kNumber;
-    out->number_ = v;
+    *out = Json(v);
     return true;
   }
 

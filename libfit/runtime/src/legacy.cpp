@@ -1,10 +1,12 @@
 #include "libfit/runtime/legacy.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
+#include "comp_file_internal.hpp"
 #include "envelope_grid.hpp"
 
 namespace libfit::runtime {
@@ -78,10 +80,9 @@ std::string FmtC(double v) {
 
 }  // namespace
 
-LegacyTable ProjectToPaper(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm,
-                           double z_max_mm) {
-  const model::Model paper = model::PaperModel(x_max_mm, z_max_mm, model::Deltas{});
-  if (paper.num_coefficients() != kN) throw std::logic_error("PaperModel does not have 12 coefficients");
+namespace {
+// The projection grid over the envelope (fewer channel levels when large).
+std::vector<internal::GridAxis> LegacyGrid(const model::Model& m, const std::vector<ChannelRange>& envelope) {
   internal::GridSizes sizes;
   sizes.z = kLegacyGridZ;
   sizes.x = kLegacyGridX;
@@ -94,6 +95,15 @@ LegacyTable ProjectToPaper(const model::Model& m, const std::vector<ChannelRange
     if (internal::GridPoints(axes) <= kLegacyMaxGridPoints || sizes.channel <= 2) break;
     --sizes.channel;
   }
+  return axes;
+}
+}  // namespace
+
+LegacyTable ProjectToPaper(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm,
+                           double z_max_mm) {
+  const model::Model paper = model::PaperModel(x_max_mm, z_max_mm, model::Deltas{});
+  if (paper.num_coefficients() != kN) throw std::logic_error("PaperModel does not have 12 coefficients");
+  const std::vector<internal::GridAxis> axes = LegacyGrid(m, envelope);
   // The paper model sees only z, x, theta (slots 0..2 of both models).
   Mat ata{};
   std::array<double, kN> atb{};
@@ -170,6 +180,51 @@ std::string LegacyCHeader(const CompFile& f) {
   }
   s += "};\n\n#endif /* DEFLECT_LEGACY_TABLE_H */\n";
   return s;
+}
+
+bool internal::LegacyAgrees(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm,
+                            double z_max_mm, const LegacyTable& stored, std::string* why) {
+  const LegacyTable fresh = ProjectToPaper(m, envelope, x_max_mm, z_max_mm);
+  // Compare what the two tables predict over the grid, not the deltas: a
+  // direction the envelope leaves undetermined may differ between builds.
+  const model::Model paper = model::PaperModel(x_max_mm, z_max_mm, model::Deltas{});
+  std::array<double, kN> d{}, row{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) d[4 * i + j] = stored.delta_mm[i][j] - fresh.delta_mm[i][j];
+  double worst = 0.0, scale = 0.0;
+  std::array<double, model::kMaxVariables> worst_at{};
+  internal::ForEachGridPoint(LegacyGrid(m, envelope), [&](const double* in) {
+    paper.DesignRow(in, row.data());
+    double diff = 0.0;
+    for (int i = 0; i < kN; ++i) diff += row[i] * d[i];
+    scale = std::max(scale, std::abs(m.Evaluate(in)));
+    if (std::abs(diff) > worst) {
+      worst = std::abs(diff);
+      for (int k = 0; k < m.num_variables() && k < model::kMaxVariables; ++k) worst_at[static_cast<std::size_t>(k)] = in[k];
+    }
+  });
+  const double tol = 1e-6 + 1e-6 * scale;  // mm; far above the rounding of another build
+  auto num = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", v);
+    return std::string(b);
+  };
+  if (worst > tol) {
+    *why = "\"legacy.delta_mm\" contradicts the model's coefficients: the paper table differs from the "
+           "model's projection by " + num(worst) + " mm at z_mm=" + num(worst_at[0]) + ", x_mm=" + num(worst_at[1]) +
+           ", theta_deg=" + num(worst_at[2]) + " (edited file?); re-export it with deflect";
+    return false;
+  }
+  auto close = [&](double a, double b) { return std::abs(a - b) <= tol + 1e-6 * std::abs(b); };
+  if (!close(stored.projection_rms_mm, fresh.projection_rms_mm) ||
+      !close(stored.projection_max_abs_mm, fresh.projection_max_abs_mm) || stored.grid_points != fresh.grid_points) {
+    *why = "\"legacy\" projection figures contradict the model: rms " + num(stored.projection_rms_mm) + " / max " +
+           num(stored.projection_max_abs_mm) + " mm / " + std::to_string(stored.grid_points) +
+           " points stated, the model gives " + num(fresh.projection_rms_mm) + " / " + num(fresh.projection_max_abs_mm) +
+           " mm / " + std::to_string(fresh.grid_points) + "; re-export it with deflect";
+    return false;
+  }
+  return true;
 }
 
 }  // namespace libfit::runtime

@@ -7,7 +7,7 @@
 #include <set>
 #include <sstream>
 
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/sim/motion.hpp"
 #include "libfit/sim/random.hpp"
 #include "libfit/sim/truth.hpp"
@@ -443,9 +443,9 @@ void WriteTruthRows(std::ostream& out, const std::vector<TruthRow>& rows) {
 }
 
 void WriteTruthRowsFile(const std::string& path, const std::vector<TruthRow>& rows) {
-  io::AtomicFile f(path);
-  WriteTruthRows(f.stream(), rows);
-  f.Commit();
+  io::OutputSet out;
+  WriteTruthRows(out.Add(path), rows);
+  out.Commit();
 }
 
 }  // namespace libfit::sim

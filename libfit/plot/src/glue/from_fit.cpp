@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <system_error>
 
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/plot/report_html.hpp"
 
@@ -171,45 +171,26 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
   return d;
 }
 
-struct FitVisuals::Staged {
-  explicit Staged(const std::string& path) : file(path) {}
-  io::AtomicFile file;
-};
-
-FitVisuals::FitVisuals(const FitVisualsRequest& r) {
+FitVisuals::FitVisuals(const FitVisualsRequest& r, io::OutputSet& out) {
   if (!r.problem || !r.baseline) throw std::invalid_argument("FitVisuals: problem and baseline are required");
   FitPlotData d = MakeFitPlotData(*r.problem, *r.baseline, r.final_fit ? *r.final_fit : *r.baseline, r.options, &notes_);
   if (!r.final_fit) d.residual_after_mm.clear();  // one model: no before/after pair
   const std::vector<RenderedPlot> plots = RenderFitPlots(d);
-  auto stage = [&](const std::string& path, const char* data, std::size_t n) {
-    staged_.push_back(std::make_unique<Staged>(path));
-    staged_.back()->file.stream().write(data, static_cast<std::streamsize>(n));
-  };
   if (!r.plots_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(r.plots_dir, ec);
-    if (ec || !std::filesystem::is_directory(r.plots_dir))
-      throw io::InputError(r.plots_dir, 0, 0, "cannot create plot directory" + (ec ? ": " + ec.message() : std::string()));
+    out.AddDirectory(r.plots_dir);
     for (const auto& p : plots) {
-      stage((std::filesystem::path(r.plots_dir) / p.info.file).string(), reinterpret_cast<const char*>(p.png.data()),
-            p.png.size());
+      out.Add((std::filesystem::path(r.plots_dir) / p.info.file).string())
+          .write(reinterpret_cast<const char*>(p.png.data()), static_cast<std::streamsize>(p.png.size()));
       files_.push_back(p.info);
     }
   }
   if (!r.html_path.empty()) {
     const nlohmann::json empty = nlohmann::json::object();
-    const std::string html = RenderFitReportHtml(r.report ? *r.report : empty, r.text_report, plots,
-                                                 r.options.title.empty()
-                                                     ? "Static deflection calibration report"
-                                                     : "Static deflection calibration report: " + r.options.title);
-    stage(r.html_path, html.data(), html.size());
+    out.Add(r.html_path) << RenderFitReportHtml(r.report ? *r.report : empty, r.text_report, plots,
+                                                r.options.title.empty()
+                                                    ? "Static deflection calibration report"
+                                                    : "Static deflection calibration report: " + r.options.title);
   }
-}
-
-FitVisuals::~FitVisuals() = default;
-
-void FitVisuals::Commit() {
-  for (auto& s : staged_) s->file.Commit();
 }
 
 std::vector<FlaggedChannel> FlaggedFromReport(const nlohmann::json& report) {

@@ -74,6 +74,9 @@ struct FitProblem {
   std::vector<std::string> channel_names;
   std::vector<double> channels;
   double x_max_mm = 0.0, z_max_mm = 0.0;  // strokes (metadata, flags, or data maxima)
+  // What the input says that looks wrong but does not stop the fit, one
+  // located sentence each (e.g. a metadata stroke smaller than the data).
+  std::vector<std::string> warnings;
   SampleCounts counts;
   // Channel ranges over the groups (for the compensation file's envelope).
   std::map<std::string, std::pair<double, double>> ranges;

@@ -30,6 +30,7 @@ struct Log {
   std::string path;                              // source file ("" if synthetic)
   std::string sha256;                            // of the source bytes (provenance)
   std::map<std::string, std::string> metadata;   // "# key: value" comments
+  std::map<std::string, long> metadata_line;     // 1-based source line of each metadata key (0: synthetic)
   std::vector<std::string> header;               // column names in file order
 
   // Per row. Optional columns are filled with their defaults when absent.

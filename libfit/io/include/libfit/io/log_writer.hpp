@@ -39,7 +39,7 @@ void WriteTrackerLog(std::ostream& out, const Log& log, double clock_offset_s,
 void WriteControllerLog(std::ostream& out, const Log& log, double clock_offset_s,
                         const WriteOptions& options = {});
 
-// File variants: written atomically (AtomicFile); throw InputError on I/O failure.
+// File variants: written atomically (OutputSet); throw InputError on I/O failure.
 void WriteLogFile(const std::string& path, const Log& log, const WriteOptions& options = {});
 void WriteTrackerLogFile(const std::string& path, const Log& log, double clock_offset_s,
                          const WriteOptions& options = {});

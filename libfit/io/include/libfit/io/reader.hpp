@@ -30,12 +30,17 @@ enum class LogKind {
 };
 const char* ToString(LogKind k) noexcept;
 
+inline constexpr std::size_t kMaxLineBytes = std::size_t{16} << 20;
+
 struct ReadOptions {
   LogKind kind = LogKind::kCombined;
   // SHA-256 of the source bytes into Log::sha256 (provenance).
   bool compute_sha256 = true;
   // Block size of the read() fallback when the file cannot be mmap'ed.
   std::size_t block_bytes = std::size_t{1} << 22;
+  // A longer line is an error (what is read stays bounded: /dev/zero, a
+  // sparse file, a binary file). Default 16 MiB: a header of 10^6 columns.
+  std::size_t max_line_bytes = kMaxLineBytes;
 
   bool IsValid(std::string* error) const;
 };

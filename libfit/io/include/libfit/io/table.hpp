@@ -18,7 +18,8 @@ class Table {
  public:
   // Parses bytes; `name` is the file name used in errors ("<stdin>" for a pipe).
   static Table Parse(std::string bytes, std::string name);
-  // Reads a file ("-" = standard input).
+  // Reads a file ("-" = standard input). A line longer than kMaxLineBytes
+  // (reader.hpp) is an error, found while reading: /dev/zero fails fast.
   static Table Read(const std::string& path);
 
   const std::string& name() const noexcept { return name_; }
@@ -38,16 +39,20 @@ class Table {
   double Number(std::size_t row, int column) const;
 
  private:
+  // Flat storage, linear in the input: a cell is its start offset; it ends
+  // one byte before the next cell's start (the comma) or at its line's end.
   struct Row {
     long line = 0;
-    std::vector<std::size_t> begin, end;  // byte offsets into bytes_
-    std::vector<long> col;                // 1-based character column of each cell
+    std::size_t first_cell = 0;        // index into cell_begin_
+    std::size_t line_begin = 0, line_end = 0;  // byte offsets (BOM and CR/LF excluded)
   };
+  std::size_t CellEnd(std::size_t row, std::size_t column) const noexcept;
   std::string bytes_;
   std::string name_;
   std::vector<std::string> header_;
   long header_line_ = 0;
   std::vector<Row> rows_;
+  std::vector<std::size_t> cell_begin_;
 };
 
 }  // namespace libfit::io

@@ -1,6 +1,6 @@
 // A small plotting module with one look for every plot of the toolkit
 // (issue 8): Figure -> grid of Axes -> series, rendered with OpenCV and saved
-// as PNG through libfit::io::AtomicFile.
+// as PNG through libfit::io::OutputSet.
 //
 //   Figure fig(1200, 800);
 //   Axes& ax = fig.axes();

@@ -11,6 +11,7 @@
 
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/problem.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/plot/fit_plots.hpp"
 
 namespace libfit::plot {
@@ -41,10 +42,8 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
 
 // `deflect fit --plots DIR --html FILE`: renders the plots once and stages
 // them, and the self-contained HTML report (REPORT.json's tables, the text
-// report, the same images), as temporaries beside their targets; Commit()
-// renames them all into place. Not committed: the temporaries are removed,
-// so a failed run leaves no file behind and clobbers nothing (contract
-// section 3). Construct before committing the other outputs, Commit() after.
+// report, the same images), in the run's OutputSet with its other outputs
+// (DIR is created there too): all are committed together or none.
 struct FitVisualsRequest {
   const fit::FitProblem* problem = nullptr;
   const fit::FitResult* baseline = nullptr;
@@ -59,17 +58,11 @@ class FitVisuals {
  public:
   // Throws libfit::io::InputError when plots_dir cannot be created or a file
   // cannot be staged, std::invalid_argument on a request without problem/baseline.
-  explicit FitVisuals(const FitVisualsRequest& request);
-  ~FitVisuals();
-  FitVisuals(const FitVisuals&) = delete;
-  FitVisuals& operator=(const FitVisuals&) = delete;
-  void Commit();                                   // throws libfit::io::InputError
+  FitVisuals(const FitVisualsRequest& request, io::OutputSet& outputs);
   const std::string& notes() const noexcept { return notes_; }     // from MakeFitPlotData
   const std::vector<PlotFile>& files() const noexcept { return files_; }
 
  private:
-  struct Staged;
-  std::vector<std::unique_ptr<Staged>> staged_;
   std::vector<PlotFile> files_;
   std::string notes_;
 };

@@ -17,7 +17,7 @@ namespace libfit::plot {
 // method loads (the caller reports its own load error first).
 PathPlotData MakePathPlotData(const interp::Program& program, std::string* notes = nullptr);
 
-// MakePathPlotData + RenderPathPlot, PNG bytes to out (an AtomicFile stream,
+// MakePathPlotData + RenderPathPlot, PNG bytes to out (an OutputSet stream,
 // committed by the caller with its other outputs). Returns the notes.
 std::string WriteInterpPlot(const interp::Program& program, std::ostream& out, const std::string& title = {});
 

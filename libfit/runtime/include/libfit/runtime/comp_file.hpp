@@ -1,7 +1,8 @@
 // The compensation file (schema "deflect-comp/1"): what the field engineer
-// hands to the robot controller. One writer (SerializeCompFile/WriteCompFile,
-// used by the fitter) and one loader (LoadCompFile, used by the runtime
-// Compensator and the CLI). Layout and rules: docs/comp_file.md.
+// hands to the robot controller. One writer (SerializeCompFile, used by the
+// fitter; the CLI writes its text with its other outputs, atomically) and one
+// loader (LoadCompFile, used by the runtime Compensator and the CLI). Layout
+// and rules: docs/comp_file.md.
 //
 // The file is the pretty canonical JSON of json.hpp (WriteJson kPretty) and
 // carries "checksum_sha256": the SHA-256 of the compact canonical JSON
@@ -10,6 +11,7 @@
 // content, so every edit, truncation or byte flip is caught.
 #pragma once
 
+#include <cstddef>
 #include <map>
 #include <string>
 #include <string_view>
@@ -89,11 +91,6 @@ bool ValidateCompFile(const CompFile& file, std::string* error);
 // when ValidateCompFile fails.
 std::string SerializeCompFile(const CompFile& file);
 
-// Writes SerializeCompFile(file) to "<path>.tmp.<pid>" and renames it over
-// path; on failure no file is left and path is untouched. Throws
-// std::invalid_argument (invalid content) or std::runtime_error (I/O).
-void WriteCompFile(const CompFile& file, const std::string& path);
-
 enum class LoadStatus : int {
   kOk = 0,
   kIoError = 1,           // file cannot be read
@@ -122,7 +119,11 @@ struct LoadError {
 // *out unspecified and fills *error. Never throws (std::bad_alloc included).
 LoadStatus LoadCompFile(std::string_view text, CompFile* out, LoadError* error);
 LoadStatus LoadCompFile(std::string_view text, CompFile* out, std::string* error);
-// Reads path first and sets error->file.
+// Larger files are refused (kIoError) before they are parsed.
+inline constexpr std::size_t kMaxCompFileBytes = std::size_t{64} << 20;
+
+// Reads path first (a directory, or more than kMaxCompFileBytes, is
+// kIoError) and sets error->file.
 LoadStatus LoadCompFilePath(const std::string& path, CompFile* out, LoadError* error);
 
 }  // namespace libfit::runtime

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -20,41 +21,50 @@ class Json {
   enum class Type : int { kNull = 0, kBool, kNumber, kString, kArray, kObject };
   using Member = std::pair<std::string, Json>;
 
-  Json() = default;  // null
-  Json(std::nullptr_t) {}
-  Json(bool b) : type_(Type::kBool), bool_(b) {}
-  Json(double v) : type_(Type::kNumber), number_(v) {}
-  Json(int v) : type_(Type::kNumber), number_(v) {}
-  Json(long v) : type_(Type::kNumber), number_(static_cast<double>(v)) {}
-  Json(long long v) : type_(Type::kNumber), number_(static_cast<double>(v)) {}
-  Json(const char* s) : type_(Type::kString), string_(s) {}
-  Json(std::string s) : type_(Type::kString), string_(std::move(s)) {}
-  Json(std::string_view s) : type_(Type::kString), string_(s) {}
-  static Json Array() { Json j; j.type_ = Type::kArray; return j; }
-  static Json Object() { Json j; j.type_ = Type::kObject; return j; }
+  // 16 bytes a value: a number holds its double, a string/array/object a
+  // pointer to its content (none while empty). A 9 MB file of numbers is
+  // then about 50 MB in memory, not 300.
+  Json() noexcept {}
+  Json(std::nullptr_t) noexcept {}
+  Json(bool b) noexcept : type_(static_cast<std::uint8_t>(Type::kBool)), bool_(b) {}
+  Json(double v) noexcept : number_(v), type_(static_cast<std::uint8_t>(Type::kNumber)) {}
+  Json(int v) noexcept : Json(static_cast<double>(v)) {}
+  Json(long v) noexcept : Json(static_cast<double>(v)) {}
+  Json(long long v) noexcept : Json(static_cast<double>(v)) {}
+  Json(const char* s) : Json(std::string(s)) {}
+  Json(std::string_view s) : Json(std::string(s)) {}
+  Json(std::string s);
+  Json(const Json& other);
+  Json(Json&& other) noexcept;
+  Json& operator=(const Json& other);
+  Json& operator=(Json&& other) noexcept;
+  ~Json();
+  static Json Array() { Json j; j.type_ = static_cast<std::uint8_t>(Type::kArray); return j; }
+  static Json Object() { Json j; j.type_ = static_cast<std::uint8_t>(Type::kObject); return j; }
   template <typename It>
   static Json NumberArray(It first, It last) {
     Json j = Array();
-    for (; first != last; ++first) j.array_.emplace_back(static_cast<double>(*first));
+    for (; first != last; ++first) j.Push(Json(static_cast<double>(*first)));
     return j;
   }
 
-  Type type() const noexcept { return type_; }
-  bool is_null() const noexcept { return type_ == Type::kNull; }
-  bool is_bool() const noexcept { return type_ == Type::kBool; }
-  bool is_number() const noexcept { return type_ == Type::kNumber; }
-  bool is_string() const noexcept { return type_ == Type::kString; }
-  bool is_array() const noexcept { return type_ == Type::kArray; }
-  bool is_object() const noexcept { return type_ == Type::kObject; }
+  Type type() const noexcept { return static_cast<Type>(type_); }
+  bool is_null() const noexcept { return type() == Type::kNull; }
+  bool is_bool() const noexcept { return type() == Type::kBool; }
+  bool is_number() const noexcept { return type() == Type::kNumber; }
+  bool is_string() const noexcept { return type() == Type::kString; }
+  bool is_array() const noexcept { return type() == Type::kArray; }
+  bool is_object() const noexcept { return type() == Type::kObject; }
 
   // Accessors return the stored value; calling the wrong one returns a default.
   bool boolean() const noexcept { return bool_; }
-  double number() const noexcept { return number_; }
-  const std::string& string() const noexcept { return string_; }
-  const std::vector<Json>& array() const noexcept { return array_; }
-  std::vector<Json>& array() noexcept { return array_; }
-  const std::vector<Member>& members() const noexcept { return members_; }
-  std::vector<Member>& members() noexcept { return members_; }
+  double number() const noexcept { return is_number() ? number_ : 0.0; }
+  const std::string& string() const noexcept;
+  const std::vector<Json>& array() const noexcept;
+  const std::vector<Member>& members() const noexcept;
+  // Mutable content of an array / object (the value becomes one if null).
+  std::vector<Json>& array();
+  std::vector<Member>& members();
 
   // Object member by key, or null if absent (or not an object).
   const Json* Find(std::string_view key) const noexcept;
@@ -72,13 +82,17 @@ class Json {
 
  private:
   friend class JsonParser;
-  Type type_ = Type::kNull;
+  struct Content;  // string, array elements or object members
+  bool HasContent() const noexcept { return type_ >= static_cast<std::uint8_t>(Type::kString); }
+  Content& MutableContent();
+  void Release() noexcept;
+  union {
+    double number_ = 0.0;
+    Content* content_;  // when HasContent(); null while empty
+  };
+  std::uint32_t offset_ = 0;  // documents are at most 4 GiB (ParseJson)
+  std::uint8_t type_ = 0;
   bool bool_ = false;
-  double number_ = 0.0;
-  std::string string_;
-  std::vector<Json> array_;
-  std::vector<Member> members_;
-  std::size_t offset_ = 0;
 };
 
 struct JsonError {
@@ -91,8 +105,9 @@ struct JsonError {
 // 1-based line and byte column of a byte offset (LF ends a line).
 void LineColumn(std::string_view text, std::size_t offset, long* line, long* column) noexcept;
 
-// Parses one JSON document (whitespace around it allowed). On failure returns
-// false and fills *error (if given); never throws except std::bad_alloc.
+// Parses one JSON document (whitespace around it allowed, at most 4 GiB). On
+// failure returns false and fills *error (if given); never throws except
+// std::bad_alloc. Duplicate keys are refused at the second one, in linear time.
 bool ParseJson(std::string_view text, Json* out, JsonError* error);
 
 enum class JsonStyle : int {
