@@ -5,11 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -18,6 +15,8 @@
 #include "libfit/interp/path_error.hpp"
 #include "libfit/interp/tuner.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/json_input.hpp"
+#include "libfit/io/reading.hpp"
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/path_file.hpp"
 #ifdef LIBFIT_PLOT_HAS_INTERP
@@ -31,14 +30,6 @@ namespace {
 using nlohmann::json;
 namespace li = libfit::interp;
 using libfit::io::InputError;
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, 0, "cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 struct Window {
   int seg = -1, prev = -1;
@@ -54,8 +45,13 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   outputs.Reserve(out_file);
   if (!report_file.empty()) outputs.Reserve(report_file);
   if (!plot_file.empty()) outputs.Reserve(plot_file);
-  const std::string path_text = ReadFile(path_file);
-  li::Program prog = libfit::io::ReadPathFile(path_text, path_file);
+  std::string path_text;
+  li::Program prog;
+  {
+    const libfit::io::ReadingScope reading(path_file);
+    path_text = libfit::io::ReadJsonInput(path_file, "path file");
+    prog = libfit::io::ReadPathFile(path_text, path_file);
+  }
   const li::Method method = method_name == "single" ? li::Method::kSingle : li::Method::kDual;
   json tuned = nullptr;
   if (tune_tol_mm >= 0.0) {
@@ -76,6 +72,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   const auto geo = ip.geometry();
   const int n = static_cast<int>(geo.size());
 
+  const li::PathIndex index(geo);  // err_mm in O(log n) a sample, not O(segments)
   std::ostream& os = outputs.Add(out_file);
   os << "t_s,q1_deg,q2_deg,q3_deg,z_mm,x_mm,y_mm,phi_deg,err_mm\n";
   li::PathErrorStats all, outside;
@@ -85,7 +82,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
     std::string e;
     if (!sp.ptp) {
       double sd = 0.0;
-      const double d = li::PathDistance(geo, sp.tcp.x_mm, sp.tcp.y_mm, &sd);
+      const double d = index.Distance(sp.tcp.x_mm, sp.tcp.y_mm, &sd, sp.segment, sp.segment_prev);
       if (d >= 0.0) {
         e = fmt::format("{:.9g}", d);
         all.Add(sd);

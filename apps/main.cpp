@@ -34,7 +34,7 @@ int OutOfMemory() {
   if (*now != '\0')
     std::fprintf(stderr, "deflect: error: out of memory while reading %s\n", now);
   else if (*last != '\0')
-    std::fprintf(stderr, "deflect: error: out of memory while processing the input read last, %s\n", last);
+    std::fprintf(stderr, "deflect: error: out of memory after reading %s\n", last);
   else
     std::fputs("deflect: error: out of memory\n", stderr);
   return kExitBadInput;

@@ -1,6 +1,7 @@
 libfit_test(interp_filter_test filter_test.cpp LIBS libfit::interp)
 libfit_test(interp_kinematics_test kinematics_test.cpp LIBS libfit::interp)
 libfit_test(interp_test interp_test.cpp LIBS libfit::interp)
+libfit_test(interp_path_index_test path_index_test.cpp LIBS libfit::interp)
 libfit_test(interp_alloc_test alloc_test.cpp LIBS libfit::interp)
 libfit_test(interp_comp_test comp_test.cpp LIBS libfit::interp)
 if(TARGET deflect)

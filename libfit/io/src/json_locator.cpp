@@ -1,11 +1,15 @@
-// JSON source positions; moved from path_file.cpp so the scenario reader
-// (libfit/sim) locates its errors the same way.
+// JSON source positions, for the located errors of the nlohmann-based readers.
 #include "libfit/io/json_locator.hpp"
 
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fmt/format.h>
+
+#include <nlohmann/json.hpp>
+#include <unordered_map>
+#include <vector>
 
 #include "libfit/io/error.hpp"
 #include "libfit/runtime/json.hpp"
@@ -96,6 +100,46 @@ std::size_t JsonLocator::FindOverflowingNumber() const {
       const double v = std::strtod(token.c_str(), nullptr);
       if (!std::isfinite(v)) return start;
       continue;
+    }
+    ++i;
+  }
+  return std::string::npos;
+}
+
+std::size_t JsonLocator::FindDuplicateKey(std::string* key, std::size_t* first) const {
+  struct Level {
+    bool object = false, expect_key = false;
+    std::unordered_map<std::string, std::size_t> keys;  // decoded key -> offset
+  };
+  std::vector<Level> open;
+  std::size_t i = 0;
+  while (i < t_.size()) {
+    const char c = t_[i];
+    if (c == '"') {
+      const std::size_t start = i;
+      std::string raw;
+      SkipString(i, &raw);
+      if (!open.empty() && open.back().object && open.back().expect_key) {
+        open.back().expect_key = false;
+        std::string k = raw;
+        if (std::memchr(t_.data() + start, '\\', i - start) != nullptr)  // escapes: decode as the parser does
+          k = nlohmann::json::parse(t_.substr(start, i - start)).get<std::string>();
+        const auto [it, fresh] = open.back().keys.emplace(k, start);
+        if (!fresh) {
+          *key = k;
+          *first = it->second;
+          return start;
+        }
+      }
+      continue;
+    }
+    if (c == '{' || c == '[') {
+      open.emplace_back();
+      open.back().object = open.back().expect_key = c == '{';
+    } else if ((c == '}' || c == ']') && !open.empty()) {
+      open.pop_back();
+    } else if (c == ',' && !open.empty() && open.back().object) {
+      open.back().expect_key = true;
     }
     ++i;
   }

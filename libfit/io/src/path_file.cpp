@@ -14,6 +14,7 @@
 
 #include "libfit/interp/kinematics.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/json_input.hpp"
 #include "libfit/io/json_locator.hpp"
 
 namespace libfit::io {
@@ -41,23 +42,7 @@ class PathReader {
     throw InputError(file_, line, col, PointerText(at) + ": " + msg);
   }
 
-  json Parse() const {
-    loc_.CheckDepth(file_);  // before anything can recurse on it
-    try {
-      return json::parse(text_);
-    } catch (const json::parse_error& e) {
-      long line = 0, col = 0;
-      const std::size_t off = e.byte > 0 ? e.byte - 1 : 0;
-      loc_.LineColumn(std::min(off, text_.size()), &line, &col);
-      std::string what = e.what();
-      const auto pos = what.find("parse error");
-      throw InputError(file_, line, col, "invalid JSON: " + (pos == std::string::npos ? what : what.substr(pos)));
-    } catch (const json::exception& e) {  // out_of_range 406: a number beyond double range; no position
-      long line = 0, col = 0;
-      loc_.LineColumn(loc_.FindOverflowingNumber(), &line, &col);
-      throw InputError(file_, line, col, std::string("invalid JSON: ") + e.what());
-    }
-  }
+  json Parse() const { return ParseJsonLocated(text_, file_, loc_); }
 
   const json* Get(const json& obj, const Path& at, const char* key, bool required) const {
     if (!obj.is_object()) Fail(at, "expected an object");
@@ -218,19 +203,46 @@ class PathReader {
     return prog;
   }
 
-  // A planning error of the library, located at the segment (and key) it names.
+  // A planning error of the library, located at the segment (and key) it
+  // names, as the file spells it: the library names one key of each pair of
+  // alternatives (to_joints_deg for to_joints, overlap_s for overlap_mm, the
+  // LP/CP speed for a PTP speed_pct, ...); a key the file leaves out is named
+  // as defaulted, at its object.
   [[noreturn]] void FailPlan(const li::PlanError& e) const {
     Path p;
     if (e.segment >= 0) {
       p = {"segments", std::to_string(e.segment)};
       if (!e.field.empty()) p.push_back(e.field);
     } else if (!e.field.empty()) {
-      p = {e.field == "link_mm" || e.field == "elbow" || e.field == "joint_max_deg_s" ? "robot" : e.field};
-      if (p[0] == "robot" && e.field != "robot") p.push_back(e.field);
+      const bool robot_key = e.field == "link_mm" || e.field == "elbow" || e.field == "joint_max_deg_s" ||
+                             e.field == "joint_max" || e.field == "singular_margin_deg";
+      p = {robot_key ? "robot" : e.field};
+      if (robot_key) p.push_back(e.field);
     }
-    const li::Program* prog = nullptr;
-    (void)prog;
-    Fail(p, e.Format());
+    std::string note;
+    if (p.size() >= 2 && loc_.Find(p) == std::string::npos) {
+      static const std::pair<const char*, const char*> kSpelled[] = {
+          {"to_joints_deg", "to_joints"}, {"to_joints", "to_joints_deg"}, {"overlap_s", "overlap_mm"},
+          {"overlap_mm", "overlap_s"},    {"speed_mm_s", "speed_pct"},     {"to", "to_joints_deg"},
+          {"to", "to_joints"},            {"joint_max_deg_s", "joint_max"}, {"joint_max", "joint_max_deg_s"},
+          {"dec_s", "acc_s"}};
+      bool found = false;
+      for (const auto& [named, spelled] : kSpelled) {
+        if (p.back() != named) continue;
+        Path q = p;
+        q.back() = spelled;
+        if (loc_.Find(q) != std::string::npos) {
+          p = q;
+          found = true;
+          break;
+        }
+      }
+      if (!found) {
+        note = " (\"" + p.back() + "\" is not given: its default applies)";
+        p.pop_back();
+      }
+    }
+    Fail(p, e.Format() + note);
   }
 
   const std::string& file() const { return file_; }

@@ -541,10 +541,10 @@ Log ParseLog(std::string_view bytes, const std::string& name, const ReadOptions&
   CheckOptions(options);
   Parser parser(name, options);
   parser.SetSizeHint(bytes.size());
-  if (options.compute_sha256) {
-    parser.log().sha256 = runtime::Sha256Hex(bytes);
-  }
   parser.Consume(bytes.data(), bytes.data() + bytes.size(), true);
+  // Hashed after parsing: a bad file (a 2 GB hole without line breaks) is
+  // refused before all of it has been touched.
+  if (options.compute_sha256) parser.log().sha256 = runtime::Sha256Hex(bytes);
   parser.summary().bytes = bytes.size();
   return parser.Finish(summary);
 }

@@ -778,7 +778,7 @@ LoadStatus LoadCompFile(std::string_view text, CompFile* out, LoadError* error) 
   } catch (const std::bad_alloc&) {
     e->status = LoadStatus::kInvalidValue;
     e->line = e->column = 0;
-    e->message = "out of memory while loading";
+    e->message = "out of memory while reading";
     return e->status;
   } catch (const std::exception& ex) {
     e->status = LoadStatus::kInvalidValue;

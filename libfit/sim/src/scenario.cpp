@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "libfit/io/error.hpp"
+#include "libfit/io/json_input.hpp"
 #include "libfit/io/json_locator.hpp"
+#include "libfit/io/reading.hpp"
 #include "libfit/model/basis.hpp"
 
 namespace libfit::sim {
@@ -428,28 +430,10 @@ Scenario ParseScenario(const json& j, const std::string& file, const io::JsonLoc
 Scenario ParseScenario(const json& j, const std::string& file) { return ParseScenario(j, file, nullptr); }
 
 Scenario ReadScenarioFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io::InputError(path, 0, 0, "cannot open scenario file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  const io::ReadingScope reading(path);
+  const std::string text = io::ReadJsonInput(path, "scenario file");
   const io::JsonLocator loc(text);
-  loc.CheckDepth(path);  // before the locator can recurse on it
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    const std::size_t pos = e.byte == 0 ? 0 : std::min<std::size_t>(e.byte - 1, text.size());
-    long line = 0, col = 0;
-    loc.LineColumn(pos, &line, &col);
-    std::string msg = e.what();
-    const auto k = msg.find("parse error");
-    throw io::InputError(path, line, col, "invalid JSON: " + (k == std::string::npos ? msg : msg.substr(k)));
-  } catch (const json::exception& e) {  // out_of_range 406: a number beyond double range; no position
-    long line = 0, col = 0;
-    loc.LineColumn(loc.FindOverflowingNumber(), &line, &col);
-    throw io::InputError(path, line, col, std::string("invalid JSON: ") + e.what());
-  }
+  const json j = io::ParseJsonLocated(text, path, loc);
   return ParseScenario(j, path, &loc);
 }
 

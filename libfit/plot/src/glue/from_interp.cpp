@@ -47,6 +47,7 @@ PathPlotData MakePathPlotData(const interp::Program& program, std::string* notes
         d.programmed_y_mm.push_back(std::move(ys));
       }
     }
+    const interp::PathIndex index(geo);
     PathTrace tr;
     tr.name = name;
     interp::PathErrorStats stats;
@@ -58,7 +59,7 @@ PathPlotData MakePathPlotData(const interp::Program& program, std::string* notes
       double sd = std::nan("");
       if (!sp.ptp) {
         double s = 0.0;
-        if (interp::PathDistance(geo, sp.tcp.x_mm, sp.tcp.y_mm, &s) >= 0.0) {
+        if (index.Distance(sp.tcp.x_mm, sp.tcp.y_mm, &s, sp.segment, sp.segment_prev) >= 0.0) {
           sd = s;
           stats.Add(s);
         }

@@ -39,6 +39,12 @@ class JsonLocator {
   // carries no position), npos if none. Any text.
   std::size_t FindOverflowingNumber() const;
 
+  // Byte offset of the first object key that repeats an earlier key of the
+  // same object (compared decoded: "a" and "\u0061" are one key), npos if
+  // none; *key gets it, *first the offset of its first occurrence. text must
+  // be valid JSON. Linear: a set of keys per open object.
+  std::size_t FindDuplicateKey(std::string* key, std::size_t* first) const;
+
  private:
   void Ws(std::size_t& i) const;
   void SkipString(std::size_t& i, std::string* out) const;

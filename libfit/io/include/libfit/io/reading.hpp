@@ -7,6 +7,7 @@
 namespace libfit::io {
 
 // Marks path as being read (and parsed) for the scope's lifetime; scopes nest.
+// A scope left by an exception keeps its path as the input being read.
 class ReadingScope {
  public:
   explicit ReadingScope(const std::string& path);
@@ -16,10 +17,11 @@ class ReadingScope {
 
  private:
   std::string previous_;
+  int unwinding_;
 };
 
-// The input being read now ("" outside every scope), and the one read last.
-// Allocation-free: safe in a std::bad_alloc handler.
+// The input being read now, or whose reading an exception left ("" if none);
+// the one read last. Allocation-free: safe in a std::bad_alloc handler.
 const char* CurrentInput() noexcept;
 const char* LastInput() noexcept;
 
