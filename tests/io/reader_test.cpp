@@ -547,5 +547,96 @@ TEST(Reader, InvalidOptionsAreRejected) {
   EXPECT_THROW(ParseLog(kHeader + "0,1,2,3,4,5,6\n", "x", o), std::invalid_argument);
 }
 
+TEST(ReaderErrors, SeparatorsAndLineBreaksThatAreNotTheFormat) {
+  // CR-only line breaks: the whole file is one line (was reported as an empty log).
+  EXPECT_INPUT_ERROR("# x_max_mm: 3697\r" + std::string("t_s,z_mm\r0,1\r"), 1, 17,
+                     "carriage return inside a line: the file's line breaks are CR only (classic Mac); "
+                     "convert it to LF or CRLF line endings");
+  EXPECT_INPUT_ERROR("t_s;z_mm;theta_deg;x_mm;X_mm;Y_mm;Z_mm\n0;1;2;3;4;5;6\n", 1, 4,
+                     "the header is separated by ';' (6, against 0 commas): the log must be comma-separated; "
+                     "missing required column 't_s'");
+  EXPECT_INPUT_ERROR("t_s\tz_mm\ttheta_deg\tx_mm\tX_mm\tY_mm\tZ_mm\n0\t1\t2\t3\t4\t5\t6\n", 1, 4,
+                     "the header is separated by tabs (6, against 0 commas): the log must be comma-separated; "
+                     "missing required column 't_s'");
+  // A comma log that lacks a column is still just missing it.
+  EXPECT_INPUT_ERROR("t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,note;a;b\n0,1,2,3,4,5,6\n", 1, 1, "missing required column 'Z_mm'");
+}
+
+// A line longer than max_line_bytes is refused where it starts, whether it is
+// the last one (mmap) or read in blocks (a pipe), before the rest is read.
+TEST(ReaderErrors, LineLongerThanTheMaximum) {
+  ReadOptions o;
+  o.max_line_bytes = 64;
+  const std::string text = kHeader + "0,1,2,3,4,5,6\n" + std::string(200, '7') + "\n0,1,2,3,4,5,6\n";
+  const auto e = ErrorOf(text, o);
+  ASSERT_TRUE(e.has_value());
+  EXPECT_EQ(e->line(), 3);
+  EXPECT_EQ(e->column(), 1);
+  EXPECT_EQ(e->detail(), "line longer than 64 bytes (the longest a log line may be)");
+  const auto nul = ErrorOf(kHeader + std::string(100, '\0'), o);
+  ASSERT_TRUE(nul.has_value());
+  EXPECT_EQ(nul->detail(), "line longer than 64 bytes (the longest a log line may be); NUL bytes: not a text file");
+  EXPECT_EQ(nul->line(), 2);
+  TempDir dir;
+  const std::string fifo = dir.File("pipe.csv");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] {
+    std::ofstream f(fifo, std::ios::binary);
+    f << text;
+  });
+  o.block_bytes = 4096;
+  try {
+    ReadLog(fifo, o);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& err) {
+    EXPECT_EQ(err.line(), 3);
+    EXPECT_EQ(err.detail(), "line longer than 64 bytes (the longest a log line may be)");
+  }
+  writer.join();
+  // Exactly the maximum is fine.
+  o.max_line_bytes = kHeader.size() - 1;
+  EXPECT_NO_THROW(ParseLog(kHeader + "0,1,2,3,4,5,6\n", "log.csv", o));
+}
+
+// What from_chars refuses but a user may write: a leading '+' and numbers below
+// the smallest double (underflow to 0 or a subnormal); overflow stays an error.
+TEST(Reader, PlusSignAndUnderflowAreNumbers) {
+  const Log log = ParseLog(kHeader + "0,+1200,-90,1e-400,+4.5,-1e-330,2e-310\n# x_max_mm: +3697\n", "log.csv", ReadOptions{});
+  EXPECT_EQ(log.z_mm[0], 1200.0);
+  EXPECT_EQ(log.x_mm[0], 0.0);
+  EXPECT_EQ(log.X_mm[0], 4.5);
+  EXPECT_EQ(log.Y_mm[0], -0.0);
+  EXPECT_TRUE(std::signbit(log.Y_mm[0]));
+  EXPECT_EQ(log.Z_mm[0], 2e-310);  // subnormal, exactly as strtod reads it
+  EXPECT_EQ(log.metadata.at("x_max_mm"), "+3697");
+  EXPECT_INPUT_ERROR(kHeader + "0,1e400,2,3,4,5,6\n", 2, 3, "value out of range '1e400' in column 'z_mm'");
+  EXPECT_INPUT_ERROR(kHeader + "0,+-1,2,3,4,5,6\n", 2, 3, "non-numeric value '+-1' in column 'z_mm'");
+  EXPECT_INPUT_ERROR(kHeader + "0,++1,2,3,4,5,6\n", 2, 3, "non-numeric value '++1' in column 'z_mm'");
+}
+
+// Wide headers: duplicates and their columns found in linear time, positions exact.
+TEST(ReaderErrors, DuplicateInAWideHeaderIsLocated) {
+  std::string header = "t_s,z_mm,theta_deg,x_mm,X_mm,Y_mm,Z_mm";
+  long col_of_c5 = 0;
+  for (int i = 0; i < 20000; ++i) {
+    if (i == 5) col_of_c5 = static_cast<long>(header.size()) + 2;
+    header += ",c" + std::to_string(i);
+  }
+  const long dup_col = static_cast<long>(header.size()) + 2;
+  EXPECT_INPUT_ERROR(header + ",c5\n", 1, dup_col, "duplicate column 'c5' (first at column " + std::to_string(col_of_c5) + ")");
+  std::string row = "0,0,0,0,0,0,0";
+  for (int i = 0; i < 20000; ++i) row += ",1";
+  const Log log = ParseLog(header + "\n" + row + "\n", "log.csv", ReadOptions{});
+  ASSERT_EQ(log.extra.size(), 20000u);
+  EXPECT_EQ(log.extra[19999].name, "c19999");
+  EXPECT_EQ(log.extra[19999].values[0], 1.0);
+}
+
+TEST(Reader, MetadataLinesAreKept) {
+  const Log log = ParseLog("# robot_id: R1\n\n# x_max_mm: 3697\n" + kHeader + "0,1,2,3,4,5,6\n", "log.csv", ReadOptions{});
+  EXPECT_EQ(log.metadata_line.at("robot_id"), 1);
+  EXPECT_EQ(log.metadata_line.at("x_max_mm"), 3);
+}
+
 }  // namespace
 }  // namespace libfit::io

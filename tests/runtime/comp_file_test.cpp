@@ -317,6 +317,52 @@ TEST(Legacy, PaperModelProjectsOntoItself) {
   EXPECT_EQ(t.grid_points, long{kLegacyGridZ} * kLegacyGridX * kLegacyGridThetaFull);
 }
 
+// A file edited with its checksum recomputed still has to agree with itself:
+// the legacy table is what the model projects to (else export, which prints
+// the table, and compensate, which uses the model, disagree).
+TEST(CompFileErrors, LegacyTableMustAgreeWithTheModel) {
+  const std::string good = SerializeCompFile(GeneralComp());
+  LoadStatus st;
+  auto edit_delta = [&](auto&& f) {
+    Json d = Parsed(good);
+    for (auto& row : M(M(d, "legacy"), "delta_mm").array())
+      for (auto& v : row.array()) v = Json(f(v.number()));
+    return Sign(d);
+  };
+  auto at_delta = [](const std::string& t) {
+    long line, col;
+    LineColumn(t, t.find("\"delta_mm\": ") + std::strlen("\"delta_mm\": "), &line, &col);
+    return std::to_string(line) + ":" + std::to_string(col) + ": ";
+  };
+  {
+    const std::string t = edit_delta([](double v) { return -v; });
+    const std::string m = LoadMessage(t, &st);
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+    EXPECT_EQ(m.rfind(at_delta(t) + "\"legacy.delta_mm\" contradicts the model's coefficients", 0), 0u) << m;
+  }
+  {
+    const std::string t = edit_delta([](double v) { return v + 1e-3; });
+    EXPECT_NE(LoadMessage(t, &st).find("contradicts the model's coefficients"), std::string::npos);
+  }
+  {  // rounding of another build (1e-12 mm) is not an edit
+    const std::string t = edit_delta([](double v) { return v + 1e-12; });
+    EXPECT_EQ(LoadMessage(t, &st), "");
+    EXPECT_EQ(st, LoadStatus::kOk);
+  }
+  {
+    Json d = Parsed(good);
+    Json& rms = M(M(d, "legacy"), "projection_rms_mm");
+    rms = Json(rms.number() * 1.1);
+    EXPECT_NE(LoadMessage(Sign(d), &st).find("\"legacy\" projection figures contradict the model"), std::string::npos);
+  }
+  {  // a coefficient edited, the table left: the same contradiction seen from the model
+    Json d = Parsed(good);
+    Json& c = M(Block0(d), "coefficients_mm").array().at(0);
+    c = Json(c.number() + 0.5);
+    EXPECT_NE(LoadMessage(Sign(d), &st).find("contradicts the model's coefficients"), std::string::npos);
+  }
+}
+
 // The projection of a general model is a least-squares optimum: on the same
 // grid as ProjectToPaper, re-evaluated here, the residual is orthogonal to
 // every paper regressor (first-order optimality, independent of the eigen

@@ -112,5 +112,54 @@ TEST(Json, LineColumn) {
   EXPECT_EQ(c, 3);
 }
 
+// Duplicates in a large object are found (hashed past 16 members) at the
+// second occurrence, escaped spellings included; so is the first duplicate.
+TEST(Json, DuplicateKeysInLargeObjects) {
+  std::string text = "{";
+  for (int i = 0; i < 5000; ++i) text += (i ? ", \"k" : "\"k") + std::to_string(i) + "\": " + std::to_string(i);
+  EXPECT_EQ(Error(text + "}"), "ok");
+  const std::size_t col = text.size() + 3;  // after ", "
+  EXPECT_EQ(Error(text + ", \"k17\": 0}"), "1:" + std::to_string(col) + ": duplicate key");
+  EXPECT_EQ(Error(text + ", \"\\u006b3\": 0}"), "1:" + std::to_string(col) + ": duplicate key");  // "k3"
+  EXPECT_EQ(Error("{\"a\": 1, \"b\": 2, \"\\u0061\": 3}"), "1:18: duplicate key");
+  EXPECT_EQ(Error("{\"a\": {\"a\": 1}, \"b\": {\"a\": 2}}"), "ok");  // per object
+}
+
+TEST(Json, UnderflowReadsAsZeroOrSubnormal) {
+  Json j;
+  ASSERT_TRUE(ParseJson("[1e-400, -1e-400, 2e-310, 4.9e-324]", &j, nullptr));
+  EXPECT_EQ(j.array()[0].number(), 0.0);
+  EXPECT_TRUE(std::signbit(j.array()[1].number()));
+  EXPECT_EQ(j.array()[2].number(), 2e-310);
+  EXPECT_EQ(j.array()[3].number(), std::numeric_limits<double>::denorm_min());
+}
+
+// The compact value: copies are deep, moves leave null, every type survives,
+// offsets are kept, and the wrong accessor gives a default.
+TEST(Json, CompactValuesCopyMoveAndAccess) {
+  static_assert(sizeof(Json) == 16, "a value is 16 bytes");
+  Json j;
+  ASSERT_TRUE(ParseJson("{\"a\": [1, \"two\", {\"c\": true}], \"s\": \"\", \"e\": [], \"o\": {}}", &j, nullptr));
+  Json copy = j;
+  EXPECT_TRUE(copy == j);
+  copy.Set("a", Json(3.0));
+  EXPECT_EQ(j.Find("a")->array().size(), 3u);  // the original is untouched
+  EXPECT_EQ(j.Find("a")->array()[1].string(), "two");
+  EXPECT_EQ(j.Find("a")->array()[2].offset(), 17u);
+  Json moved = std::move(copy);
+  EXPECT_EQ(moved.Find("a")->number(), 3.0);
+  EXPECT_TRUE(j.Find("s")->is_string());
+  EXPECT_EQ(j.Find("s")->string(), "");
+  EXPECT_TRUE(j.Find("e")->is_array() && j.Find("e")->array().empty());
+  EXPECT_TRUE(j.Find("o")->is_object() && j.Find("o")->members().empty());
+  EXPECT_EQ(j.Find("a")->number(), 0.0);     // an array asked for a number
+  EXPECT_EQ(j.Find("a")->string(), "");      // ... for a string
+  EXPECT_TRUE(Json(2.0).members().empty());  // a number asked for members
+  Json self = j;
+  self = self;  // self-assignment keeps the value
+  EXPECT_TRUE(self == j);
+  EXPECT_EQ(WriteJson(j, JsonStyle::kCompact), "{\"a\":[1,\"two\",{\"c\":true}],\"s\":\"\",\"e\":[],\"o\":{}}");
+}
+
 }  // namespace
 }  // namespace libfit::runtime
