@@ -535,18 +535,40 @@ struct Map {
   }
 };
 
-}  // namespace
-
-Log ParseLog(std::string_view bytes, const std::string& name, const ReadOptions& options, ReadSummary* summary) {
+// One pass in blocks: hash a block, parse it, and for a mapped file give the
+// parsed pages back, so the input adds about a block to the peak memory, not
+// its size; a line longer than max_line_bytes stops the pass where it starts.
+Log ParseInBlocks(std::string_view bytes, const std::string& name, const ReadOptions& options, ReadSummary* summary,
+                  bool release_pages) {
   CheckOptions(options);
   Parser parser(name, options);
   parser.SetSizeHint(bytes.size());
-  parser.Consume(bytes.data(), bytes.data() + bytes.size(), true);
-  // Hashed after parsing: a bad file (a 2 GB hole without line breaks) is
-  // refused before all of it has been touched.
-  if (options.compute_sha256) parser.log().sha256 = runtime::Sha256Hex(bytes);
-  parser.summary().bytes = bytes.size();
+  runtime::Sha256 sha;  // the project's one SHA-256 (provenance hashes)
+  const char* const base = bytes.data();
+  const std::size_t n = bytes.size();
+  const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+  std::size_t done = 0, released = 0;  // bytes parsed / given back
+  const char* p = base;
+  while (done < n) {
+    const std::size_t next = n - done > options.block_bytes ? done + options.block_bytes : n;
+    if (options.compute_sha256) sha.Update(base + done, next - done);
+    done = next;
+    p = parser.Consume(p, base + done, done == n);
+    const std::size_t parsed = (static_cast<std::size_t>(p - base) / page) * page;
+    if (release_pages && parsed > released) {
+      ::madvise(const_cast<char*>(base) + released, parsed - released, MADV_DONTNEED);
+      released = parsed;
+    }
+  }
+  if (options.compute_sha256) parser.log().sha256 = runtime::ToHex(sha.Final());
+  parser.summary().bytes = n;
   return parser.Finish(summary);
+}
+
+}  // namespace
+
+Log ParseLog(std::string_view bytes, const std::string& name, const ReadOptions& options, ReadSummary* summary) {
+  return ParseInBlocks(bytes, name, options, summary, false);
 }
 
 Log ReadLog(const std::string& path, const ReadOptions& options, ReadSummary* summary) {
@@ -562,7 +584,7 @@ Log ReadLog(const std::string& path, const ReadOptions& options, ReadSummary* su
     Map m{::mmap(nullptr, n, PROT_READ, MAP_PRIVATE, fd.fd, 0), n};
     if (m.p != MAP_FAILED) {
       ::madvise(m.p, n, MADV_SEQUENTIAL);
-      return ParseLog(std::string_view(static_cast<const char*>(m.p), n), path, options, summary);
+      return ParseInBlocks(std::string_view(static_cast<const char*>(m.p), n), path, options, summary, true);
     }
   }
   // Fallback (pipes, special files, mmap failure): large blocks, carrying the
