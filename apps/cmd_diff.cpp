@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/runtime/comp_file.hpp"
 #include "libfit/runtime/envelope_grid.hpp"
@@ -168,7 +168,11 @@ int Run(const Args& a) {
   }
   if (std::isfinite(a.max_abs_mm)) std::printf("  gate max <= %.4f mm: %s\n", a.max_abs_mm, pass ? "pass" : "FAIL");
 
-  std::optional<io::AtomicFile> jf;
+  io::OutputSet outputs;  // JSON and PNG, committed together
+  outputs.AddInput(a.a);
+  outputs.AddInput(a.b);
+  if (!a.json_out.empty()) outputs.Reserve(a.json_out);
+  if (!a.plot.empty()) outputs.Reserve(a.plot);
   if (!a.json_out.empty()) {
     json envj = json::array(), worst_j = json::object();
     for (std::size_t s = 0; s < axes.size(); ++s) {
@@ -188,11 +192,9 @@ int Run(const Args& a) {
                     {"at_max", worst_j},
                     {"per_theta", per},
                     {"gate", {{"max_abs_mm", std::isfinite(a.max_abs_mm) ? json(a.max_abs_mm) : json()}, {"pass", pass}}}};
-    jf.emplace(a.json_out);
-    jf->stream() << j.dump(1) << "\n";
+    outputs.Add(a.json_out) << j.dump(1) << "\n";
   }
 #ifdef DEFLECT_HAS_PLOT
-  std::optional<io::AtomicFile> pf;
   if (!a.plot.empty()) {
     namespace plt = libfit::plot;
     plt::Figure fig(1400, 1000, 2, 2);
@@ -277,14 +279,12 @@ int Run(const Args& a) {
       ax.set_ylabel("z (mm)");
     }
     const std::vector<unsigned char> png = fig.EncodePng();
-    pf.emplace(a.plot);
-    pf->stream().write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+    outputs.Add(a.plot).write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
   }
-  if (pf) pf->Commit();
 #else
   if (!a.plot.empty()) throw io::InputError(a.plot, 0, 0, "diff: --plot needs the plot module, not in this build");
 #endif
-  if (jf) jf->Commit();
+  outputs.Commit();
   return pass ? deflect::kExitOk : deflect::kExitGateFailed;
 }
 

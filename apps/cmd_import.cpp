@@ -7,7 +7,7 @@
 #include <string>
 
 #include "command.hpp"
-#include "libfit/io/atomic_file.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/log_writer.hpp"
 #include "libfit/io/tracker_export.hpp"
@@ -25,9 +25,9 @@ int Run(const Args& a) {
   io::ExportOptions eo;
   if (!io::ExportFormatFromString(a.format, &eo.format))
     throw io::InputError("", 0, 0, "import: --format must be auto, leica or points, got '" + a.format + "'");
-  std::error_code ec;
-  if (std::filesystem::equivalent(a.input, a.out, ec))  // never overwrite the instrument's file
-    throw io::InputError(a.out, 0, 0, "import: --out is the export itself");
+  io::OutputSet outputs;
+  outputs.AddInput(a.input);  // never overwrite the instrument's file
+  outputs.Reserve(a.out);
   io::ExportSummary s;
   io::Log log = io::ReadTrackerExport(a.input, eo, &s);
   log.metadata["source_file"] = std::filesystem::path(a.input).filename().string();
@@ -37,9 +37,8 @@ int Run(const Args& a) {
   wo.time_decimals = 6;  // microsecond stamps survive
   wo.xyz_decimals = 6;   // [m] and [in] sources keep their digits
   wo.extra_decimals = 6;
-  io::AtomicFile f(a.out);
-  io::WriteTrackerLog(f.stream(), log, 0.0, wo);
-  f.Commit();
+  io::WriteTrackerLog(outputs.Add(a.out), log, 0.0, wo);
+  outputs.Commit();
   if (!a.quiet) {
     std::cerr << "import: " << a.input << " (" << io::ToString(s.format) << ", " << s.encoding
               << (s.crlf ? ", CRLF" : "") << "): " << s.rows << " points";

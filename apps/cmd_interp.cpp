@@ -5,11 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -17,8 +14,10 @@
 #include "libfit/interp/interpolator.hpp"
 #include "libfit/interp/path_error.hpp"
 #include "libfit/interp/tuner.hpp"
-#include "libfit/io/atomic_file.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/io/json_input.hpp"
+#include "libfit/io/reading.hpp"
+#include "libfit/io/output_set.hpp"
 #include "libfit/io/path_file.hpp"
 #ifdef LIBFIT_PLOT_HAS_INTERP
 #include <filesystem>
@@ -32,14 +31,6 @@ using nlohmann::json;
 namespace li = libfit::interp;
 using libfit::io::InputError;
 
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, 0, "cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 struct Window {
   int seg = -1, prev = -1;
   double t0 = 0.0, t1 = 0.0;
@@ -48,8 +39,19 @@ struct Window {
 
 int Run(const std::string& path_file, const std::string& method_name, const std::string& out_file,
         const std::string& report_file, double tune_tol_mm, const std::string& plot_file) {
-  const std::string path_text = ReadFile(path_file);
-  li::Program prog = libfit::io::ReadPathFile(path_text, path_file);
+  // TRAJ, report and plot, committed together; checked before the work.
+  libfit::io::OutputSet outputs;
+  outputs.AddInput(path_file);
+  outputs.Reserve(out_file);
+  if (!report_file.empty()) outputs.Reserve(report_file);
+  if (!plot_file.empty()) outputs.Reserve(plot_file);
+  std::string path_text;
+  li::Program prog;
+  {
+    const libfit::io::ReadingScope reading(path_file);
+    path_text = libfit::io::ReadJsonInput(path_file, "path file");
+    prog = libfit::io::ReadPathFile(path_text, path_file);
+  }
   const li::Method method = method_name == "single" ? li::Method::kSingle : li::Method::kDual;
   json tuned = nullptr;
   if (tune_tol_mm >= 0.0) {
@@ -70,8 +72,8 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   const auto geo = ip.geometry();
   const int n = static_cast<int>(geo.size());
 
-  libfit::io::AtomicFile out(out_file);
-  std::ostream& os = out.stream();
+  const li::PathIndex index(geo);  // err_mm in O(log n) a sample, not O(segments)
+  std::ostream& os = outputs.Add(out_file);
   os << "t_s,q1_deg,q2_deg,q3_deg,z_mm,x_mm,y_mm,phi_deg,err_mm\n";
   li::PathErrorStats all, outside;
   std::vector<double> seg_t0(n, -1.0), seg_t1(n, -1.0);
@@ -80,7 +82,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
     std::string e;
     if (!sp.ptp) {
       double sd = 0.0;
-      const double d = li::PathDistance(geo, sp.tcp.x_mm, sp.tcp.y_mm, &sd);
+      const double d = index.Distance(sp.tcp.x_mm, sp.tcp.y_mm, &sd, sp.segment, sp.segment_prev);
       if (d >= 0.0) {
         e = fmt::format("{:.9g}", d);
         all.Add(sd);
@@ -152,27 +154,16 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   rep["max_override_pct"] = ip.plan().max_override_pct;
   if (!tuned.is_null()) rep["tuned_junctions"] = tuned;
 
-  std::optional<libfit::io::AtomicFile> rf;
-  if (!report_file.empty()) {
-    rf.emplace(report_file);
-    rf->stream() << rep.dump(2) << "\n";
-  }
+  if (!report_file.empty()) outputs.Add(report_file) << rep.dump(2) << "\n";
   // --plot: programmed vs single vs dual and the path error (issue 8), staged with the other outputs.
 #ifdef LIBFIT_PLOT_HAS_INTERP
-  std::optional<libfit::io::AtomicFile> pf;
-  if (!plot_file.empty()) {
-    pf.emplace(plot_file);
-    libfit::plot::WriteInterpPlot(prog, pf->stream(), std::filesystem::path(path_file).filename().string() +
-                                                          ": programmed vs single vs dual");
-  }
+  if (!plot_file.empty())
+    libfit::plot::WriteInterpPlot(prog, outputs.Add(plot_file), std::filesystem::path(path_file).filename().string() +
+                                                                    ": programmed vs single vs dual");
 #else
   if (!plot_file.empty()) throw InputError(plot_file, 0, 0, "--plot needs the plot module, not in this build");
 #endif
-  out.Commit();
-  if (rf) rf->Commit();
-#ifdef LIBFIT_PLOT_HAS_INTERP
-  if (pf) pf->Commit();
-#endif
+  outputs.Commit();
   return deflect::kExitOk;
 }
 

@@ -46,7 +46,7 @@ class DiffCli : public ::testing::Test {
     f.provenance.created_utc = "2026-01-01T00:00:00Z";
     f.provenance.toolkit_version = "test";
     const std::string p = (dir_ / name).string();
-    rt::WriteCompFile(f, p);
+    std::ofstream(p) << rt::SerializeCompFile(f);
     return p;
   }
   int Run(const std::string& args, nlohmann::json* out = nullptr) {

@@ -59,23 +59,23 @@ TEST(CompFile, RoundTripGeneralDropsNuisance) {
   EXPECT_EQ(SerializeCompFile(g), text);
 }
 
-TEST(CompFile, WriteIsAtomic) {
+// The writer is SerializeCompFile (the CLI writes its text atomically with
+// its other outputs: tests/cli); invalid content never becomes text.
+TEST(CompFile, SerializeRefusesInvalidContentAndPathLoads) {
   const std::string dir = std::string(LIBFIT_BINARY_DIR) + "/comp_file_test_dir";
   std::filesystem::create_directories(dir);
   const std::string path = dir + "/comp.json";
-  WriteCompFile(PaperComp(), path);
-  const std::string first = ReadAll(path);
+  std::ofstream(path, std::ios::binary) << SerializeCompFile(PaperComp());
   CompFile g;
   ASSERT_EQ(LoadCompFilePath(path, &g, static_cast<LoadError*>(nullptr)), LoadStatus::kOk);
-  // Invalid content: throws, the existing file is untouched, no temp left.
+  EXPECT_EQ(SerializeCompFile(g), ReadAll(path));
   CompFile bad = PaperComp();
   bad.x_max_mm = -1.0;
-  EXPECT_THROW(WriteCompFile(bad, path), std::invalid_argument);
-  EXPECT_EQ(ReadAll(path), first);
-  EXPECT_THROW(WriteCompFile(PaperComp(), dir + "/no/such/dir/comp.json"), std::runtime_error);
-  int files = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) files += entry.is_regular_file();
-  EXPECT_EQ(files, 1);
+  EXPECT_THROW(SerializeCompFile(bad), std::invalid_argument);
+  // A directory is named as one, not parsed as a truncated file.
+  LoadError e;
+  EXPECT_EQ(LoadCompFilePath(dir, &g, &e), LoadStatus::kIoError);
+  EXPECT_NE(e.Format().find("is a directory"), std::string::npos) << e.Format();
   std::filesystem::remove_all(dir);
 }
 
@@ -315,6 +315,52 @@ TEST(Legacy, PaperModelProjectsOntoItself) {
     for (int j = 0; j < 4; ++j) EXPECT_NEAR(t.delta_mm[i][j], d[i][j], 1e-9);
   EXPECT_LT(t.projection_max_abs_mm, 1e-9);
   EXPECT_EQ(t.grid_points, long{kLegacyGridZ} * kLegacyGridX * kLegacyGridThetaFull);
+}
+
+// A file edited with its checksum recomputed still has to agree with itself:
+// the legacy table is what the model projects to (else export, which prints
+// the table, and compensate, which uses the model, disagree).
+TEST(CompFileErrors, LegacyTableMustAgreeWithTheModel) {
+  const std::string good = SerializeCompFile(GeneralComp());
+  LoadStatus st;
+  auto edit_delta = [&](auto&& f) {
+    Json d = Parsed(good);
+    for (auto& row : M(M(d, "legacy"), "delta_mm").array())
+      for (auto& v : row.array()) v = Json(f(v.number()));
+    return Sign(d);
+  };
+  auto at_delta = [](const std::string& t) {
+    long line, col;
+    LineColumn(t, t.find("\"delta_mm\": ") + std::strlen("\"delta_mm\": "), &line, &col);
+    return std::to_string(line) + ":" + std::to_string(col) + ": ";
+  };
+  {
+    const std::string t = edit_delta([](double v) { return -v; });
+    const std::string m = LoadMessage(t, &st);
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+    EXPECT_EQ(m.rfind(at_delta(t) + "\"legacy.delta_mm\" contradicts the model's coefficients", 0), 0u) << m;
+  }
+  {
+    const std::string t = edit_delta([](double v) { return v + 1e-3; });
+    EXPECT_NE(LoadMessage(t, &st).find("contradicts the model's coefficients"), std::string::npos);
+  }
+  {  // rounding of another build (1e-12 mm) is not an edit
+    const std::string t = edit_delta([](double v) { return v + 1e-12; });
+    EXPECT_EQ(LoadMessage(t, &st), "");
+    EXPECT_EQ(st, LoadStatus::kOk);
+  }
+  {
+    Json d = Parsed(good);
+    Json& rms = M(M(d, "legacy"), "projection_rms_mm");
+    rms = Json(rms.number() * 1.1);
+    EXPECT_NE(LoadMessage(Sign(d), &st).find("\"legacy\" projection figures contradict the model"), std::string::npos);
+  }
+  {  // a coefficient edited, the table left: the same contradiction seen from the model
+    Json d = Parsed(good);
+    Json& c = M(Block0(d), "coefficients_mm").array().at(0);
+    c = Json(c.number() + 0.5);
+    EXPECT_NE(LoadMessage(Sign(d), &st).find("contradicts the model's coefficients"), std::string::npos);
+  }
 }
 
 // The projection of a general model is a least-squares optimum: on the same
