@@ -2,6 +2,8 @@
 //   [--tracker T.csv --controller C.csv] [--model paper|auto] [--no-diagnose]
 // Joint tracker registration + deflection fit (issue 4; contract sections 3, 4).
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <iostream>
 #include <memory>
@@ -39,6 +41,7 @@ struct Args {
   std::vector<std::string> logs;
   std::string tracker, controller, out, report, model = "paper", folds = "auto", loss = "huber";
   std::string plots_dir, html;  // --plots DIR, --html FILE (issue 8)
+  std::string settle = "auto";  // --settle auto|S
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
   bool no_diagnose = false, quiet = false;
 };
@@ -99,12 +102,26 @@ int Run(const Args& a) {
              {"correlation", ms.correlation}, {"rows", ms.rows}, {"interpolated", ms.interpolated},
              {"message", ms.message}};
   }
-  std::vector<std::vector<io::SampleClass>> classes;
-  for (auto& log : logs) {
-    io::AddDerivedChannels(log);
-    classes.push_back(io::ClassifySamples(log, io::ClassifyOptions{}));
+  // Classify (time base, motion, settle window from the ring-down unless --settle S), then group.
+  io::ClassifyOptions co;
+  if (a.settle != "auto") {
+    char* end = nullptr;
+    co.settle_s = std::strtod(a.settle.c_str(), &end);
+    if (a.settle.empty() || *end != '\0' || !(co.settle_s >= 0) || !std::isfinite(co.settle_s))
+      throw io::InputError("", 0, 0, "fit: --settle must be auto or a time in seconds >= 0, got '" + a.settle + "'");
+    co.settle_from_data = false;
   }
-  const fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, a.x_max_mm, a.z_max_mm);
+  std::vector<std::vector<io::SampleClass>> classes;
+  std::vector<io::ClassifySummary> summaries;
+  for (auto& log : logs) {
+    io::Progress pr("fit: classifying " + log.path, 0);
+    io::AddDerivedChannels(log);
+    summaries.emplace_back();
+    classes.push_back(io::ClassifySamples(log, co, &summaries.back()));
+  }
+  fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, a.x_max_mm, a.z_max_mm);
+  fit::SetClassification(&problem, std::move(summaries));
+  for (const std::string& w : problem.counts.warnings) std::cerr << "deflect fit: warning: " << w << "\n";
 
   fit::PipelineResult pr = fit::RunFit(problem, po);
   if (!pr.final_fit.fit.summary.usable)
@@ -217,6 +234,8 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   sub.add_option("--x-max", a->x_max_mm, "x stroke x_m (mm); default: metadata or data maximum");
                   sub.add_option("--z-max", a->z_max_mm, "z stroke z_m (mm); default: metadata or data maximum");
                   sub.add_option("--clock-offset", a->clock_offset_s, "Known tracker/controller clock offset (s)");
+                  sub.add_option("--settle", a->settle,
+                                 "Settle window after motion: auto (from the ring-down, default) or seconds");
                   sub.add_flag("--no-diagnose", a->no_diagnose, "Skip the residual diagnosis");
                   sub.add_option("--plots", a->plots_dir, "Directory for the diagnostic plots (PNG, created if missing)");
                   sub.add_option("--html", a->html, "Self-contained HTML report (tables, text report, plots)");

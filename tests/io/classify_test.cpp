@@ -151,13 +151,18 @@ void CheckAgainstTruth(const ClassifyOptions& o, std::uint64_t seed) {
   EXPECT_GE(s.motion_segments, 20u);
 }
 
+// The truth is computed with the fixed window settle_s; the window estimated
+// from the ring-down is tested in settle_test.cpp.
 TEST(Classify, MatchesSyntheticTruthDefaults) {
+  ClassifyOptions o;
+  o.settle_from_data = false;
   const int cases = std::max(1, libfit::test::Sweeps() / 500);
-  for (int c = 0; c < cases; ++c) CheckAgainstTruth({}, libfit::test::Seed() + static_cast<std::uint64_t>(c));
+  for (int c = 0; c < cases; ++c) CheckAgainstTruth(o, libfit::test::Seed() + static_cast<std::uint64_t>(c));
 }
 
 TEST(Classify, MatchesSyntheticTruthOtherOptions) {
   ClassifyOptions o;
+  o.settle_from_data = false;
   o.settle_s = 0.4;
   o.relock_samples = 0;
   o.relock_s = 0.15;
@@ -181,6 +186,7 @@ TEST(Classify, SimpleSequenceExact) {
   log.valid[8] = log.valid[9] = 0;
   ClassifyOptions o;
   o.settle_s = 0.35;
+  o.settle_from_data = false;
   o.relock_samples = 2;
   const auto c = ClassifySamples(log, o);
   using S = SampleClass;

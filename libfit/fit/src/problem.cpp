@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <tuple>
 
@@ -107,6 +108,10 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       else if (!settled(i)) c = io::SampleClass::kNoMeasurement;
       p.counts.by_class[io::ToString(c)] += 1;
     }
+    auto bridges = [&](std::size_t i) {
+      if (!cls) return !log.measured(i);
+      return (*cls)[i] == io::SampleClass::kNoMeasurement || (*cls)[i] == io::SampleClass::kRelock;
+    };
     auto station_of = [&](std::size_t i) { return log.station.empty() ? 0 : log.station[i]; };
     auto T_of = [&](std::size_t i) { return log.T_mm.empty() ? 0.0 : log.T_mm[i]; };
     auto comp_of = [&](std::size_t i) { return log.comp_mm.empty() ? 0.0 : log.comp_mm[i]; };
@@ -132,11 +137,17 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
         ++i;
         continue;
       }
-      std::size_t j = i + 1;
-      while (j < n && settled(j) && same_pose(i, j)) ++j;
-      // Rows [i, j) form one group.
+      // A dwell: the settled rows at the pose of row i, across rows without a
+      // measurement (beam breaks, re-locks) while the pose holds. Its end is
+      // the pose changing or the robot moving, not a step in t_s.
+      std::size_t j = i + 1, last = i;
       rows.clear();
-      for (std::size_t r = i; r < j; ++r) rows.push_back(r);
+      rows.push_back(i);
+      for (; j < n; ++j) {
+        if (!same_pose(i, j)) break;
+        if (settled(j)) rows.push_back(j), last = j;
+        else if (!bridges(j)) break;
+      }
       const double* src[3] = {log.X_mm.data(), log.Y_mm.data(), log.Z_mm.data()};
       double med[3], rs[3];
       for (int a = 0; a < 3; ++a) {
@@ -174,7 +185,7 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       g.count = static_cast<int>(kept.size());
       g.trimmed = trimmed;
       g.first_row = static_cast<long>(i);
-      g.last_row = static_cast<long>(j - 1);
+      g.last_row = static_cast<long>(last);
       g.first_line = log.line.empty() ? 0 : log.line[i];
       double sd[3];
       for (int a = 0; a < 3; ++a) {
@@ -201,7 +212,7 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       }
       g.t_s = st * inv;
       g.t_begin_s = log.t_s[i];
-      g.t_end_s = log.t_s[j - 1];
+      g.t_end_s = log.t_s[last];
       g.z_mm = sz * inv;
       g.x_mm = sx * inv;
       g.theta_deg = log.theta_deg[i];  // constant within tolerance; keep unwrapped value of the first row
@@ -284,6 +295,49 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
   if (!(p.x_max_mm > 0.0)) throw io::InputError(p.sessions.front(), 0, 0, "x stroke is zero: no settled sample with x != 0");
   if (!(p.z_max_mm > 0.0)) p.z_max_mm = 1.0;  // only z = 0 measured; z bases are then refused
   return p;
+}
+
+namespace {
+
+std::string G(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
+}
+
+}  // namespace
+
+void SetClassification(FitProblem* p, std::vector<io::ClassifySummary> summaries) {
+  p->counts.classification = std::move(summaries);
+  p->counts.warnings.clear();
+  for (std::size_t si = 0; si < p->counts.classification.size(); ++si) {
+    const io::ClassifySummary& c = p->counts.classification[si];
+    for (const std::string& w : c.warnings) p->counts.warnings.push_back(w);
+    const std::string name = si < p->sessions.size() ? p->sessions[si] : "log" + std::to_string(si + 1);
+    const io::TimeBase& tb = c.time_base;
+    const std::string base = "sample period " + G(tb.period_s) + " s (" + G(tb.rate_hz()) + " Hz), time-stamp quantum " +
+                             (tb.quantum_s > 0 ? G(tb.quantum_s) + " s" : std::string("none")) + ", gap above " +
+                             G(tb.gap_s) + " s";
+    const std::size_t measured = c.total - c.no_measurement;
+    if (measured > 0 && static_cast<double>(c.relock) > kMaxRelockFraction * static_cast<double>(measured))
+      p->counts.warnings.push_back(name + ": " + std::to_string(c.relock) + " of " + std::to_string(measured) +
+                                   " measured rows (" + G(100.0 * static_cast<double>(c.relock) / static_cast<double>(measured)) +
+                                   " %) are re-lock rows after " + std::to_string(c.beam_breaks) + " breaks (" +
+                                   std::to_string(c.time_gaps) + " gaps in t_s); " + base);
+    std::vector<double> dur;
+    for (const DwellGroup& g : p->groups)
+      if (g.session == static_cast<int>(si)) dur.push_back(g.t_end_s - g.t_begin_s + tb.period_s);
+    if (dur.empty()) continue;
+    const double med = Median(dur);
+    const double settle = c.settle.window_s;
+    if (settle > 0 && med < kMinGroupPerSettle * settle)
+      p->counts.warnings.push_back(name + ": the median dwell group lasts " + G(med) + " s, much shorter than the settle window " +
+                                   G(settle) + " s: groups are split; " + base);
+    const double stops = static_cast<double>(c.motion_segments) + 1.0;
+    if (static_cast<double>(dur.size()) > kMaxGroupsPerStop * stops)
+      p->counts.warnings.push_back(name + ": " + std::to_string(dur.size()) + " dwell groups from " +
+                                   std::to_string(c.motion_segments) + " motions: groups are split; " + base);
+  }
 }
 
 }  // namespace libfit::fit

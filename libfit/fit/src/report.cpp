@@ -179,6 +179,28 @@ json BuildReport(const ReportInput& in) {
   samples["by_class"] = by_class;
   for (const auto& [k, v] : p.counts.by_class) samples[k] = v;
   samples["downweighted_groups"] = in.final_fit.fit.summary.downweighted_groups;
+  // How each log's rows were classified: time base and settle window.
+  json timing = json::array();
+  for (std::size_t si = 0; si < p.counts.classification.size(); ++si) {
+    const io::ClassifySummary& c = p.counts.classification[si];
+    const io::TimeBase& tb = c.time_base;
+    const io::SettleEstimate& st = c.settle;
+    json curve = json::array();
+    for (const io::RingdownBin& b : st.curve) curve.push_back({{"tau_s", b.tau_s}, {"rms_mm", b.rms_mm}, {"dwells", b.dwells}});
+    timing.push_back(
+        {{"log", si < p.sessions.size() ? p.sessions[si] : std::string()}, {"period_s", Num(tb.period_s)},
+         {"rate_hz", Num(tb.rate_hz())}, {"median_step_s", Num(tb.median_step_s)}, {"quantum_s", Num(tb.quantum_s)},
+         {"jitter_s", Num(tb.jitter_s)}, {"gap_s", Num(tb.gap_s)}, {"time_gaps", c.time_gaps},
+         {"repeated_stamps", tb.repeated}, {"difference_span_s", Num(c.span_s)}, {"beam_breaks", c.beam_breaks},
+         {"motion_segments", c.motion_segments}, {"stalled_rows", c.stalled_rows}, {"settle_s", Num(st.window_s)},
+         {"settle", {{"basis", st.basis}, {"default_s", Num(st.default_s)}, {"needed_s", Num(st.needed_s)},
+                     {"extrapolated", st.extrapolated}, {"noise_mm", Num(st.noise_mm)},
+                     {"ringing_at_stop_mm", Num(st.ringing_at_stop_mm)},
+                     {"ringing_at_window_mm", Num(st.ringing_at_window_mm)}, {"decay_per_s", Num(st.decay_per_s)},
+                     {"dwell_median_s", Num(st.dwell_median_s)}, {"dwells", st.dwells}, {"ringdown", curve}}}});
+  }
+  samples["time_base"] = timing;
+  samples["warnings"] = p.counts.warnings;
   j["samples"] = samples;
 
   // Uncompensated: the measured sag (what nothing compensated would leave),
@@ -245,6 +267,12 @@ std::string FormatTextReport(const json& r) {
   os << "; by class:";
   for (const auto& [k, v] : s["by_class"].items()) os << " " << k << " " << v;
   os << "\n";
+  for (const auto& tb : s.value("time_base", json::array()))
+    os << "  time base of " << tb.value("log", std::string()) << ": period " << F(tb["period_s"], 6) << " s, quantum "
+       << F(tb["quantum_s"], 6) << " s, gap above " << F(tb["gap_s"], 6) << " s; settle window " << F(tb["settle_s"], 2)
+       << " s (" << tb["settle"].value("basis", std::string()) << ", ring-down needs " << F(tb["settle"]["needed_s"], 2)
+       << " s)\n";
+  for (const auto& w : s.value("warnings", json::array())) os << "  warning: " << w.get<std::string>() << "\n";
   if (r.contains("clock")) os << "  clock offset: " << F(r["clock"].value("offset_s", json()), 6) << " s\n";
   os << "  strokes: x_max " << F(r["strokes"]["x_max_mm"], 1) << " mm, z_max " << F(r["strokes"]["z_max_mm"], 1) << " mm\n\n";
   os << "  vertical error (mm)          rms      max |.|   hold-out rms\n";

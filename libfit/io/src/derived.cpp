@@ -12,87 +12,144 @@ bool DerivedOptions::IsValid(std::string* error) const {
     if (error) *error = "DerivedOptions: deadbands must be finite and >= 0";
     return false;
   }
+  if (!(min_span_s >= 0) || !std::isfinite(min_span_s)) {
+    if (error) *error = "DerivedOptions::min_span_s must be finite and >= 0";
+    return false;
+  }
   return true;
 }
 
 namespace {
 
-// Collapses rows with equal t into one point (mean y); group[i] = point of row i.
-struct Points {
-  std::vector<double> t, y;
-  std::vector<std::size_t> group;
-};
-
-Points Collapse(const std::vector<double>& t, const std::vector<double>& y) {
-  if (t.size() != y.size()) throw std::invalid_argument("derived: t and y differ in length");
-  Points p;
-  p.group.resize(t.size());
-  std::size_t count = 0;
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    if (i == 0 || t[i] != t[i - 1]) {
-      if (count > 1) p.y.back() /= static_cast<double>(count);
-      p.t.push_back(t[i]);
-      p.y.push_back(y[i]);
-      count = 1;
-    } else {
-      p.y.back() += y[i];
-      ++count;
+// The distinct times of t (rows sharing a time form one point: their mean y,
+// and they all get its value) and the outer points of each three-point
+// difference: lo[k] the nearest point at least span before k, hi[k] the
+// nearest at least span after (the farthest there is when none is; span 0:
+// the neighbours). Built once per log, used for every axis.
+class Grid {
+ public:
+  Grid(const std::vector<double>& t, double span) : t_(t) {
+    const std::size_t n = t.size();
+    for (std::size_t i = 1; i < n && !repeats_; ++i) repeats_ = t[i] == t[i - 1];
+    if (repeats_) {
+      for (std::size_t i = 0; i < n; ++i)
+        if (i == 0 || t[i] != t[i - 1]) ut_.push_back(t[i]), first_.push_back(i);
+      first_.push_back(n);
     }
-    p.group[i] = p.t.size() - 1;
+    const std::vector<double>& pt = points();
+    const std::size_t m = pt.size();
+    const double s = span * (1.0 - 1e-9);  // k / rate is not exactly k steps of 1 / rate
+    lo_.resize(m), hi_.resize(m);
+    std::size_t lo = 0, hi = 0;
+    for (std::size_t k = 0; k < m; ++k) {
+      while (lo + 1 < k && pt[k] - pt[lo + 1] >= s) ++lo;
+      lo_[k] = k == 0 ? 0 : std::min(lo, k - 1);
+      if (hi <= k) hi = std::min(k + 1, m - 1);
+      while (hi + 1 < m && pt[hi] - pt[k] < s) ++hi;
+      hi_[k] = hi;
+    }
   }
-  if (count > 1) p.y.back() /= static_cast<double>(count);
-  return p;
-}
 
-std::vector<double> Expand(const Points& p, const std::vector<double>& v) {
-  std::vector<double> out(p.group.size());
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = v[p.group[i]];
-  return out;
-}
+  // d/dt (v) and d2/dt2 (a) of y per row; either may be null.
+  void Derive(const std::vector<double>& y, std::vector<double>* v, std::vector<double>* a) const {
+    if (y.size() != t_.size()) throw std::invalid_argument("derived: t and y differ in length");
+    const std::vector<double>& pt = points();
+    const std::size_t m = pt.size();
+    std::vector<double> own_y;
+    if (repeats_) {
+      own_y.resize(m);
+      for (std::size_t k = 0; k < m; ++k) {
+        double sum = 0.0;
+        for (std::size_t i = first_[k]; i < first_[k + 1]; ++i) sum += y[i];
+        own_y[k] = first_[k + 1] - first_[k] > 1 ? sum / static_cast<double>(first_[k + 1] - first_[k]) : sum;
+      }
+    }
+    const std::vector<double>& py = repeats_ ? own_y : y;
+    std::vector<double> pv, pa;
+    if (v) Velocities(pt, py, repeats_ ? &pv : v);
+    if (a) Accelerations(pt, py, repeats_ ? &pa : a);
+    if (!repeats_) return;
+    for (auto [out, pts] : {std::pair{v, &pv}, std::pair{a, &pa}}) {
+      if (!out) continue;
+      out->resize(t_.size());
+      for (std::size_t k = 0; k < m; ++k)
+        for (std::size_t i = first_[k]; i < first_[k + 1]; ++i) (*out)[i] = (*pts)[k];
+    }
+  }
 
-}  // namespace
+ private:
+  const std::vector<double>& points() const { return repeats_ ? ut_ : t_; }
 
-std::vector<double> Velocity(const std::vector<double>& t_s, const std::vector<double>& y) {
-  const Points p = Collapse(t_s, y);
-  const std::size_t n = p.t.size();
-  std::vector<double> v(n, 0.0);
-  if (n >= 2) {
+  void Velocities(const std::vector<double>& t, const std::vector<double>& y, std::vector<double>* out) const {
+    const std::size_t n = t.size();
+    std::vector<double>& v = *out;
+    v.assign(n, 0.0);
+    if (n == 2) v[0] = v[1] = (y[1] - y[0]) / (t[1] - t[0]);
+    if (n < 3) return;
     for (std::size_t k = 1; k + 1 < n; ++k) {
-      const double h1 = p.t[k] - p.t[k - 1], h2 = p.t[k + 1] - p.t[k];
       // Second-order three-point derivative on a non-uniform grid; the middle
       // term is written as a difference so a constant y gives exactly 0.
-      const double d1 = (p.y[k] - p.y[k - 1]) / h1, d2 = (p.y[k + 1] - p.y[k]) / h2;
+      const std::size_t l = lo_[k], r = hi_[k];
+      const double h1 = t[k] - t[l], h2 = t[r] - t[k];
+      const double d1 = (y[k] - y[l]) / h1, d2 = (y[r] - y[k]) / h2;
       v[k] = (h2 * d1 + h1 * d2) / (h1 + h2);
     }
-    if (n == 2) {
-      v[0] = v[1] = (p.y[1] - p.y[0]) / (p.t[1] - p.t[0]);
-    } else {
-      // One-sided second-order: v0 = d1 - h1 * (d2 - d1) / (h1 + h2) ... written via slopes.
-      const double h1 = p.t[1] - p.t[0], h2 = p.t[2] - p.t[1];
-      const double d1 = (p.y[1] - p.y[0]) / h1, d2 = (p.y[2] - p.y[1]) / h2;
+    // One-sided second-order at the ends, from the end point and the next two
+    // stencil points inward (the neighbours when the log is too short).
+    std::size_t a = hi_[0], b = hi_[a];
+    if (b == a) a = 1, b = 2;
+    {
+      const double h1 = t[a] - t[0], h2 = t[b] - t[a];
+      const double d1 = (y[a] - y[0]) / h1, d2 = (y[b] - y[a]) / h2;
       v[0] = d1 - h1 * (d2 - d1) / (h1 + h2);
-      const double g1 = p.t[n - 2] - p.t[n - 3], g2 = p.t[n - 1] - p.t[n - 2];
-      const double e1 = (p.y[n - 2] - p.y[n - 3]) / g1, e2 = (p.y[n - 1] - p.y[n - 2]) / g2;
+    }
+    a = lo_[n - 1], b = lo_[a];
+    if (b == a) a = n - 2, b = n - 3;
+    {
+      const double g2 = t[n - 1] - t[a], g1 = t[a] - t[b];
+      const double e2 = (y[n - 1] - y[a]) / g2, e1 = (y[a] - y[b]) / g1;
       v[n - 1] = e2 + g2 * (e2 - e1) / (g1 + g2);
     }
   }
-  return Expand(p, v);
-}
 
-std::vector<double> Acceleration(const std::vector<double>& t_s, const std::vector<double>& y) {
-  const Points p = Collapse(t_s, y);
-  const std::size_t n = p.t.size();
-  std::vector<double> a(n, 0.0);
-  if (n >= 3) {
+  void Accelerations(const std::vector<double>& t, const std::vector<double>& y, std::vector<double>* out) const {
+    const std::size_t n = t.size();
+    std::vector<double>& a = *out;
+    a.assign(n, 0.0);
+    if (n < 3) return;
     for (std::size_t k = 1; k + 1 < n; ++k) {
-      const double h1 = p.t[k] - p.t[k - 1], h2 = p.t[k + 1] - p.t[k];
-      const double d1 = (p.y[k] - p.y[k - 1]) / h1, d2 = (p.y[k + 1] - p.y[k]) / h2;
+      const std::size_t l = lo_[k], r = hi_[k];
+      const double h1 = t[k] - t[l], h2 = t[r] - t[k];
+      const double d1 = (y[k] - y[l]) / h1, d2 = (y[r] - y[k]) / h2;
       a[k] = 2.0 * (d2 - d1) / (h1 + h2);
     }
     a[0] = a[1];
     a[n - 1] = a[n - 2];
   }
-  return Expand(p, a);
+
+  const std::vector<double>& t_;
+  bool repeats_ = false;
+  std::vector<double> ut_;           // distinct times (when rows repeat one)
+  std::vector<std::size_t> first_;   // first row of each distinct time, then t.size()
+  std::vector<std::size_t> lo_, hi_;
+};
+
+}  // namespace
+
+double DifferenceSpan(const TimeBase& time_base, const DerivedOptions& options) {
+  return std::max(options.min_span_s, kSpanQuanta * time_base.jitter_s);
+}
+
+std::vector<double> Velocity(const std::vector<double>& t_s, const std::vector<double>& y, double min_span_s) {
+  std::vector<double> v;
+  Grid(t_s, min_span_s).Derive(y, &v, nullptr);
+  return v;
+}
+
+std::vector<double> Acceleration(const std::vector<double>& t_s, const std::vector<double>& y, double min_span_s) {
+  std::vector<double> a;
+  Grid(t_s, min_span_s).Derive(y, nullptr, &a);
+  return a;
 }
 
 std::vector<double> Direction(const std::vector<double>& y, double deadband) {
@@ -129,17 +186,6 @@ std::vector<double> UnwrapDeg(const std::vector<double>& theta_deg) {
   return u;
 }
 
-double MedianTimeStep(const std::vector<double>& t_s) {
-  std::vector<double> d;
-  d.reserve(t_s.size());
-  for (std::size_t i = 1; i < t_s.size(); ++i)
-    if (t_s[i] > t_s[i - 1]) d.push_back(t_s[i] - t_s[i - 1]);
-  if (d.empty()) return 0.0;
-  auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
-  std::nth_element(d.begin(), mid, d.end());
-  return *mid;
-}
-
 std::vector<std::string> AxisColumns(const Log& log) {
   std::vector<std::string> cols;
   for (const char* c : {"z_mm", "theta_deg", "x_mm"})
@@ -159,11 +205,15 @@ void AddDerivedChannels(Log& log, const DerivedOptions& options) {
       }
     log.derived.push_back(Channel{name, std::move(v)});
   };
+  const Grid grid(log.t_s, DifferenceSpan(EstimateTimeBase(log.t_s), options));
   for (const std::string& col : AxisColumns(log)) {
     const bool angle = col == "theta_deg";
-    const std::vector<double> y = angle ? UnwrapDeg(*log.Find(col)) : *log.Find(col);
-    put(col + ":velocity", Velocity(log.t_s, y));
-    put(col + ":acceleration", Acceleration(log.t_s, y));
+    const std::vector<double> unwrapped = angle ? UnwrapDeg(*log.Find(col)) : std::vector<double>{};
+    const std::vector<double>& y = angle ? unwrapped : *log.Find(col);
+    std::vector<double> v, a;
+    grid.Derive(y, &v, &a);
+    put(col + ":velocity", std::move(v));
+    put(col + ":acceleration", std::move(a));
     put(col + ":direction", Direction(y, angle ? options.direction_deadband_deg : options.direction_deadband_mm));
   }
 }

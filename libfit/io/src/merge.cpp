@@ -391,11 +391,12 @@ double EstimateClockOffset(const Log& tracker, const Log& controller, const Merg
   MergeSummary s;
   s.tracker_rows = tracker.size();
   s.controller_rows = controller.size();
-  s.tracker_period_s = MedianTimeStep(tracker.t_s);
-  s.controller_period_s = MedianTimeStep(controller.t_s);
+  const TimeBase tb = EstimateTimeBase(tracker.t_s, o.gap_factor);
+  s.tracker_period_s = tb.period_s;
+  s.controller_period_s = EstimateTimeBase(controller.t_s, o.gap_factor).period_s;
   if (!(s.tracker_period_s > 0) || !(s.controller_period_s > 0))
     throw InputError(tracker.path, 0, 0, "cannot estimate the clock offset: a log has no time steps");
-  std::vector<Interval> iv = TrackerIntervals(tracker, o.gap_factor * s.tracker_period_s, &s.tracker_gaps);
+  std::vector<Interval> iv = TrackerIntervals(tracker, tb.gap_s, &s.tracker_gaps);
   if (iv.size() < 10)
     throw InputError(tracker.path, 0, 0, "cannot estimate the clock offset: fewer than 10 continuous tracker steps");
   Path path = ControllerPath(controller, o.r0_mm, o.e_mm);
@@ -504,12 +505,14 @@ Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, 
     s.offset_s = o.offset_s;
     s.tracker_rows = tracker.size();
     s.controller_rows = controller.size();
-    s.tracker_period_s = MedianTimeStep(tracker.t_s);
-    s.controller_period_s = MedianTimeStep(controller.t_s);
+    s.controller_period_s = EstimateTimeBase(controller.t_s, o.gap_factor).period_s;
     s.message = "clock offset given";
-    TrackerIntervals(tracker, o.gap_factor * s.tracker_period_s, &s.tracker_gaps);
   }
-  const double gap = o.gap_factor * s.tracker_period_s;
+  // Gaps as the classifier sees them (time_base.hpp): rounded stamps are no gap.
+  const TimeBase tb = EstimateTimeBase(tracker.t_s, o.gap_factor);
+  s.tracker_period_s = tb.period_s;
+  if (!s.estimated) TrackerIntervals(tracker, tb.gap_s, &s.tracker_gaps);
+  const double gap = tb.gap_s;
 
   Log out = controller;
   out.derived.clear();

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "libfit/io/classify.hpp"
 #include "libfit/io/log.hpp"
 
 namespace libfit::fit {
@@ -61,6 +62,10 @@ struct SampleCounts {
   std::size_t trimmed = 0;                    // settled samples trimmed as outliers
   std::size_t small_groups = 0;               // samples of groups below min_samples
   std::map<std::string, std::size_t> by_class;  // io::ToString(SampleClass) -> count
+  // Per session: how its rows were classified (time base, settle window);
+  // empty unless SetClassification was called.
+  std::vector<io::ClassifySummary> classification;
+  std::vector<std::string> warnings;  // implausible accounting, with the time base found
 };
 
 struct FitProblem {
@@ -93,5 +98,18 @@ struct FitProblem {
 FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
                           const std::vector<std::vector<io::SampleClass>>& classes,
                           const GroupingOptions& options, double x_max_mm = 0.0, double z_max_mm = 0.0);
+
+// Sanity limits of the sample accounting (SetClassification warns beyond them).
+inline constexpr double kMaxRelockFraction = 0.02;   // of the measured rows
+inline constexpr double kMinGroupPerSettle = 0.25;   // median group duration / settle window
+inline constexpr double kMaxGroupsPerStop = 3.0;     // groups per stop of the axes (+1)
+
+// Stores each session's classification summary (summaries[i] for
+// problem->sessions[i]) and collects its warnings, plus one for each
+// implausible figure: more than kMaxRelockFraction of the measured rows in
+// re-lock, a median group shorter than kMinGroupPerSettle x the settle
+// window, more than kMaxGroupsPerStop groups per stop. Each names the
+// session's sample period and time-stamp quantum.
+void SetClassification(FitProblem* problem, std::vector<io::ClassifySummary> summaries);
 
 }  // namespace libfit::fit

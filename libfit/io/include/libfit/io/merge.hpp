@@ -65,7 +65,7 @@ struct MergeSummary {
   // hardly moves; then MergeOptions' nominal values).
   double r0_mm = 0.0, e_mm = 0.0;
   bool offsets_fitted = false;
-  double tracker_period_s = 0.0;   // median steps
+  double tracker_period_s = 0.0;   // mean steps outside gaps (time_base.hpp)
   double controller_period_s = 0.0;
   std::size_t tracker_rows = 0, controller_rows = 0;
   std::size_t tracker_gaps = 0;    // gaps in continuous measurement
