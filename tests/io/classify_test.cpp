@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 
+#include "libfit/io/error.hpp"
 #include "sweep.hpp"
 #include "synth.hpp"
 
@@ -199,6 +200,119 @@ TEST(Classify, SimpleSequenceExact) {
   for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(c[i], expect[i]) << "row " << i << " " << ToString(c[i]);
   EXPECT_STREQ(ToString(S::kRelock), "relock");
   EXPECT_STREQ(ToString(S::kNoMeasurement), "no_measurement");
+}
+
+// The same program logged with exact stamps and with stamps rounded,
+// repeated or jittered: the same beam breaks, no extra re-lock rows, and the
+// classes differ only within a few quanta of where the exact log's change.
+void CheckStampsDoNotMatter(double rate_hz, double quantum_s, double jitter_s, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const Program p = Program::Random(rng, 20, 2.0, 4.0);
+  const std::vector<Break> breaks = {{p.moves[3].t1 + 0.3, p.moves[3].t1 + 0.8, false},
+                                     {p.moves[9].t1 + 0.6, p.moves[9].t1 + 0.9, true},
+                                     {p.moves[15].t1 + 1.5, p.moves[15].t1 + 1.7, true}};
+  ClassifyOptions o;
+  o.settle_from_data = false;
+  const Log exact = CombinedLog(p, rate_hz, breaks);
+  ClassifySummary se;
+  const auto ce = ClassifySamples(exact, o, &se);
+  Log log = exact;
+  std::normal_distribution<double> jit(0.0, jitter_s > 0 ? jitter_s : 1.0);
+  for (double& t : log.t_s) {
+    if (jitter_s > 0) t += jit(rng);
+    if (quantum_s > 0) t = std::round(t / quantum_s) * quantum_s;
+  }
+  std::sort(log.t_s.begin(), log.t_s.end());
+  // Encoder noise of +-1 um on z: a dwell must not look like motion.
+  std::uniform_int_distribution<int> enc(-1, 1);
+  for (double& z : log.z_mm) z += 1e-3 * enc(rng);
+  ClassifySummary s;
+  const auto c = ClassifySamples(log, o, &s);
+  EXPECT_EQ(s.beam_breaks, 3u);
+  EXPECT_EQ(s.beam_breaks, se.beam_breaks);
+  EXPECT_EQ(s.time_gaps, 2u);
+  EXPECT_EQ(s.relock, se.relock);
+  EXPECT_EQ(s.motion_segments, se.motion_segments);
+  EXPECT_NEAR(s.time_base.period_s, 1.0 / rate_hz, 1e-3 / rate_hz);
+  std::vector<double> switches;
+  for (std::size_t i = 1; i < ce.size(); ++i)
+    if (ce[i] != ce[i - 1]) switches.push_back(exact.t_s[i]);
+  const double near_s = 2 * s.span_s + 2 * std::max(quantum_s, 4 * jitter_s) + 2.0 / rate_hz;
+  std::size_t off = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (c[i] == ce[i]) continue;
+    ++off;
+    double near = INFINITY;
+    for (double b : switches) near = std::min(near, std::abs(exact.t_s[i] - b));
+    EXPECT_LE(near, near_s) << "row " << i << " got " << ToString(c[i]) << " exact " << ToString(ce[i]);
+  }
+  EXPECT_LT(off, c.size() / 50);
+}
+
+TEST(Classify, RoundedStamps800HzAt1ms) { CheckStampsDoNotMatter(800.0, 1e-3, 0.0, 21); }
+TEST(Classify, RepeatedStamps2kHzAt1ms) { CheckStampsDoNotMatter(2000.0, 1e-3, 0.0, 22); }
+TEST(Classify, JitteredStamps1kHz) { CheckStampsDoNotMatter(1000.0, 0.0, 50e-6, 23); }
+TEST(Classify, JitteredAndRounded500Hz) { CheckStampsDoNotMatter(500.0, 1e-3, 100e-6, 24); }
+
+// Synthetic 200 Hz log of a stop-and-go program (moves up to 15 m/s).
+Log FastLog() {
+  std::mt19937_64 rng(31);
+  return CombinedLog(Program::Random(rng, 10, 2.0, 3.0), 200.0, {});
+}
+
+std::string Refusal(const Log& log) {
+  try {
+    ClassifySamples(log, ClassifyOptions{});
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), log.path);
+    EXPECT_GT(e.line(), 0);
+    EXPECT_EQ(e.column(), 1);  // t_s
+    return e.detail();
+  }
+  return "";
+}
+
+TEST(Classify, TimeThatCannotBeSecondsIsRefused) {
+  Log log = FastLog();
+  log.header = {"t_s", "z_mm", "theta_deg", "x_mm", "T_mm", "X_mm", "Y_mm", "Z_mm", "station", "valid"};
+  Log same = log;
+  for (double& t : same.t_s) t = 5.0;
+  EXPECT_NE(Refusal(same).find("t_s does not advance: all"), std::string::npos) << Refusal(same);
+  Log ns = log;
+  for (double& t : ns.t_s) t *= 1e9;
+  const std::string m_ns = Refusal(ns);
+  EXPECT_NE(m_ns.find("not a sample time in seconds"), std::string::npos) << m_ns;
+  EXPECT_NE(m_ns.find("nanoseconds"), std::string::npos) << m_ns;
+  Log ms = log;
+  for (double& t : ms.t_s) t *= 1e3;  // 5 "s" per row: the period alone passes, the speeds do not
+  const std::string m_ms = Refusal(ms);
+  EXPECT_NE(m_ms.find("t_s is not in seconds: the axes move at most"), std::string::npos) << m_ms;
+  EXPECT_NE(m_ms.find("milliseconds"), std::string::npos) << m_ms;
+  EXPECT_EQ(Refusal(log), "");
+}
+
+TEST(Classify, StalledStampsWhileMovingAreDynamic) {
+  Log log = FastLog();
+  log.header = {"t_s"};
+  // The clock holds through the middle of the 5th move.
+  std::mt19937_64 rng(31);
+  const Program p = Program::Random(rng, 10, 2.0, 3.0);
+  const double t0 = 0.5 * (p.moves[4].t0 + p.moves[4].t1);
+  std::size_t first = 0, count = 0;
+  for (std::size_t i = 0; i < log.size(); ++i)
+    if (log.t_s[i] > t0 && log.t_s[i] < t0 + 0.5) {
+      if (count++ == 0) first = i;
+    }
+  ASSERT_GT(count, 10u);
+  for (std::size_t i = first; i < first + count; ++i) log.t_s[i] = log.t_s[first];
+  ClassifyOptions o;
+  o.settle_from_data = false;
+  ClassifySummary s;
+  const auto c = ClassifySamples(log, o, &s);
+  for (std::size_t i = first; i < first + count; ++i) EXPECT_EQ(c[i], SampleClass::kDynamic) << i;
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("t_s does not advance while the axes move"), std::string::npos) << s.warnings[0];
+  EXPECT_NE(s.warnings[0].find(":" + std::to_string(log.line[first]) + ":1:"), std::string::npos) << s.warnings[0];
 }
 
 TEST(Classify, InvalidOptionsAndLogs) {

@@ -130,6 +130,7 @@ std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& 
   // Moving rows: any axis above its velocity threshold.
   std::vector<char> moving(n, 0);
   std::vector<AxisSpeed> speeds;
+  std::vector<char> stalled(n, 0);
   std::size_t first_stall = n;
   for (const std::string& col : AxisColumns(log)) {
     const bool angle = col == "theta_deg";
@@ -152,12 +153,13 @@ std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& 
       if (j - i > stall) {
         const auto [lo, hi] = std::minmax_element(y.begin() + static_cast<std::ptrdiff_t>(i),
                                                   y.begin() + static_cast<std::ptrdiff_t>(j));
-        if (*hi - *lo > tol) first_stall = std::min(first_stall, i);
-        if (*hi - *lo > tol)
+        if (*hi - *lo > tol) {
+          first_stall = std::min(first_stall, i);
           for (std::size_t r = i; r < j; ++r) {
-            if (!moving[r]) ++s.stalled_rows;
-            moving[r] = 1;
+            if (!stalled[r]) ++s.stalled_rows;
+            stalled[r] = moving[r] = 1;
           }
+        }
       }
       i = j;
     }
@@ -252,7 +254,9 @@ std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& 
   for (std::size_t i = 0; i < n; ++i) {
     const double t = log.t_s[i];
     if (moving[i]) {
-      if (i == 0 || !moving[i - 1]) ++s.motion_segments;
+      // One motion: moving rows closer than two difference spans (the
+      // velocity flickers about its threshold as a move starts and ends).
+      if (!have_motion || t - last_motion_t > 2 * s.span_s) ++s.motion_segments;
       have_motion = true;
       last_motion_t = t;
     }

@@ -28,7 +28,7 @@ namespace {
 // the neighbours). Built once per log, used for every axis.
 class Grid {
  public:
-  Grid(const std::vector<double>& t, double span) : t_(t) {
+  Grid(const std::vector<double>& t, double span) : t_(t), span_(span * (1.0 - 1e-9)) {
     const std::size_t n = t.size();
     for (std::size_t i = 1; i < n && !repeats_; ++i) repeats_ = t[i] == t[i - 1];
     if (repeats_) {
@@ -38,7 +38,7 @@ class Grid {
     }
     const std::vector<double>& pt = points();
     const std::size_t m = pt.size();
-    const double s = span * (1.0 - 1e-9);  // k / rate is not exactly k steps of 1 / rate
+    const double s = span_;
     lo_.resize(m), hi_.resize(m);
     std::size_t lo = 0, hi = 0;
     for (std::size_t k = 0; k < m; ++k) {
@@ -80,35 +80,45 @@ class Grid {
  private:
   const std::vector<double>& points() const { return repeats_ ? ut_ : t_; }
 
+  // Sides of point k that reach the span (near the log's ends one does not).
+  bool LoSpans(const std::vector<double>& t, std::size_t k) const { return k > 0 && t[k] - t[lo_[k]] >= span_; }
+  bool HiSpans(const std::vector<double>& t, std::size_t k) const {
+    return k + 1 < t.size() && t[hi_[k]] - t[k] >= span_;
+  }
+
   void Velocities(const std::vector<double>& t, const std::vector<double>& y, std::vector<double>* out) const {
     const std::size_t n = t.size();
     std::vector<double>& v = *out;
     v.assign(n, 0.0);
     if (n == 2) v[0] = v[1] = (y[1] - y[0]) / (t[1] - t[0]);
     if (n < 3) return;
-    for (std::size_t k = 1; k + 1 < n; ++k) {
-      // Second-order three-point derivative on a non-uniform grid; the middle
-      // term is written as a difference so a constant y gives exactly 0.
-      const std::size_t l = lo_[k], r = hi_[k];
-      const double h1 = t[k] - t[l], h2 = t[r] - t[k];
-      const double d1 = (y[k] - y[l]) / h1, d2 = (y[r] - y[k]) / h2;
-      v[k] = (h2 * d1 + h1 * d2) / (h1 + h2);
-    }
-    // One-sided second-order at the ends, from the end point and the next two
-    // stencil points inward (the neighbours when the log is too short).
-    std::size_t a = hi_[0], b = hi_[a];
-    if (b == a) a = 1, b = 2;
-    {
-      const double h1 = t[a] - t[0], h2 = t[b] - t[a];
-      const double d1 = (y[a] - y[0]) / h1, d2 = (y[b] - y[a]) / h2;
-      v[0] = d1 - h1 * (d2 - d1) / (h1 + h2);
-    }
-    a = lo_[n - 1], b = lo_[a];
-    if (b == a) a = n - 2, b = n - 3;
-    {
-      const double g2 = t[n - 1] - t[a], g1 = t[a] - t[b];
-      const double e2 = (y[n - 1] - y[a]) / g2, e1 = (y[a] - y[b]) / g1;
-      v[n - 1] = e2 + g2 * (e2 - e1) / (g1 + g2);
+    // Second-order three-point derivatives on a non-uniform grid: central at
+    // k from a < k < b (the middle term written as a difference so a constant
+    // y gives exactly 0), one-sided at k from k < a < b or b < a < k.
+    auto central = [&](std::size_t a, std::size_t k, std::size_t b) {
+      const double h1 = t[k] - t[a], h2 = t[b] - t[k];
+      const double d1 = (y[k] - y[a]) / h1, d2 = (y[b] - y[k]) / h2;
+      return (h2 * d1 + h1 * d2) / (h1 + h2);
+    };
+    auto forward = [&](std::size_t k, std::size_t a, std::size_t b) {
+      const double h1 = t[a] - t[k], h2 = t[b] - t[a];
+      const double d1 = (y[a] - y[k]) / h1, d2 = (y[b] - y[a]) / h2;
+      return d1 - h1 * (d2 - d1) / (h1 + h2);
+    };
+    auto backward = [&](std::size_t k, std::size_t a, std::size_t b) {
+      const double g2 = t[k] - t[a], g1 = t[a] - t[b];
+      const double e2 = (y[k] - y[a]) / g2, e1 = (y[a] - y[b]) / g1;
+      return e2 + g2 * (e2 - e1) / (g1 + g2);
+    };
+    for (std::size_t k = 0; k < n; ++k) {
+      const bool lo = LoSpans(t, k), hi = HiSpans(t, k);
+      // Where one side is short (the first and last span of the log), one-sided
+      // over the long side: a short step would amplify position noise.
+      if (hi && !lo && hi_[hi_[k]] > hi_[k]) v[k] = forward(k, hi_[k], hi_[hi_[k]]);
+      else if (lo && !hi && lo_[lo_[k]] < lo_[k]) v[k] = backward(k, lo_[k], lo_[lo_[k]]);
+      else if (k == 0) v[k] = forward(0, 1, 2);
+      else if (k + 1 == n) v[k] = backward(n - 1, n - 2, n - 3);
+      else v[k] = central(lo_[k], k, hi_[k]);
     }
   }
 
@@ -117,17 +127,22 @@ class Grid {
     std::vector<double>& a = *out;
     a.assign(n, 0.0);
     if (n < 3) return;
+    std::size_t first = n, last = 0;  // points whose both sides reach the span
     for (std::size_t k = 1; k + 1 < n; ++k) {
       const std::size_t l = lo_[k], r = hi_[k];
       const double h1 = t[k] - t[l], h2 = t[r] - t[k];
       const double d1 = (y[k] - y[l]) / h1, d2 = (y[r] - y[k]) / h2;
       a[k] = 2.0 * (d2 - d1) / (h1 + h2);
+      if (LoSpans(t, k) && HiSpans(t, k)) first = std::min(first, k), last = k;
     }
-    a[0] = a[1];
-    a[n - 1] = a[n - 2];
+    if (first > last) first = 1, last = n - 2;
+    // Within a span of the ends: the value of the nearest full stencil.
+    for (std::size_t k = 0; k < first; ++k) a[k] = a[first];
+    for (std::size_t k = last + 1; k < n; ++k) a[k] = a[last];
   }
 
   const std::vector<double>& t_;
+  double span_;                      // k / rate is not exactly k steps of 1 / rate: a hair under
   bool repeats_ = false;
   std::vector<double> ut_;           // distinct times (when rows repeat one)
   std::vector<std::size_t> first_;   // first row of each distinct time, then t.size()

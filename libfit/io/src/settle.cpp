@@ -103,10 +103,10 @@ SettleEstimate EstimateSettle(const Log& log, const std::vector<char>& moving, c
     while (j < n && !moving[j] && station(j) == station(i)) ++j;
     const bool to_motion = j < n && moving[j];
     const double L = log.t_s[j - 1] - t_stop;
-    if (to_motion) durations.push_back(L);
     const std::size_t begin = i, end = j;
     i = j - 1;
-    if (L < 2 * bin) continue;
+    if (L < 2 * bin) continue;  // not a stop: the velocity flickering about its threshold
+    if (to_motion) durations.push_back(L);
     // Late reference: mean of the last late_fraction, outliers (> 5 robust sigma) out.
     late.clear();
     for (std::size_t r = begin; r < end; ++r)

@@ -39,8 +39,11 @@ namespace libfit::io {
 
 inline constexpr double kMaxPeriod_s = 10.0;          // slower: no sample in a dwell
 inline constexpr double kMinPeriod_s = 1e-5;          // faster than 100 kHz: no tracker
-inline constexpr double kMinPeakSpeed_mm_s = 5.0;     // a 600 mm move in 2 min
-inline constexpr double kMinPeakSpeed_deg_s = 0.5;
+// The fastest axis of a calibration run at 1 % of a glass robot's speed
+// still moves 30 mm/s (x 3200 mm/s, theta 180 deg/s at 100 %); t_s in
+// milliseconds makes it at most 3.2.
+inline constexpr double kMinPeakSpeed_mm_s = 20.0;
+inline constexpr double kMinPeakSpeed_deg_s = 2.0;
 inline constexpr double kMaxPeakSpeed_mm_s = 20000.0;
 inline constexpr double kMaxPeakSpeed_deg_s = 7200.0;
 inline constexpr double kCoarseQuantum_s = 0.1;

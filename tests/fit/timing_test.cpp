@@ -1,0 +1,133 @@
+// The time base and the settle window in the fit, against simulated truth:
+//  - the same program at 50 Hz, at 800 Hz with 1 ms stamps and at 1000 Hz
+//    gives the same dwell groups (within a few) and deltas that agree within
+//    their standard errors;
+//  - a lightly damped fork (zeta 0.03) gets a longer settle window and a
+//    warning, and its deltas come closer to the truth than with the fixed 1.5 s.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "libfit/fit/fit.hpp"
+#include "libfit/fit/identify.hpp"
+#include "libfit/model/paper.hpp"
+#include "sim_case.hpp"
+#include "sweep.hpp"
+
+namespace libfit::fit {
+namespace {
+
+struct RateRun {
+  FitProblem problem;
+  FitResult fit;
+};
+
+RateRun FitAt(const sim::Scenario& s, std::uint64_t seed, double quantum_s, const io::ClassifyOptions& co = {}) {
+  sim::SimOutput out = sim::Simulate(s, seed);
+  if (quantum_s > 0)
+    for (double& t : out.log.t_s) t = std::round(t / quantum_s) * quantum_s;
+  io::AddDerivedChannels(out.log);
+  io::ClassifySummary cs;
+  const auto cls = io::ClassifySamples(out.log, co, &cs);
+  RateRun r;
+  r.problem = MakeFitProblem({out.log}, {cls}, GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
+  SetClassification(&r.problem, {cs});
+  r.fit = Fit(r.problem, PaperSpec(r.problem), FitOptions{});
+  return r;
+}
+
+// A short program (12 (z, theta) cells, arm out and back in 3 steps) so the
+// 1 kHz logs stay small.
+sim::Scenario ShortProgram(std::uint64_t seed, double rate_hz) {
+  sim::Scenario s = test::TestScenario(seed);
+  s.program.z_mm = {0.0, 0.5 * s.robot.z_max_mm, s.robot.z_max_mm};
+  s.program.x_steps = 3;
+  s.program.dwell_s = 3.5;
+  s.program.station_change_s = 5.0;
+  s.program.sample_rate_hz = rate_hz;
+  return s;
+}
+
+TEST(FitTiming, SameGroupsAndDeltasAtAnyRate) {
+  const std::uint64_t seed = libfit::test::Seed() + 61;
+  struct Case {
+    double rate_hz, quantum_s;
+  } cases[] = {{50.0, 0.0}, {800.0, 1e-3}, {1000.0, 0.0}};
+  std::vector<RateRun> runs;
+  for (const Case& c : cases) runs.push_back(FitAt(ShortProgram(seed, c.rate_hz), seed, c.quantum_s));
+  const sim::Scenario truth = ShortProgram(seed, 50.0);
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const RateRun& r = runs[k];
+    ASSERT_TRUE(r.fit.summary.usable) << r.fit.summary.message;
+    const io::ClassifySummary& cs = r.problem.counts.classification.at(0);
+    std::printf("%.0f Hz (quantum %.3g s): period %.6g s, %d groups, %zu relock rows, %zu breaks, settle %.3f s (%s)\n",
+                cases[k].rate_hz, cs.time_base.quantum_s, cs.time_base.period_s, r.problem.num_groups(), cs.relock,
+                cs.beam_breaks, cs.settle.window_s, cs.settle.basis.c_str());
+    EXPECT_NEAR(cs.time_base.period_s, 1.0 / cases[k].rate_hz, 1e-3 / cases[k].rate_hz);
+    EXPECT_TRUE(r.problem.counts.warnings.empty()) << r.problem.counts.warnings.front();
+    EXPECT_LE(cs.relock, 3 * cs.beam_breaks);  // re-lock rows only after real breaks
+    EXPECT_NEAR(r.problem.num_groups(), runs[0].problem.num_groups(), 3) << cases[k].rate_hz;
+    EXPECT_NEAR(cs.settle.window_s, runs[0].problem.counts.classification[0].settle.window_s, 0.3);
+    const model::Deltas d = model::PaperDeltas(r.fit.model);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 4; ++j) {
+        const double t = truth.robot.deltas_mm[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
+        EXPECT_LE(std::abs(d[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] - t),
+                  4.0 * r.fit.CoefficientStdError(i * 4 + j))
+            << cases[k].rate_hz << " Hz delta_" << i + 1 << j + 1;
+      }
+  }
+  // Pairwise: the deltas agree within their combined standard errors.
+  for (std::size_t a = 0; a < runs.size(); ++a)
+    for (std::size_t b = a + 1; b < runs.size(); ++b) {
+      const model::Deltas da = model::PaperDeltas(runs[a].fit.model), db = model::PaperDeltas(runs[b].fit.model);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 4; ++j) {
+          const double sa = runs[a].fit.CoefficientStdError(i * 4 + j), sb = runs[b].fit.CoefficientStdError(i * 4 + j);
+          EXPECT_LE(std::abs(da[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] -
+                             db[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)]),
+                    3.0 * std::hypot(sa, sb))
+              << cases[a].rate_hz << " vs " << cases[b].rate_hz << " Hz delta_" << i + 1 << j + 1;
+        }
+    }
+}
+
+double DeltaRmsError(const sim::Scenario& s, const FitResult& r) {
+  const model::Deltas d = model::PaperDeltas(r.model);
+  double ss = 0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) {
+      const double e = d[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] -
+                       s.robot.deltas_mm[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
+      ss += e * e;
+    }
+  return std::sqrt(ss / 12.0);
+}
+
+TEST(FitTiming, LightlyDampedForkGetsItsSettleWindow) {
+  const std::uint64_t seed = libfit::test::Seed() + 62;
+  sim::Scenario s = test::TestScenario(seed);
+  s.robot.vibration.damping = 0.03;
+  s.program.sample_rate_hz = 25.0;
+  const RateRun data = FitAt(s, seed, 0.0);
+  io::ClassifyOptions fixed;
+  fixed.settle_from_data = false;
+  const RateRun old = FitAt(s, seed, 0.0, fixed);
+  ASSERT_TRUE(data.fit.summary.usable && old.fit.summary.usable);
+  const io::SettleEstimate& e = data.problem.counts.classification[0].settle;
+  // zeta omega = 0.03 x 2 pi 3 Hz = 0.565 1/s; the 4 s dwells are too short.
+  EXPECT_NEAR(e.decay_per_s, 0.03 * 2 * M_PI * 3.0, 0.15);
+  EXPECT_EQ(e.basis, "dwell-limited");
+  EXPECT_GT(e.needed_s, s.program.dwell_s);
+  EXPECT_GT(e.window_s, 2.5);
+  ASSERT_FALSE(data.problem.counts.warnings.empty());
+  EXPECT_NE(data.problem.counts.warnings[0].find("shorter than the structure needs"), std::string::npos);
+  const double err_data = DeltaRmsError(s, data.fit), err_fixed = DeltaRmsError(s, old.fit);
+  std::printf("zeta 0.03: window %.2f s (needed %.2f s): delta rms error %.4f mm; fixed 1.5 s: %.4f mm\n", e.window_s,
+              e.needed_s, err_data, err_fixed);
+  EXPECT_LT(err_data, 0.5 * err_fixed);
+}
+
+}  // namespace
+}  // namespace libfit::fit
