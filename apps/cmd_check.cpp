@@ -46,7 +46,9 @@ int Run(const Args& a) {
     throw io::InputError(a.comp, le.line, le.column, le.message);
   io::Log log = io::ReadLog(a.log, io::ReadOptions{});
   io::AddDerivedChannels(log);
-  const std::vector<std::vector<io::SampleClass>> classes = {io::ClassifySamples(log, io::ClassifyOptions{})};
+  io::ClassifySummary cs;
+  const std::vector<std::vector<io::SampleClass>> classes = {io::ClassifySamples(log, io::ClassifyOptions{}, &cs)};
+  for (const std::string& w : cs.warnings) std::cerr << "deflect check: warning: " << w << "\n";
   fit::FitProblem problem = fit::MakeFitProblem({log}, classes, fit::GroupingOptions{}, cf.x_max_mm, cf.z_max_mm);
   for (const auto& v : cf.model.variables())
     if (problem.FindChannel(v) < 0)

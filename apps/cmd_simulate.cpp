@@ -20,6 +20,7 @@ struct Args {
   std::string scenario, out, truth, truth_rows;
   std::vector<std::string> split;
   std::uint64_t seed = 1;
+  int time_decimals = libfit::io::WriteOptions{}.time_decimals;
 };
 
 int Run(const Args& a) {
@@ -27,6 +28,10 @@ int Run(const Args& a) {
     throw libfit::io::InputError("", 0, 0, "simulate: give --out LOG.csv and/or --split TRACKER.csv CONTROLLER.csv");
   if (!a.split.empty() && a.split.size() != 2)
     throw libfit::io::InputError("", 0, 0, "simulate: --split takes two files: TRACKER.csv CONTROLLER.csv");
+  libfit::io::WriteOptions wo;
+  wo.time_decimals = a.time_decimals;
+  std::string why;
+  if (!wo.IsValid(&why)) throw libfit::io::InputError("", 0, 0, "simulate: --time-decimals: " + why);
   const libfit::sim::Scenario s = libfit::sim::ReadScenarioFile(a.scenario);
   libfit::sim::SimOptions opt;
   opt.split = !a.split.empty();
@@ -38,10 +43,10 @@ int Run(const Args& a) {
     files.push_back(std::make_unique<libfit::io::AtomicFile>(path));
     return files.back()->stream();
   };
-  if (!a.out.empty()) libfit::io::WriteLog(open(a.out), r.log);
+  if (!a.out.empty()) libfit::io::WriteLog(open(a.out), r.log, wo);
   if (opt.split) {
-    libfit::io::WriteTrackerLog(open(a.split[0]), r.tracker_log, r.clock_offset_s);
-    libfit::io::WriteControllerLog(open(a.split[1]), r.controller_log, 0.0);
+    libfit::io::WriteTrackerLog(open(a.split[0]), r.tracker_log, r.clock_offset_s, wo);
+    libfit::io::WriteControllerLog(open(a.split[1]), r.controller_log, 0.0, wo);
   }
   nlohmann::json truth = r.truth;
   truth["files"] = {{"log", a.out}, {"truth_rows", a.truth_rows}};
@@ -66,5 +71,6 @@ DEFLECT_COMMAND("simulate", "Simulate a laser-tracker calibration log with groun
   sub.add_option("--truth-rows", a->truth_rows, "Per-row truth CSV (class, sag, components)");
   sub.add_option("--seed", a->seed, "Random seed (deterministic output per seed)");
   sub.add_option("--split", a->split, "Also write TRACKER.csv CONTROLLER.csv with a clock offset")->expected(2);
+  sub.add_option("--time-decimals", a->time_decimals, "Decimals of t_s (default 4; 3: stamps rounded to 1 ms)");
   return std::function<int()>([a] { return Run(*a); });
 });

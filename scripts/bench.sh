@@ -3,6 +3,8 @@
 # table of ratios, each figure against a baseline measured in the same run:
 #   log parse MB/s            vs getline+strtod over the same bytes (io_bench)
 #   fit time vs rows 10k..1M  vs the 10k-row fit (deflect fit end to end on deflect simulate logs)
+#   fit time vs sample rate   one program at 10..1000 Hz (800 Hz with 1 ms stamps) vs `deflect check`
+#                             of the same log (reading + classifying it): the fit beyond reading is flat
 #   runtime ns per call       vs a plain polynomial of the same function (runtime_bench),
 #                             portable x86-64 build and again built with -march=native (FMA)
 #   interpolator ns per tick  vs Orocos KDL path sample + IK (interp_bench)
@@ -60,6 +62,34 @@ PY
   echo "$rows $((n - 1)) $(echo "$t1 - $t0" | bc -l)" >> "$work/fit_times.txt"
 done
 
+# Fit time against sample rate: data/clean's program at each rate, written
+# with 4 decimals of t_s, or 3 (stamps rounded to 1 ms, steps of 1 and 2 ms
+# at 800 Hz). Baseline in the same run: `deflect check` of the same log with
+# the fitted file, which reads and classifies it but fits no model. CPU
+# seconds (user + system) of each process.
+: > "$work/rate_times.txt"
+for spec in 10:4 50:4 100:4 200:4 500:4 800:3 1000:4; do
+  rate=${spec%%:*} dec=${spec##*:}
+  /usr/bin/python3 - "$rate" "$work/scenario_r$rate.json" <<'PY'
+import json, sys
+s = json.load(open('data/clean/scenario.json'))
+s['program']['sample_rate_hz'] = float(sys.argv[1])
+json.dump(s, open(sys.argv[2], 'w'))
+PY
+  echo "-- deflect simulate + fit + check, $rate Hz ($dec decimals of t_s)" >&2
+  log="$work/log_r$rate.csv"
+  "$deflect" simulate "$work/scenario_r$rate.json" --seed 1001 --time-decimals "$dec" --out "$log" \
+    --truth "$work/truth_r$rate.json" 2>/dev/null
+  n=$(grep -vc '^#' "$log"); mb=$(du -m "$log" | cut -f1)
+  /usr/bin/time -f "%U %S %M" -o "$work/fit_r$rate.time" "$deflect" fit "$log" --out "$work/comp_r$rate.json" \
+    --report "$work/report_r$rate.json" --quiet 2>/dev/null
+  /usr/bin/time -f "%U %S %M" -o "$work/check_r$rate.time" "$deflect" check "$work/comp_r$rate.json" "$log" \
+    >/dev/null 2>&1 || true
+  groups=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['samples']['groups'])" "$work/report_r$rate.json")
+  echo "$rate $dec $((n - 1)) $mb $(cat "$work/fit_r$rate.time") $(cat "$work/check_r$rate.time") $groups" >> "$work/rate_times.txt"
+  rm -f "$log"
+done
+
 echo "-- scipy least_squares vs deflect fit (100k rows)" >&2
 /usr/bin/python3 scripts/bench_scipy_fit.py "$work/log_100000.csv" --deflect "$deflect" > "$work/scipy.txt"
 
@@ -100,6 +130,14 @@ for _, n, t in fit:
     n, t = float(n), float(t)
     rows.append((f'deflect fit {n / 1e3:.0f}k rows', f'{t:.2f} s', f'fit of {r0 / 1e3:.0f}k rows {t0:.2f} s',
                  f'{t / t0:.1f}x time for {n / r0:.1f}x rows'))
+for l in open(f'{w}/rate_times.txt'):
+    rate, dec, n, mb, uf, sf, mf, uc, sc_, mc, groups = l.split()
+    tf, tc = float(uf) + float(sf), float(uc) + float(sc_)  # CPU s: robust to a shared machine
+    stamp = ' (1 ms stamps)' if dec == '3' else ''
+    rows.append((f'deflect fit {rate} Hz{stamp}, {int(n) / 1e3:.0f}k rows ({mb} MB), {groups} groups',
+                 f'{tf:.2f} s CPU, {int(mf) / 1024:.0f} MB peak',
+                 f'check (read + classify) {tc:.2f} s CPU',
+                 f'{tf - tc:+.2f} s beyond reading'))
 sc = open(f'{w}/scipy.txt').read()
 ts = re.search(r'total ([\d.]+) s', sc); td = re.search(r'deflect fit \(end to end[^:]*: ([\d.]+) s', sc)
 if ts and td:

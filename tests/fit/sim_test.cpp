@@ -123,9 +123,11 @@ TEST(FitSim, DzMatchesTruthAtMeasuredDirections) {
 
 // Calibration study: over N seeded simulations, the share of grid points
 // where the truth lies within +-2 sigma of the prediction. N from
-// --sweeps=N when given (the report's figure: --sweeps=50), else 2.
+// --sweeps=N when given (the report's figure: --sweeps=50, 97.9 %), else 4:
+// a simulation's grid points share its 12 deltas, and the first two seeds
+// alone have every point within 2 sigma.
 TEST(FitSim, UncertaintyIsCalibrated) {
-  const int n = libfit::test::Sweeps() == 2000 ? 2 : libfit::test::Sweeps();
+  const int n = libfit::test::Sweeps() == 2000 ? 4 : libfit::test::Sweeps();
   int inside = 0, points = 0;
   double worst_rms = 0.0;
   for (int k = 0; k < n; ++k) {

@@ -57,7 +57,7 @@ TEST(Settle, RingDownNeedsMoreThanTheDefault) {
   const double A = 0.2, sigma = 0.02;
   const ClassifySummary s = Classify(RingingLog(p, 100.0, A, sigma, 6));
   const SettleEstimate& e = s.settle;
-  const double truth = TrueNeeded(A, sigma, SettleOptions{}.tolerance);  // 3.5 s
+  const double truth = TrueNeeded(A, sigma, SettleOptions{}.tolerance);  // 2.6 s
   EXPECT_EQ(e.basis, "data");
   EXPECT_GE(e.dwells, 55u);
   EXPECT_NEAR(e.decay_per_s, kAlpha, 0.2 * kAlpha);
@@ -73,11 +73,11 @@ TEST(Settle, RingDownNeedsMoreThanTheDefault) {
 TEST(Settle, DwellsShorterThanTheRingDownWarn) {
   std::mt19937_64 rng(7);
   const synth::Program p = synth::Program::Random(rng, 80, 2.0, 3.0);
-  const double A = 0.2, sigma = 0.02;
+  const double A = 0.4, sigma = 0.02;
   const ClassifySummary s = Classify(RingingLog(p, 100.0, A, sigma, 8));
   const SettleEstimate& e = s.settle;
   EXPECT_EQ(e.basis, "dwell-limited");
-  EXPECT_NEAR(e.needed_s, TrueNeeded(A, sigma, 0.5), 0.6);  // extrapolated past the dwells
+  EXPECT_NEAR(e.needed_s, TrueNeeded(A, sigma, SettleOptions{}.tolerance), 0.6);  // extrapolated past the dwells
   EXPECT_TRUE(e.extrapolated);
   EXPECT_NEAR(e.window_s, std::max(1.5, e.dwell_median_s - SettleOptions{}.hold_s), 1e-12);
   // The ringing left at the window, from the fitted decay against the closed form.
@@ -104,13 +104,13 @@ TEST(Settle, WeakRingingKeepsTheDefault) {
   // Within tolerance after about 1 s: not enough to go below the default.
   std::mt19937_64 rng(11);
   const synth::Program p = synth::Program::Random(rng, 60, 3.0, 5.0);
-  const double A = 0.03, sigma = 0.02;
-  ASSERT_LT(TrueNeeded(A, sigma, 0.5), 1.5);
-  ASSERT_GT(TrueNeeded(A, sigma, 0.5), 0.5);
+  const double A = 0.06, sigma = 0.02;
+  ASSERT_LT(TrueNeeded(A, sigma, SettleOptions{}.tolerance), 1.5);
+  ASSERT_GT(TrueNeeded(A, sigma, SettleOptions{}.tolerance), 0.5);
   const ClassifySummary s = Classify(RingingLog(p, 100.0, A, sigma, 12));
   EXPECT_EQ(s.settle.basis, "default");
   EXPECT_EQ(s.settle.window_s, 1.5);
-  EXPECT_NEAR(s.settle.needed_s, TrueNeeded(A, sigma, 0.5), 0.5);
+  EXPECT_NEAR(s.settle.needed_s, TrueNeeded(A, sigma, SettleOptions{}.tolerance), 0.5);
 }
 
 TEST(Settle, TooFewDwellsKeepTheDefault) {
@@ -133,7 +133,7 @@ TEST(Settle, SameEstimateAtAnyRateAndRounding) {
   const ClassifySummary fs = Classify(fast);
   EXPECT_EQ(fs.relock, 0u);
   EXPECT_NEAR(fs.settle.needed_s, a.needed_s, 0.3);
-  EXPECT_NEAR(fs.settle.needed_s, TrueNeeded(A, sigma, 0.5), 0.4);
+  EXPECT_NEAR(fs.settle.needed_s, TrueNeeded(A, sigma, SettleOptions{}.tolerance), 0.4);
   EXPECT_EQ(fs.settle.basis, a.basis);
 }
 

@@ -508,6 +508,7 @@ TEST(Simulate, ReaderClassificationMatchesTruth) {
   const libfit::io::Log back = libfit::io::ParseLog(Written(r.log), "classes.csv", {});
   libfit::io::ClassifyOptions o;
   o.settle_s = s.classes.settle_s;
+  o.settle_from_data = false;  // the truth's window, not the ring-down estimate
   o.relock_samples = s.tracker.relock_samples;
   const auto cls = libfit::io::ClassifySamples(back, o);
   ASSERT_EQ(cls.size(), r.rows.size());

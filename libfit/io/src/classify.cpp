@@ -186,8 +186,8 @@ std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& 
                 G(a.travel) + (a.angle ? " deg" : " mm");
     throw InputError(log.path, LineOf(log, fastest->peak_row), tcol,
                      "t_s is not in seconds: the axes move at most " + what + " (a robot moves >= " +
-                         G(kMinPeakSpeed_mm_s) + " mm/s or " + G(kMinPeakSpeed_deg_s) + " deg/s); period " +
-                         G(tb.period_s) + UnitHint(tb.period_s));
+                         G(kMinPeakSpeed_mm_s) + " mm/s or " + G(kMinPeakSpeed_deg_s) + " deg/s); t_s advances " +
+                         G(tb.period_s) + " per row" + UnitHint(tb.period_s));
   }
   if (s.stalled_rows > 0) {
     s.warnings.push_back(FormatLocation(log.path, LineOf(log, first_stall), tcol) + ": t_s does not advance while the axes move (" +

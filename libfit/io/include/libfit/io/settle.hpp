@@ -34,7 +34,10 @@ namespace libfit::io {
 struct SettleOptions {
   double default_s = 1.5;       // the window unless the data need more or prove less is enough
   double min_s = 0.25;          // shortest window the data can prove
-  double tolerance = 0.5;       // settled: ringing rms <= tolerance x the per-axis noise sigma
+  // Settled: ringing rms <= tolerance x the per-axis noise sigma. Over 50
+  // simulated calibrations (zeta 0.1) the mean dz error was 0.77 um with 1,
+  // 0.94 um with 0.5 (a longer window, fewer samples), 0.91 um with a fixed 1.5 s.
+  double tolerance = 1.0;
   double bin_s = 0.25;          // tau bins (widened to 2 sample periods for slow logs)
   double late_fraction = 0.3;   // the reference is the mean of a dwell's last 30 %
   double hold_s = 1.0;          // settled time a dwell needs after the window (averaging)
