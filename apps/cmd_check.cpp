@@ -44,12 +44,13 @@ int Run(const Args& a) {
   libfit::runtime::LoadError le;
   if (libfit::runtime::LoadCompFilePath(a.comp, &cf, &le) != libfit::runtime::LoadStatus::kOk)
     throw io::InputError(a.comp, le.line, le.column, le.message);
-  io::Log log = io::ReadLog(a.log, io::ReadOptions{});
-  io::AddDerivedChannels(log);
+  std::vector<io::Log> logs;  // one log, not copied: MakeFitProblem takes a list
+  logs.push_back(io::ReadLog(a.log, io::ReadOptions{}));
+  io::AddDerivedChannels(logs[0]);
   io::ClassifySummary cs;
-  const std::vector<std::vector<io::SampleClass>> classes = {io::ClassifySamples(log, io::ClassifyOptions{}, &cs)};
+  const std::vector<std::vector<io::SampleClass>> classes = {io::ClassifySamples(logs[0], io::ClassifyOptions{}, &cs)};
   for (const std::string& w : cs.warnings) std::cerr << "deflect check: warning: " << w << "\n";
-  fit::FitProblem problem = fit::MakeFitProblem({log}, classes, fit::GroupingOptions{}, cf.x_max_mm, cf.z_max_mm);
+  fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, cf.x_max_mm, cf.z_max_mm);
   for (const auto& v : cf.model.variables())
     if (problem.FindChannel(v) < 0)
       throw io::InputError(a.log, 0, 0, "the compensation needs channel '" + v + "', which the log lacks");

@@ -150,6 +150,7 @@ void CheckAgainstTruth(const ClassifyOptions& o, std::uint64_t seed) {
   EXPECT_GT(s.dynamic, log.size() / 5);
   EXPECT_GT(s.relock, 0u);
   EXPECT_GE(s.motion_segments, 20u);
+  EXPECT_EQ(s.motion_segments, truth.boundaries.size() / 2);  // one per move
 }
 
 // The truth is computed with the fixed window settle_s; the window estimated

@@ -102,12 +102,16 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       const bool v = log.valid.empty() || log.valid[i] != 0;
       return v && std::isfinite(log.X_mm[i]) && std::isfinite(log.Y_mm[i]) && std::isfinite(log.Z_mm[i]);
     };
+    std::size_t per_class[4] = {0, 0, 0, 0};  // by io::SampleClass value
     for (std::size_t i = 0; i < n; ++i) {
       io::SampleClass c = io::SampleClass::kSettled;
       if (cls) c = (*cls)[i];
       else if (!settled(i)) c = io::SampleClass::kNoMeasurement;
-      p.counts.by_class[io::ToString(c)] += 1;
+      ++per_class[static_cast<int>(c) & 3];
     }
+    for (io::SampleClass c : {io::SampleClass::kSettled, io::SampleClass::kNoMeasurement, io::SampleClass::kDynamic,
+                              io::SampleClass::kRelock})
+      if (per_class[static_cast<int>(c)] > 0) p.counts.by_class[io::ToString(c)] += per_class[static_cast<int>(c)];
     auto bridges = [&](std::size_t i) {
       if (!cls) return !log.measured(i);
       return (*cls)[i] == io::SampleClass::kNoMeasurement || (*cls)[i] == io::SampleClass::kRelock;

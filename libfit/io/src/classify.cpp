@@ -256,7 +256,7 @@ std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& 
     if (moving[i]) {
       // One motion: moving rows closer than two difference spans (the
       // velocity flickers about its threshold as a move starts and ends).
-      if (!have_motion || t - last_motion_t > 2 * s.span_s) ++s.motion_segments;
+      if (!have_motion || (!moving[i - 1] && t - last_motion_t > 2 * s.span_s)) ++s.motion_segments;
       have_motion = true;
       last_motion_t = t;
     }
