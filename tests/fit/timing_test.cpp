@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/identify.hpp"
@@ -127,6 +128,55 @@ TEST(FitTiming, LightlyDampedForkGetsItsSettleWindow) {
   std::printf("zeta 0.03: window %.2f s (needed %.2f s): delta rms error %.4f mm; fixed 1.5 s: %.4f mm\n", e.window_s,
               e.needed_s, err_data, err_fixed);
   EXPECT_LT(err_data, 0.5 * err_fixed);
+}
+
+TEST(FitTiming, ImplausibleAccountingWarns) {
+  const std::uint64_t seed = libfit::test::Seed() + 63;
+  const sim::Scenario s = ShortProgram(seed, 50.0);
+  sim::SimOutput out = sim::Simulate(s, seed);
+  // A logger that drops 3 rows in every 50: real gaps, each followed by re-lock rows.
+  io::Log log = out.log;
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < log.size(); ++i)
+    if (i % 50 < 47) keep.push_back(i);
+  auto pick = [&](auto& v) {
+    if (v.size() != out.log.size()) return;
+    auto w = v;
+    v.clear();
+    for (std::size_t i : keep) v.push_back(w[i]);
+  };
+  pick(log.t_s), pick(log.z_mm), pick(log.theta_deg), pick(log.x_mm), pick(log.T_mm), pick(log.X_mm);
+  pick(log.Y_mm), pick(log.Z_mm), pick(log.station), pick(log.valid), pick(log.comp_mm), pick(log.line);
+  for (auto& c : log.extra) pick(c.values);
+  // Encoder noise of 1 um on z and a pose tolerance below it: every row its own group.
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<int> enc(-1, 1);
+  for (double& z : log.z_mm) z += 1e-3 * enc(rng);
+  io::AddDerivedChannels(log);
+  io::ClassifySummary cs;
+  const auto cls = io::ClassifySamples(log, io::ClassifyOptions{}, &cs);
+  GroupingOptions go;
+  go.pose_tol_mm = 1e-4;
+  FitProblem p = MakeFitProblem({log}, {cls}, go, s.robot.x_max_mm, s.robot.z_max_mm);
+  SetClassification(&p, {cs});
+  const double measured = static_cast<double>(cs.total - cs.no_measurement);
+  ASSERT_GT(static_cast<double>(cs.relock), kMaxRelockFraction * measured);  // 3 of 50 rows
+  ASSERT_EQ(p.counts.warnings.size(), 3u);
+  const char* expect[] = {"are re-lock rows after", "much shorter than the settle window", "dwell groups from"};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NE(p.counts.warnings[static_cast<std::size_t>(k)].find(expect[k]), std::string::npos)
+        << p.counts.warnings[static_cast<std::size_t>(k)];
+    EXPECT_NE(p.counts.warnings[static_cast<std::size_t>(k)].find("sample period 0.02 s (50 Hz), time-stamp quantum 0.02 s"),
+              std::string::npos)
+        << p.counts.warnings[static_cast<std::size_t>(k)];
+  }
+  // The same log with its rows and a sane tolerance: no warning.
+  io::Log whole = out.log;
+  io::AddDerivedChannels(whole);
+  const auto cw = io::ClassifySamples(whole, io::ClassifyOptions{}, &cs);
+  FitProblem q = MakeFitProblem({whole}, {cw}, GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
+  SetClassification(&q, {cs});
+  EXPECT_TRUE(q.counts.warnings.empty()) << q.counts.warnings.front();
 }
 
 }  // namespace
