@@ -93,7 +93,7 @@ SettleEstimate EstimateSettle(const Log& log, const std::vector<char>& moving, c
   if (log.X_mm.size() != n || log.Y_mm.size() != n || log.Z_mm.size() != n) return e;
 
   std::vector<double> durations;
-  std::vector<std::vector<double>> pooled;  // per bin: each dwell's mean square
+  std::vector<std::vector<double>> pooled;   // per bin: each dwell's median d^2
   std::vector<std::vector<double>> rows_d2;  // per bin of the current dwell
   std::vector<std::size_t> late;
   for (std::size_t i = 1; i < n; ++i) {
