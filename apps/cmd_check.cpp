@@ -82,7 +82,9 @@ int Run(const Args& a) {
   std::vector<std::vector<io::SampleClass>> classes;
   for (auto& l : logs) {
     io::AddDerivedChannels(l);
-    classes.push_back(io::ClassifySamples(l, io::ClassifyOptionsFor(l)));
+    io::ClassifySummary cs;
+    classes.push_back(io::ClassifySamples(l, io::ClassifyOptionsFor(l), &cs));
+    for (const std::string& w : cs.warnings) std::cerr << "deflect check: warning: " << w << "\n";
   }
   const std::string log_name = a.log.empty() ? a.controller : a.log;
   fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, cf.x_max_mm, cf.z_max_mm);

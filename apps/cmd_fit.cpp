@@ -3,6 +3,7 @@
 // Joint tracker registration + deflection fit (issue 4; contract sections 3, 4).
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <iostream>
 #include <memory>
@@ -45,6 +46,7 @@ struct Args {
   std::vector<std::string> logs, trackers;
   std::string controller, out, report, model = "paper", folds = "auto", loss = "huber";
   std::string plots_dir, html;  // --plots DIR, --html FILE (issue 8)
+  std::string settle = "auto";  // --settle auto|S
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
   double clock_window_s = io::StationMergeOptions{}.clock_window_s;
   double level_sigma_arcsec = fit::FitOptions{}.level_sigma_arcsec;
@@ -158,13 +160,30 @@ int Run(const Args& a) {
     for (const auto& l : logs) all.push_back(&l);
     io::CheckSameRobot(all);  // logs that contradict each other are refused, naming both
   }
+  // Classify (time base, motion, settle window from the ring-down unless --settle S), then group.
+  io::ClassifyOptions co;
+  if (a.settle != "auto") {
+    char* end = nullptr;
+    co.settle_s = std::strtod(a.settle.c_str(), &end);
+    if (a.settle.empty() || *end != '\0' || !(co.settle_s >= 0) || !std::isfinite(co.settle_s))
+      throw io::InputError("", 0, 0, "fit: --settle must be auto or a time in seconds >= 0, got '" + a.settle + "'");
+    co.settle_from_data = false;
+  }
   std::vector<std::vector<io::SampleClass>> classes;
+  std::vector<io::ClassifySummary> summaries;
   for (auto& log : logs) {
+    io::Progress pr("fit: classifying " + log.path, 0);
     io::AddDerivedChannels(log);
     io::AddLagChannels(log, io::DefaultLagTimes());
-    classes.push_back(io::ClassifySamples(log, io::ClassifyOptionsFor(log)));
+    io::ClassifyOptions lo = io::ClassifyOptionsFor(log);  // stop-and-measure exports: no re-lock rule
+    lo.settle_s = co.settle_s;
+    lo.settle_from_data = co.settle_from_data;
+    summaries.emplace_back();
+    classes.push_back(io::ClassifySamples(log, lo, &summaries.back()));
   }
-  const fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, a.x_max_mm, a.z_max_mm);
+  fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, a.x_max_mm, a.z_max_mm);
+  fit::SetClassification(&problem, std::move(summaries));
+  for (const std::string& w : problem.counts.warnings) std::cerr << "deflect fit: warning: " << w << "\n";
 
   fit::PipelineResult pr = fit::RunFit(problem, po);
   if (!pr.final_fit.fit.summary.usable)
@@ -310,6 +329,8 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                                  "Search +- this (s) around the offset the logs' time origins give (default 60)");
                   sub.add_option("--level-sigma", a->level_sigma_arcsec,
                                  "Level accuracy of a leveled tracker (arcsec, default 2; 0: no level prior)");
+                  sub.add_option("--settle", a->settle,
+                                 "Settle window after motion: auto (from the ring-down, default) or seconds");
                   sub.add_flag("--no-diagnose", a->no_diagnose, "Skip the residual diagnosis");
                   sub.add_option("--plots", a->plots_dir, "Directory for the diagnostic plots (PNG, created if missing)");
                   sub.add_option("--html", a->html, "Self-contained HTML report (tables, text report, plots)");

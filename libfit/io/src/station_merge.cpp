@@ -1,5 +1,7 @@
 #include "libfit/io/station_merge.hpp"
 
+#include "libfit/io/time_base.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -115,7 +117,7 @@ std::vector<Log> MergeStations(const std::vector<Log>& trackers, const Log& cont
     s.tracker_path = t.path;
     s.origin_offset_s = OriginOffset(t, controller);
     MergeOptions mo = o.merge;
-    mo.points = t.size() >= 2 && MedianTimeStep(t.t_s) > o.point_period_s;
+    mo.points = t.size() >= 2 && EstimateTimeBase(t.t_s).median_step_s > o.point_period_s;
     MergeSummary est;
     if (!std::isnan(mo.offset_s)) {
       s.offset_source = "given";
