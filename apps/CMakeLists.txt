@@ -6,7 +6,7 @@ add_executable(deflect main.cpp ${DEFLECT_COMMANDS})
 target_include_directories(deflect PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(deflect PRIVATE CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json libfit::model libfit::io)
 # Modules link in as they land.
-foreach(t libfit_runtime libfit_interp libfit_sim libfit_fit libfit_diag libfit_plot)
+foreach(t libfit_runtime libfit_interp libfit_sim libfit_fit libfit_diag libfit_plot libfit_plan)
   if(TARGET ${t})
     target_link_libraries(deflect PRIVATE ${t})
   endif()

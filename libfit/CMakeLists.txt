@@ -9,7 +9,7 @@ endif()
 
 # Offline side (toolkit): log I/O, simulator, fitter, diagnosis, plots.
 if(LIBFIT_BUILD_APPS)
-  foreach(sub io sim fit diag plot)
+  foreach(sub io sim fit diag plot plan)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
       add_subdirectory(${sub})
     endif()

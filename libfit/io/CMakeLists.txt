@@ -4,8 +4,8 @@ add_library(libfit_io ${LIBFIT_IO_SOURCES})
 add_library(libfit::io ALIAS libfit_io)
 target_include_directories(libfit_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(libfit_io PUBLIC libfit::model PRIVATE libfit::runtime)  # runtime: SHA-256
-# Path files (path_file.hpp): the interpolator's Program, parsed with nlohmann-json.
+# Path files (path_file.hpp) and the strict JSON reader (json_reader.hpp, public: nlohmann-json).
 find_package(fmt REQUIRED)
 find_package(nlohmann_json REQUIRED)
-target_link_libraries(libfit_io PUBLIC libfit::interp PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(libfit_io PUBLIC libfit::interp nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
 libfit_warnings(libfit_io)

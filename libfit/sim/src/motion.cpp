@@ -51,6 +51,19 @@ void Trapezoid::At(double tau, double* p, double* vel, double* acc) const noexce
   *acc = sgn * a_;
 }
 
+void ProgramLimits(const Scenario& s, AxisArray* v_max, AxisArray* a_max) {
+  const Robot& r = s.robot;
+  const double f = s.program.speed_fraction;
+  *v_max = {f * r.z.v_max, f * r.theta.v_max, f * r.x.v_max, f * r.T.v_max};
+  *a_max = {r.z.a_max, r.theta.a_max, r.x.a_max, r.T.a_max};
+}
+
+double MoveDuration(const AxisArray& from, const AxisArray& to, const AxisArray& v_max, const AxisArray& a_max) {
+  double d = 0.0;
+  for (int k = 0; k < kNumAxes; ++k) d = std::max(d, Trapezoid::Make(from[k], to[k], v_max[k], a_max[k]).duration());
+  return d;
+}
+
 void Timeline::MoveTo(const std::array<double, kNumAxes>& target, const std::array<double, kNumAxes>& v,
                       const std::array<double, kNumAxes>& a, double dwell_s) {
   Segment g;
@@ -75,12 +88,34 @@ void Timeline::MoveTo(const std::array<double, kNumAxes>& target, const std::arr
   segments_.push_back(g);
 }
 
+void Timeline::BuildPoses(const Scenario& s, const AxisArray& v, const AxisArray& a) {
+  const Program& p = s.program;
+  const Stop& first = p.poses.front();
+  pose_ = {first.z_mm, first.theta_deg, 0.0, first.T_mm};
+  station_ = first.station;
+  for (const Stop& q : p.poses) {
+    if (q.station != station_) {  // relocate the tracker: robot idle where it is
+      station_ = q.station;
+      relocating_ = true;
+      MoveTo(pose_, v, a, p.station_change_s);
+    }
+    relocating_ = !q.measure;
+    payload_ = q.payload_kg;
+    arm_ = q.arm_id;
+    MoveTo({q.z_mm, q.theta_deg, q.x_mm, q.T_mm}, v, a, q.dwell_s);
+    relocating_ = false;
+  }
+}
+
 Timeline::Timeline(const Scenario& s) {
   const Robot& r = s.robot;
   const Program& p = s.program;
-  const double f = p.speed_fraction;
-  const std::array<double, kNumAxes> v_grid = {f * r.z.v_max, f * r.theta.v_max, f * r.x.v_max, f * r.T.v_max};
-  const std::array<double, kNumAxes> a_grid = {r.z.a_max, r.theta.a_max, r.x.a_max, r.T.a_max};
+  AxisArray v_grid, a_grid;
+  ProgramLimits(s, &v_grid, &a_grid);
+  if (!p.poses.empty()) {
+    BuildPoses(s, v_grid, a_grid);
+    return;
+  }
   pose_ = {p.z_mm.front(), p.theta_deg.front(), 0.0, p.T_mm.front()};
   std::vector<double> xs;
   for (int k = 0; k < p.x_steps; ++k) xs.push_back(r.x_max_mm * k / (p.x_steps - 1));

@@ -1,15 +1,13 @@
 #include "libfit/sim/scenario.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <numbers>
-#include <set>
-#include <sstream>
 
 #include "libfit/io/error.hpp"
 #include "libfit/io/json_input.hpp"
 #include "libfit/io/json_locator.hpp"
 #include "libfit/io/reading.hpp"
+#include "libfit/io/json_reader.hpp"
 #include "libfit/model/basis.hpp"
 
 namespace libfit::sim {
@@ -20,105 +18,7 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-// Strict reader of one JSON object: typed fields with ranges, unknown keys rejected.
-// loc (may be null: no source text): errors name the line and column of the
-// offending value, or of its nearest existing parent.
-class Obj {
- public:
-  Obj(const json& j, std::string ptr, const std::string& file, const io::JsonLocator* loc)
-      : j_(j), ptr_(std::move(ptr)), file_(file), loc_(loc) {
-    if (!j_.is_object()) Fail(ptr_, "must be an object");
-  }
-  [[noreturn]] void Fail(const std::string& ptr, const std::string& msg) const {
-    long line = 0, col = 0;
-    if (loc_) loc_->LineColumn(loc_->FindNearest(io::SplitJsonPointer(ptr)), &line, &col);
-    throw io::InputError(file_, line, col, (ptr.empty() ? std::string("/") : ptr) + ": " + msg);
-  }
-  std::string Key(const std::string& k) const { return ptr_ + "/" + k; }
-  const json* Get(const std::string& k) {
-    used_.insert(k);
-    auto it = j_.find(k);
-    return it == j_.end() ? nullptr : &*it;
-  }
-  double NumOf(const json& v, const std::string& ptr, double lo, double hi) const {
-    if (!v.is_number()) Fail(ptr, "must be a number");
-    const double d = v.get<double>();
-    if (!std::isfinite(d) || d < lo || d > hi)
-      Fail(ptr, "must be in [" + Fmt(lo) + ", " + Fmt(hi) + "], got " + Fmt(d));
-    return d;
-  }
-  void Num(const std::string& k, double* out, double lo, double hi) {
-    if (const json* v = Get(k)) *out = NumOf(*v, Key(k), lo, hi);
-  }
-  void Int(const std::string& k, int* out, int lo, int hi) {
-    if (const json* v = Get(k)) {
-      if (!v->is_number_integer()) Fail(Key(k), "must be an integer");
-      const long long i = v->get<long long>();
-      if (i < lo || i > hi) Fail(Key(k), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-      *out = static_cast<int>(i);
-    }
-  }
-  void Bool(const std::string& k, bool* out) {
-    if (const json* v = Get(k)) {
-      if (!v->is_boolean()) Fail(Key(k), "must be true or false");
-      *out = v->get<bool>();
-    }
-  }
-  void Str(const std::string& k, std::string* out) {
-    if (const json* v = Get(k)) {
-      if (!v->is_string()) Fail(Key(k), "must be a string");
-      *out = v->get<std::string>();
-    }
-  }
-  void Nums(const std::string& k, std::vector<double>* out, double lo, double hi, std::size_t min_n,
-            std::size_t max_n = 100000) {
-    if (const json* v = Get(k)) {
-      if (!v->is_array()) Fail(Key(k), "must be an array of numbers");
-      if (v->size() < min_n || v->size() > max_n)
-        Fail(Key(k), "must have " + std::to_string(min_n) + ".." + std::to_string(max_n) + " entries");
-      out->clear();
-      for (std::size_t i = 0; i < v->size(); ++i) out->push_back(NumOf((*v)[i], Key(k) + "/" + std::to_string(i), lo, hi));
-    }
-  }
-  // Sub-object: calls f(Obj&) if present.
-  template <class F>
-  void Sub(const std::string& k, F f) {
-    if (const json* v = Get(k)) {
-      Obj o(*v, Key(k), file_, loc_);
-      f(o);
-      o.Done();
-    }
-  }
-  template <class F>
-  void Array(const std::string& k, F f, std::size_t min_n) {
-    if (const json* v = Get(k)) {
-      if (!v->is_array()) Fail(Key(k), "must be an array");
-      if (v->size() < min_n) Fail(Key(k), "must have at least " + std::to_string(min_n) + " entries");
-      for (std::size_t i = 0; i < v->size(); ++i) {
-        Obj o((*v)[i], Key(k) + "/" + std::to_string(i), file_, loc_);
-        f(o, i);
-        o.Done();
-      }
-    }
-  }
-  void Done() const {
-    for (auto it = j_.begin(); it != j_.end(); ++it)
-      if (!used_.count(it.key())) Fail(Key(it.key()), "unknown key");
-  }
-  const std::string& ptr() const { return ptr_; }
-
- private:
-  static std::string Fmt(double d) {
-    std::ostringstream s;
-    s << d;
-    return s.str();
-  }
-  const json& j_;
-  std::string ptr_;
-  const std::string& file_;
-  const io::JsonLocator* loc_;
-  std::set<std::string> used_;
-};
+using Obj = io::JsonObjectReader;
 
 constexpr double kBig = 1e9;
 
@@ -191,11 +91,37 @@ std::vector<Station> DefaultStations() {
   return {a, b};
 }
 
+std::vector<double> Program::VisitedT() const {
+  std::vector<double> out;
+  auto add = [&](double t) {
+    for (double v : out)
+      if (v == t) return;
+    out.push_back(t);
+  };
+  if (poses.empty()) {
+    for (double t : T_mm) add(t);
+  } else {
+    for (const Stop& q : poses) add(q.T_mm);
+  }
+  return out;
+}
+
+std::vector<Pass> Program::VisitedPasses() const {
+  if (poses.empty()) return passes;
+  std::vector<Pass> out;
+  for (const Stop& q : poses) {
+    bool seen = false;
+    for (const Pass& p : out) seen = seen || (p.payload_kg == q.payload_kg && p.arm_id == q.arm_id);
+    if (!seen) out.push_back({q.payload_kg, q.arm_id});
+  }
+  return out;
+}
+
 bool Scenario::WritesPayload() const {
   if (effects.payload.enabled) return true;
   for (const auto& c : write_channels)
     if (c == "payload_kg") return true;
-  for (const Pass& p : program.passes)
+  for (const Pass& p : program.VisitedPasses())
     if (p.payload_kg != 0.0) return true;
   return false;
 }
@@ -203,7 +129,7 @@ bool Scenario::WritesArm() const {
   if (effects.arm.enabled) return true;
   for (const auto& c : write_channels)
     if (c == "arm_id") return true;
-  for (const Pass& p : program.passes)
+  for (const Pass& p : program.VisitedPasses())
     if (p.arm_id != 0) return true;
   return false;
 }
@@ -298,6 +224,27 @@ Scenario ParseScenario(const json& j, const std::string& file, const io::JsonLoc
           p.sweeps.push_back(w);
         },
         0);
+    if (o.Has("poses")) {
+      for (const char* k : {"theta_deg", "z_mm", "T_mm", "x_steps", "passes", "sweeps"})
+        if (o.Has(k)) o.Fail(o.Key(k), "not used with /program/poses (the poses are the program): remove one of them");
+    }
+    o.Array(
+        "poses",
+        [&](Obj& q, std::size_t) {
+          Stop st;
+          st.dwell_s = p.dwell_s;
+          q.Num("z_mm", &st.z_mm, -1e5, 1e5);
+          q.Num("x_mm", &st.x_mm, -1e5, 1e5);
+          q.Num("theta_deg", &st.theta_deg, -720.0, 720.0);
+          q.Num("T_mm", &st.T_mm, -1e6, 1e6);
+          q.Num("dwell_s", &st.dwell_s, 0.0, 1e5);
+          q.Int("station", &st.station, 0, 1000);
+          q.Num("payload_kg", &st.payload_kg, -1e4, 1e4);
+          q.Int("arm_id", &st.arm_id, 0, 15);
+          q.Bool("measure", &st.measure);
+          p.poses.push_back(st);
+        },
+        1);
   });
 
   if (root.Get("stations") != nullptr) s.stations.clear();
@@ -394,6 +341,24 @@ Scenario ParseScenario(const json& j, const std::string& file, const io::JsonLoc
 
   // Cross-field checks.
   const Program& p = s.program;
+  if (!p.poses.empty()) {
+    for (std::size_t i = 0; i < p.poses.size(); ++i) {
+      const Stop& q = p.poses[i];
+      const std::string k = "/program/poses/" + std::to_string(i);
+      if (q.z_mm < 0.0 || q.z_mm > s.robot.z_max_mm) root.Fail(k + "/z_mm", "outside [0, z_max_mm]");
+      if (q.x_mm < 0.0 || q.x_mm > s.robot.x_max_mm) root.Fail(k + "/x_mm", "outside [0, x_max_mm]");
+      if (q.T_mm < 0.0 || q.T_mm > s.robot.T_max_mm) root.Fail(k + "/T_mm", "outside [0, T_max_mm]");
+      if (q.theta_deg < s.robot.theta_min_deg || q.theta_deg > s.robot.theta_max_deg)
+        root.Fail(k + "/theta_deg", "outside robot theta range");
+      if (q.station >= static_cast<int>(s.stations.size()))
+        root.Fail(k + "/station", "no such station (" + std::to_string(s.stations.size()) + " in /stations)");
+      if (q.measure && q.dwell_s > 0.0 && !s.stations[static_cast<std::size_t>(q.station)].Sees(q.theta_deg))
+        root.Fail(k + "/theta_deg", "station " + std::to_string(q.station) + "'s sector does not see this direction");
+      if (s.effects.arm.enabled && q.arm_id >= static_cast<int>(s.effects.arm.scale.size()))
+        root.Fail(k + "/arm_id", "no scale for this arm in /effects/arm/scale");
+    }
+    return s;  // the grid keys are not used
+  }
   for (std::size_t i = 0; i < p.theta_deg.size(); ++i)
     if (p.theta_deg[i] < s.robot.theta_min_deg || p.theta_deg[i] > s.robot.theta_max_deg)
       root.Fail("/program/theta_deg/" + std::to_string(i), "outside robot theta range");
@@ -467,10 +432,21 @@ json ToJson(const Scenario& s) {
     sweeps.push_back({{"z_mm", w.z_mm}, {"theta_deg", w.theta_deg}, {"T_mm", w.T_mm}, {"x_from_mm", w.x_from_mm},
                       {"x_to_mm", w.x_to_mm}, {"speed_mm_s", w.speed_mm_s}, {"accel_mm_s2", w.accel_mm_s2},
                       {"cycles", w.cycles}, {"dwell_s", w.dwell_s}});
-  j["program"] = {{"sample_rate_hz", p.sample_rate_hz}, {"start_time_s", p.start_time_s}, {"theta_deg", p.theta_deg},
-                  {"z_mm", p.z_mm}, {"T_mm", p.T_mm}, {"x_steps", p.x_steps}, {"dwell_s", p.dwell_s},
-                  {"speed_fraction", p.speed_fraction}, {"station_change_s", p.station_change_s},
-                  {"passes", passes}, {"sweeps", sweeps}};
+  if (p.poses.empty()) {
+    j["program"] = {{"sample_rate_hz", p.sample_rate_hz}, {"start_time_s", p.start_time_s}, {"theta_deg", p.theta_deg},
+                    {"z_mm", p.z_mm}, {"T_mm", p.T_mm}, {"x_steps", p.x_steps}, {"dwell_s", p.dwell_s},
+                    {"speed_fraction", p.speed_fraction}, {"station_change_s", p.station_change_s},
+                    {"passes", passes}, {"sweeps", sweeps}};
+  } else {
+    json poses = json::array();
+    for (const Stop& q : p.poses)
+      poses.push_back({{"z_mm", q.z_mm}, {"x_mm", q.x_mm}, {"theta_deg", q.theta_deg}, {"T_mm", q.T_mm},
+                       {"dwell_s", q.dwell_s}, {"station", q.station}, {"payload_kg", q.payload_kg},
+                       {"arm_id", q.arm_id}, {"measure", q.measure}});
+    j["program"] = {{"sample_rate_hz", p.sample_rate_hz}, {"start_time_s", p.start_time_s}, {"dwell_s", p.dwell_s},
+                    {"speed_fraction", p.speed_fraction}, {"station_change_s", p.station_change_s},
+                    {"poses", poses}};
+  }
   json st = json::array();
   for (const Station& q : s.stations)
     st.push_back({{"position_mm", std::vector<double>(q.position_mm.begin(), q.position_mm.end())},

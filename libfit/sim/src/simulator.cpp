@@ -104,12 +104,12 @@ json TruthGrid(const Scenario& s) {
   };
   if (s.effects.rail_T.enabled) {
     std::vector<double> T = Linspace(0.0, s.robot.T_max_mm, 8);
-    for (double t : s.program.T_mm) T.push_back(t);
+    for (double t : s.program.VisitedT()) T.push_back(t);
     axes.push_back({"T_mm", SortedUnique(T)});
   }
   if (s.effects.payload.enabled) {
     std::vector<double> p = {0.0};
-    for (const Pass& q : s.program.passes) p.push_back(q.payload_kg);
+    for (const Pass& q : s.program.VisitedPasses()) p.push_back(q.payload_kg);
     axes.push_back({"payload_kg", SortedUnique(p)});
   }
   if (s.effects.arm.enabled) {
@@ -170,8 +170,8 @@ SimOutput Simulate(const Scenario& s, std::uint64_t seed, const SimOptions& opti
   io::Log& log = out.log;
   AddMetadata(log, s, seed);
   bool any_T = s.effects.rail_T.enabled;
-  for (double T : p.T_mm) any_T = any_T || T != 0.0;
-  for (const Sweep& w : p.sweeps) any_T = any_T || w.T_mm != 0.0;
+  for (double T : p.VisitedT()) any_T = any_T || T != 0.0;
+  for (const Sweep& w : p.sweeps) any_T = any_T || (p.poses.empty() && w.T_mm != 0.0);
   log.has_T = any_T;
   log.has_station = s.stations.size() > 1;
   log.has_valid = true;

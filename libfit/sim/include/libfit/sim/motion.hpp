@@ -24,6 +24,16 @@ struct Trapezoid {
   void At(double tau, double* p, double* vel, double* acc) const noexcept;
 };
 
+using AxisArray = std::array<double, kNumAxes>;  // z_mm, theta_deg, x_mm, T_mm (or their rates)
+
+// Speed and acceleration limits of the stop-and-go program: speed_fraction of
+// each axis' v_max, full a_max (Program, Robot::axes).
+void ProgramLimits(const Scenario& s, AxisArray* v_max, AxisArray* a_max);
+
+// Duration (s) of a rest-to-rest move from `from` to `to`: every axis a
+// trapezoid, all starting together, the longest one ends the move.
+double MoveDuration(const AxisArray& from, const AxisArray& to, const AxisArray& v_max, const AxisArray& a_max);
+
 struct Segment {
   double t0_s = 0.0;        // move start, s from program start
   double move_s = 0.0;      // move duration (max over axes)
@@ -51,7 +61,8 @@ struct MotionSample {
 
 class Timeline {
  public:
-  // Builds the program (Program, Sweeps, per station the theta directions it sees).
+  // Builds the program: Program::poses when given, else the grid (Program,
+  // Sweeps, per station the theta directions it sees).
   explicit Timeline(const Scenario& s);
   double duration_s() const noexcept { return segments_.empty() ? 0.0 : segments_.back().end_s(); }
   const std::vector<Segment>& segments() const noexcept { return segments_; }
@@ -62,6 +73,7 @@ class Timeline {
  private:
   void MoveTo(const std::array<double, kNumAxes>& target, const std::array<double, kNumAxes>& v,
               const std::array<double, kNumAxes>& a, double dwell_s);
+  void BuildPoses(const Scenario& s, const AxisArray& v, const AxisArray& a);
   std::vector<Segment> segments_;
   std::array<double, kNumAxes> pose_{};
   int station_ = 0, arm_ = 0, x_dir_ = -1;

@@ -55,6 +55,18 @@ struct Sweep {
   double dwell_s = 4.0;  // after the sweeps, before retracting
 };
 
+// One stop of an explicit program (Program::poses): move there (every axis a
+// trapezoid, all starting together), then hold for dwell_s. A stop with
+// dwell_s = 0 is a via point (e.g. the approach from one side).
+struct Stop {
+  double z_mm = 0.0, x_mm = 0.0, theta_deg = 0.0, T_mm = 0.0;
+  double dwell_s = 0.0;
+  int station = 0;             // the tracker station measuring (a change relocates it first)
+  double payload_kg = 0.0;
+  int arm_id = 0;
+  bool measure = true;         // false: no tracker measurement during this stop (e.g. loading glass)
+};
+
 struct Program {
   double sample_rate_hz = 50.0;
   double start_time_s = 0.0;
@@ -67,6 +79,16 @@ struct Program {
   double station_change_s = 30.0;  // tracker relocation between stations (no measurement)
   std::vector<Pass> passes = {Pass{}};
   std::vector<Sweep> sweeps;    // default none
+  // Explicit program (e.g. from `deflect plan`): when not empty, the program
+  // is these stops in order, and the grid keys above (theta_deg, z_mm, T_mm,
+  // x_steps, passes) and sweeps are not used. It starts retracted (x = 0) at
+  // the first stop's z, theta, T.
+  std::vector<Stop> poses;
+
+  // T positions (grid: T_mm; sweeps not included) and load cases the program
+  // visits (grid: passes), in first-visit order.
+  std::vector<double> VisitedT() const;
+  std::vector<Pass> VisitedPasses() const;
 };
 
 struct Station {
