@@ -379,6 +379,15 @@ TEST_F(Outputs, OutputNameOf250CharactersFitsNameMax) {
 
 constexpr long kFewHundredMb = 300 * 1024;  // kB
 
+// ASan reserves terabytes of shadow address space and keeps freed memory in
+// quarantine: resident-set and address-space limits measure the sanitizer,
+// not the toolkit. The messages and the listing are still checked under it.
+#ifdef __SANITIZE_ADDRESS__
+constexpr bool kMemoryIsMeasurable = false;
+#else
+constexpr bool kMemoryIsMeasurable = true;
+#endif
+
 TEST_F(Outputs, UnboundedInputsFailFastInBoundedMemory) {
   // A 2 GB hole, and a log followed by one: no line break for 2 GB.
   fs::resize_file((Spit(W("hole.csv"), ""), W("hole.csv")), std::uintmax_t{2} << 30);
@@ -407,7 +416,7 @@ TEST_F(Outputs, UnboundedInputsFailFastInBoundedMemory) {
     const Result r = Run(c.args);
     EXPECT_EQ(r.status, 2) << r.err;
     EXPECT_TRUE(Has(r.err, c.message)) << r.err;
-    EXPECT_LT(r.maxrss_kb, kFewHundredMb);
+    if (kMemoryIsMeasurable) EXPECT_LT(r.maxrss_kb, kFewHundredMb);
     EXPECT_EQ(Listing(), before);
   }
 }
@@ -415,6 +424,7 @@ TEST_F(Outputs, UnboundedInputsFailFastInBoundedMemory) {
 // A compensation file grown to 9 MB by an array of 3 million numbers (the
 // checksum recomputed): it loads in memory linear in its size, not 700 MB.
 TEST_F(Outputs, LargeCompensationFileLoadsInModestMemory) {
+  if (!kMemoryIsMeasurable) GTEST_SKIP() << "resident memory is not the toolkit's under ASan";
   using libfit::runtime::Json;
   Json root;
   ASSERT_TRUE(libfit::runtime::ParseJson(Slurp(kComp), &root, nullptr));
@@ -441,6 +451,7 @@ TEST_F(Outputs, LargeCompensationFileLoadsInModestMemory) {
 
 // std::bad_alloc anywhere names the input.
 TEST_F(Outputs, OutOfMemoryNamesTheFileBeingRead) {
+  if (!kMemoryIsMeasurable) GTEST_SKIP() << "ASan cannot start under an address-space limit";
   // A large log: 2.2 million narrow rows (31 MB) need ~200 MB of columns.
   {
     std::ofstream f(W("wide.csv"), std::ios::binary);
