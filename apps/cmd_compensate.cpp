@@ -28,7 +28,8 @@ struct Args {
   std::string comp, in, out;
   bool forward = false;
   bool refuse = false;
-  bool exact = false;
+  bool exact = false;  // the default since contract v1.1; accepted for scripts
+  bool eq9 = false;
   double max_dz_mm = rt::CompensatorOptions{}.max_abs_dz_mm;
 };
 
@@ -42,7 +43,7 @@ int Run(const Args& a) {
   rt::CompensatorOptions options;
   options.envelope_policy = a.refuse ? rt::EnvelopePolicy::kRefuse : rt::EnvelopePolicy::kClamp;
   options.max_abs_dz_mm = a.max_dz_mm;
-  options.exact_motor_sag = a.exact;
+  options.eq9 = a.eq9;
   std::string why;
   if (!options.IsValid(&why)) throw InputError("", 0, 0, "invalid option: " + why);
   libfit::io::OutputSet outputs;
@@ -123,7 +124,7 @@ int Run(const Args& a) {
 
 }  // namespace
 
-DEFLECT_COMMAND("compensate", "Apply a compensation file to poses (z' = z + dz, or --forward z' -> z)", [](CLI::App& sub) {
+DEFLECT_COMMAND("compensate", "Apply a compensation file to poses (z' = z + dz with z' - dz(z') = z, or --forward z' -> z)", [](CLI::App& sub) {
   auto a = std::make_shared<Args>();
   sub.add_option("comp", a->comp, "Compensation file (COMP.json)")->required();
   sub.add_option("--in", a->in, "Poses CSV: z_mm,x_mm,theta_deg + the model's channels (default stdin)");
@@ -131,7 +132,9 @@ DEFLECT_COMMAND("compensate", "Apply a compensation file to poses (z' = z + dz, 
   sub.add_flag("--forward", a->forward, "Input has z_cmd_mm; output adds z_mm (forward kinematics)");
   sub.add_flag("--refuse", a->refuse, "A pose outside the envelope is an error (default: clamp and warn)");
   sub.add_option("--max-dz-mm", a->max_dz_mm, "Safety cap on |dz| in mm (default 50)");
-  sub.add_flag("--exact", a->exact,
-               "Invert the sag at the motor z exactly: z' - dz(z') = z_r (default: paper Eq. 9, z' = z_r + dz(z_r))");
+  auto* eq9 = sub.add_flag("--eq9", a->eq9,
+                           "Paper Eq. 9, z' = z_r + dz(z_r) (default: exact, z' - dz(z') = z_r with dz the fitted sag "
+                           "at the motor z)");
+  sub.add_flag("--exact", a->exact, "The exact inverse (the default; kept for scripts)")->excludes(eq9);
   return std::function<int()>([a] { return Run(*a); });
 });

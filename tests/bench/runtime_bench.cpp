@@ -144,24 +144,26 @@ struct GeneralBaseline {
   }
 };
 
-rt::CompensatorOptions ExactOptions() {
+// The hand-written baselines implement Eq. 9, so paper and general run it too;
+// paper_exact is the default, exact inverse.
+rt::CompensatorOptions Eq9Options() {
   rt::CompensatorOptions o;
-  o.exact_motor_sag = true;
+  o.eq9 = true;
   return o;
 }
 
 struct Setup {
   std::vector<Pose> poses = Poses();
-  rt::Compensator paper, general, paper_exact;  // paper_exact: CompensatorOptions::exact_motor_sag
+  rt::Compensator paper, general, paper_exact;  // paper, general: CompensatorOptions::eq9
   PaperBaseline paper_base{rt::testing::PaperDeltasExample()};
   GeneralBaseline general_base;
   std::vector<double> paper_zc, general_zc;  // z' of each pose, for Forward
   Setup() {
     rt::LoadError e;
     // Through the file, as a controller would.
-    if (paper.Load(rt::SerializeCompFile(rt::testing::PaperComp()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk ||
-        general.Load(rt::SerializeCompFile(BenchGeneral()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk ||
-        paper_exact.Load(rt::SerializeCompFile(rt::testing::PaperComp()), ExactOptions(), &e) != rt::LoadStatus::kOk) {
+    if (paper.Load(rt::SerializeCompFile(rt::testing::PaperComp()), Eq9Options(), &e) != rt::LoadStatus::kOk ||
+        general.Load(rt::SerializeCompFile(BenchGeneral()), Eq9Options(), &e) != rt::LoadStatus::kOk ||
+        paper_exact.Load(rt::SerializeCompFile(rt::testing::PaperComp()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk) {
       std::fprintf(stderr, "load failed: %s\n", e.Format().c_str());
       std::exit(1);
     }
@@ -228,7 +230,7 @@ void BM_PaperModelEvaluate(benchmark::State& st) {  // libfit::model alone, with
     benchmark::DoNotOptimize(J);
   }
 }
-// The exact motor-z inverse (z' - dz(z') = z_r, closed form) and its forward (one evaluation).
+// The default, exact motor-z inverse (z' - dz(z') = z_r, closed form) and its forward (one evaluation).
 void BM_PaperInverseExact(benchmark::State& st) {
   Setup& s = S();
   std::size_t i = 0;

@@ -146,8 +146,8 @@ TEST_F(FitCli, CheckVerificationRun) {
 
 // Against the simulator's truth on data/clean: the runtime commands z', the
 // fork sags the true sag at its motor z', and lands at z' - sag(z'). With
-// Eq. 9 it misses by about dz d(dz)/dz; CompensatorOptions::exact_motor_sag
-// lands within the fit's own error.
+// Eq. 9 (CompensatorOptions::eq9) it misses by about dz d(dz)/dz; the default
+// exact inverse lands within the fit's own error.
 TEST(FitTruth, ExactMotorSagLandsOnTargetWhereEq9Misses) {
   const fs::path dir = fs::temp_directory_path() / ("deflect_fit_truth_" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -157,9 +157,9 @@ TEST(FitTruth, ExactMotorSagLandsOnTargetWhereEq9Misses) {
   const libfit::sim::TrueDeflection truth(libfit::sim::ReadScenarioFile(data + "/scenario.json"));
   libfit::runtime::Compensator eq9, exact;
   libfit::runtime::CompensatorOptions o;
-  ASSERT_EQ(eq9.LoadPath(comp, o, nullptr), libfit::runtime::LoadStatus::kOk);
-  o.exact_motor_sag = true;
   ASSERT_EQ(exact.LoadPath(comp, o, nullptr), libfit::runtime::LoadStatus::kOk);
+  o.eq9 = true;
+  ASSERT_EQ(eq9.LoadPath(comp, o, nullptr), libfit::runtime::LoadStatus::kOk);
   ASSERT_EQ(exact.num_channels(), 0);
   double lo[3], hi[3];
   const char* names[3] = {"z_mm", "x_mm", "theta_deg"};

@@ -56,7 +56,7 @@ TEST(RuntimeAllocations, PerCycleCallsAllocateNothing) {
     CompensatorOptions o;
     o.max_abs_dz_mm = 3.0;     // some calls capped
     o.max_step_dz_mm = 0.5;    // some calls rate limited
-    o.exact_motor_sag = variant >= 2;
+    o.eq9 = variant < 2;
     Compensator c;
     const long before_load = g_allocations.load();
     LoadError e;
@@ -87,13 +87,13 @@ TEST(RuntimeAllocations, PerCycleCallsAllocateNothing) {
     const long after = g_allocations.load();
     const double last = sink;
     static_cast<void>(last);
-    EXPECT_EQ(after - before, 0) << (general ? "general" : "paper") << " model, exact " << o.exact_motor_sag;
+    EXPECT_EQ(after - before, 0) << (general ? "general" : "paper") << " model, eq9 " << o.eq9;
     // The sweep exercised the interesting paths.
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kOk)], 0);
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kLimited)], 0);
     EXPECT_GT(status_count[4 + static_cast<int>(Status::kNonFinite)], 0);
     std::printf("%s%s: %d inverse+forward calls, %ld allocations (ok %d, limited %d, non-finite %d)\n",
-                general ? "general" : "paper", o.exact_motor_sag ? " (exact motor-z)" : "", n, after - before,
+                general ? "general" : "paper", o.eq9 ? " (Eq. 9)" : " (exact)", n, after - before,
                 status_count[4], status_count[5], status_count[2]);
   }
 }

@@ -181,7 +181,7 @@ TEST(Compensator, ForwardInvertsInverse) {
   }
 }
 
-// exact_motor_sag: the fork, sagging dz at its motor z, lands at z_r
+// The default, exact inverse: the fork, sagging dz at its motor z, lands at z_r
 // (z' - dz(z') = z_r, checked with the fitter's model); Forward recovers z_r
 // from z' everywhere (clamped and capped too); J matches finite differences.
 // Eq. 9 instead misses by dz(z') - dz(z_r).
@@ -190,11 +190,10 @@ TEST(Compensator, ExactMotorSagLandsAtTarget) {
     for (const CompFile& f : {PaperComp(), GeneralComp()}) {
       CompensatorOptions o;
       o.max_abs_dz_mm = cap;
-      o.exact_motor_sag = true;
       Compensator c, eq9;
       LoadError e;
       ASSERT_EQ(c.Load(SerializeCompFile(f), o, &e), LoadStatus::kOk) << e.Format();
-      o.exact_motor_sag = false;
+      o.eq9 = true;
       ASSERT_EQ(eq9.Load(f, o, &e), LoadStatus::kOk);
       std::mt19937_64 rng(test::Seed() + 21);
       const int n = test::Sweeps();
@@ -241,20 +240,18 @@ TEST(Compensator, ExactMotorSagLandsAtTarget) {
     }
   }
   // Jacobian of the applied dz w.r.t. (z_r, x, theta); z' = z_r + dz stays inside.
-  CompensatorOptions o;
-  o.exact_motor_sag = true;
-  ExpectJacobianMatchesFd(o, 200.0, 1900.0, test::Seed() + 22);
+  ExpectJacobianMatchesFd(CompensatorOptions{}, 200.0, 1900.0, test::Seed() + 22);
 }
 
 TEST(CompensatorStatus, NonFiniteInputs) {
   // Paper: full-turn theta (the in-envelope test's box is +-DBL_MAX there);
   // general: an arc and extra channels. Each under Eq. 9, exact motor-z
   // and kRefuse (non-finite is kNonFinite, never kRefused).
-  CompensatorOptions exact, refuse;
-  exact.exact_motor_sag = true;
+  CompensatorOptions eq9, refuse;
+  eq9.eq9 = true;
   refuse.envelope_policy = EnvelopePolicy::kRefuse;
   for (const CompFile& f : {PaperComp(), GeneralComp()}) {
-    for (const CompensatorOptions& o : {CompensatorOptions{}, exact, refuse}) {
+    for (const CompensatorOptions& o : {CompensatorOptions{}, eq9, refuse}) {
       Compensator c;
       ASSERT_EQ(c.Load(f, o, nullptr), LoadStatus::kOk);
       const double ch[2] = {50.0, 1.0};

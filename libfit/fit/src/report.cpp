@@ -362,7 +362,7 @@ std::string FormatTextReport(const json& r) {
   if (r["final"].contains("eq9_second_order"))
     os << "  z' = z_r + dz(z_r) (Eq. 9) with the sag fitted at the motor z leaves max "
        << F(r["final"]["eq9_second_order"]["max_abs_mm"]) << " mm (rms " << F(r["final"]["eq9_second_order"]["rms_mm"])
-       << " mm) at these poses; deflect compensate --exact removes it\n";
+       << " mm) at these poses; the default exact inverse (not --eq9) removes it\n";
   os << "\n";
   os << "  effects added by the diagnosis: " << (r["effects"].empty() ? "none" : "") << "\n";
   for (const auto& e : r["effects"])

@@ -65,7 +65,7 @@ LoadStatus Compensator::Load(const CompFile& file, const CompensatorOptions& opt
     CompFile f = file;
     f.model = internal::PruneModel(file.model);
     if (internal::ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
-    if (options.exact_motor_sag && internal::CheckMonotone(f.model, f.envelope, -1.0, e) != LoadStatus::kOk)
+    if (!options.eq9 && internal::CheckMonotone(f.model, f.envelope, -1.0, e) != LoadStatus::kOk)
       return e->status;
     nv_ = f.model.num_variables();
     channel_names_.assign(f.model.variables().begin() + 3, f.model.variables().end());
@@ -154,9 +154,9 @@ inline Status Compensator::Prepare(double z, double x, double theta, const doubl
   return Status::kOk;
 }
 
-// Exact motor-z mode (out of line: the Eq. 9 path stays short): dz and its
+// Exact motor-z mode, the default: dz and its
 // Jacobian w.r.t. (z_r, other slots) at z' with z' - dz(z') = z_r.
-[[gnu::noinline]] Status Compensator::ExactDz(double z_r_mm, double x_mm, double theta_deg, const double* channels, double* in,
+Status Compensator::ExactDz(double z_r_mm, double x_mm, double theta_deg, const double* channels, double* in,
                             double* J, double* dz, std::uint32_t* clamped, std::uint32_t* flags) const noexcept {
   // z_r is not where dz is evaluated (z' is; SolveZ clamps that).
   Status st = Prepare(z_r_mm, x_mm, theta_deg, channels, true, in, clamped);
@@ -188,7 +188,7 @@ InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg,
   std::uint32_t clamped = 0, flags = 0;
   double dz = 0.0;
   Status st;
-  if (!options_.exact_motor_sag) [[likely]] {  // Eq. 9: dz at z_r
+  if (options_.eq9) {  // Eq. 9: dz at z_r
     st = Prepare(z_r_mm, x_mm, theta_deg, channels, false, in, &clamped);
     if (st == Status::kOk) {
       dz = file_.model.Evaluate(in, J);
@@ -344,7 +344,7 @@ ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_de
     return out;
   };
   if (!loaded_) return fail(Status::kNotLoaded);
-  const bool exact = options_.exact_motor_sag;
+  const bool exact = !options_.eq9;
   double in[model::kMaxVariables];
   std::uint32_t clamped = 0;
   // Eq. 9: z' is not where dz is evaluated (z_r is; SolveZ clamps that).

@@ -1,5 +1,5 @@
-// Compensation in the loop (paper Eq. 9): z' = z_r + dz(z_r, x, theta) every
-// tick. interp does not depend on libfit::runtime at build time: a controller
+// Compensation in the loop: the commanded z' for the reference z_r every tick
+// (the runtime's default solves z' - dz(z') = z_r; paper Eq. 9 is an option). interp does not depend on libfit::runtime at build time: a controller
 // adapts its runtime compensation object to this interface.
 #pragma once
 

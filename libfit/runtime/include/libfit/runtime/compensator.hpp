@@ -1,7 +1,10 @@
 // The real-time compensator a robot controller runs every control cycle
 // (paper Section 3): load a compensation file once, then per cycle
-//   Inverse: (z_r, x, theta, channels) -> z' = z_r + dz, dz, d(dz)/d(z, x, theta)  (paper Eq. 9)
-//   Forward: (z', x, theta, channels)  -> z_r                                     (paper Section 3.2)
+//   Inverse: (z_r, x, theta, channels) -> z' with z' - dz(z') = z_r, dz, d(dz)/d(z, x, theta)
+//   Forward: (z', x, theta, channels)  -> z_r = z' - dz(z')                     (contract section 2)
+// dz is the sag the fit estimated at the motor z. The paper's Eq. 9,
+// z' = z_r + dz(z_r) (Forward then solves it, paper Section 3.2), is
+// CompensatorOptions::eq9.
 //
 // Load() does all allocation, parsing and validation. Inverse()/Forward()
 // are noexcept, allocate nothing, take no locks and are deterministic (the
@@ -16,8 +19,9 @@
 //  - |dz| is capped at max_abs_dz_mm (kFlagDzCapped) and, in Inverse, its
 //    change per call at max_step_dz_mm (kFlagRateLimited). A capped or
 //    rate-limited dz has zero Jacobian.
-//  - exact_motor_sag: where dz is evaluated (z_r, Eq. 9; or z', exact for
-//    the sag at the motor z); clamping z applies to that point.
+//  - eq9: where dz is evaluated (z', exact, the default; or z_r, Eq. 9);
+//    clamping z applies to that point, so a z' beyond the stroke end is
+//    flagged kFlagClamped (kRefused under kRefuse) although z_r is inside.
 // Forward() inverts exactly the map Inverse() applies without rate limiting
 // (clamping and |dz| cap included): Forward(Inverse(z_r).z_cmd_mm).z_mm == z_r.
 #pragma once
@@ -60,19 +64,23 @@ struct CompensatorOptions {
   double max_abs_dz_mm = 50.0;  // safety cap on |dz| (paper-size robots sag ~20 mm)
   // Rate limit on dz per Inverse() call, i.e. per control cycle; inf = off.
   double max_step_dz_mm = std::numeric_limits<double>::infinity();
-  // false (contract section 2, paper Eq. 9): z' = z_r + dz(z_r), Forward
-  // solves it for z_r. true: dz is taken as what the fit made it, the sag at
-  // the motor z, and inverted exactly: Inverse solves z' - dz(z') = z_r,
-  // Forward is z_r = z' - dz(z'). Removes the second-order error that the
-  // fit report gives as final.eq9_second_order (~0.07 mm on data/clean).
-  bool exact_motor_sag = false;
+  // false (default, contract section 2 since v1.1): dz is what the fit made
+  // it, the sag at the motor z, inverted exactly: Inverse solves
+  // z' - dz(z') = z_r (for a model quadratic in z the stable closed-form
+  // root; otherwise a safeguarded Newton/bisection of at most
+  // model::Model::kMaxForwardIterations steps, kNotInvertible if it does not
+  // converge), Forward is z_r = z' - dz(z'). true: the paper's Eq. 9,
+  // z' = z_r + dz(z_r), Forward solves it for z_r; it costs the
+  // second-order error the fit report gives as final.eq9_second_order
+  // (~0.07 mm on data/clean).
+  bool eq9 = false;
   bool IsValid(std::string* error) const;
 };
 
 struct InverseResult {
   Status status = Status::kNotLoaded;
   std::uint32_t flags = 0;
-  // Status >= 0: z' = z_r + dz. Status < 0: dz is held at the last applied
+  // Status >= 0: z_cmd_mm = z_r + dz. Status < 0: dz is held at the last applied
   // value (0 after Reset) and z_cmd_mm = z_r_mm + dz_mm (NaN if z_r is).
   double z_cmd_mm = 0.0;
   double dz_mm = 0.0;
@@ -132,7 +140,7 @@ class Compensator {
   // in[] prepared (sign +1: Forward under Eq. 9; -1: the exact motor-z
   // Inverse); leaves in[0] where dz was evaluated.
   Status SolveZ(double target, double sign, double* in, double* u, std::uint32_t* flags, int* iterations) const noexcept;
-  // Inverse under exact_motor_sag: dz, J (z_r, then the other slots) and flags.
+  // Inverse in the exact (default) mode: dz, J (z_r, then the other slots) and flags.
   Status ExactDz(double z_r_mm, double x_mm, double theta_deg, const double* channels, double* in, double* J,
                  double* dz, std::uint32_t* clamped, std::uint32_t* flags) const noexcept;
 
