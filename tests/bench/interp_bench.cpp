@@ -4,6 +4,12 @@
 //
 //   build-interp/tests/bench/interp_bench --benchmark_min_time=0.2
 //
+// Compensator in the loop (issue 16): the same ticks with the runtime
+// Compensator (tests/consumer/comp.json, exact inverse) behind the
+// LoopCompensator adapter of deflect interp --comp, against the same
+// interpolator without it, in the same process (BM_Tick*Comp, and the
+// "comp/plain" latency ratios printed first).
+//
 // Geometry: the first three segments of data/paths/paper_lp_cp.json
 // (LP 590 mm, CP quarter arc R 700 mm, LP 820 mm), phi constant 90 deg,
 // 1000 mm/s, ramps 0.8 s (KDL: max acceleration 1000 / 0.8 mm/s^2).
@@ -24,6 +30,8 @@
 #include "libfit/interp/interpolator.hpp"
 #include "libfit/interp/path_error.hpp"
 #include "libfit/interp/tuner.hpp"
+#include "libfit/runtime/compensator.hpp"
+#include "../../apps/loop_compensator.hpp"
 
 #ifdef LIBFIT_HAVE_KDL
 #include <kdl/path_roundedcomposite.hpp>
@@ -161,6 +169,20 @@ Motion RunKdl(Kdl& k, const std::vector<li::SegmentGeometry>& geo) {
 
 li::Interpolator* g_single = nullptr;
 li::Interpolator* g_dual = nullptr;
+li::Interpolator* g_single_comp = nullptr;
+li::Interpolator* g_dual_comp = nullptr;
+
+void TickLoop(benchmark::State& state, li::Interpolator* ip) {
+  li::JointSetpoint sp;
+  for (auto _ : state) {
+    if (ip->tick(&sp) != li::Status::kWorking) ip->Restart();
+    benchmark::DoNotOptimize(sp);
+  }
+}
+void BM_TickSingleComp(benchmark::State& state) { TickLoop(state, g_single_comp); }
+void BM_TickDualComp(benchmark::State& state) { TickLoop(state, g_dual_comp); }
+BENCHMARK(BM_TickSingleComp);
+BENCHMARK(BM_TickDualComp);
 
 void BM_TickSingle(benchmark::State& state) {
   li::JointSetpoint sp;
@@ -212,6 +234,36 @@ int main(int argc, char** argv) {
   }
   g_single = &single;
   g_dual = &dual;
+  // The runtime compensator in the loop, as deflect interp --comp runs it.
+  static libfit::runtime::Compensator comp;
+  libfit::runtime::LoadError le;
+  if (comp.LoadPath(LIBFIT_SOURCE_DIR "/tests/consumer/comp.json", {}, &le) != libfit::runtime::LoadStatus::kOk) {
+    std::fprintf(stderr, "comp load failed: %s\n", le.message.c_str());
+    return 1;
+  }
+  static deflect::LoopCompensator loop(&comp);
+  static li::Interpolator single_comp, dual_comp;
+  single_comp.SetCompensator(&loop);
+  dual_comp.SetCompensator(&loop);
+  if (!single_comp.Load(Tangent(), li::Method::kSingle, &e) || !dual_comp.Load(Tangent(), li::Method::kDual, &e)) {
+    std::fprintf(stderr, "load (comp) failed: %s\n", e.Format().c_str());
+    return 1;
+  }
+  g_single_comp = &single_comp;
+  g_dual_comp = &dual_comp;
+  {
+    // Interleaved, best of 5 mean per method: plain vs compensated.
+    double ps = 1e30, pd = 1e30, cs = 1e30, cd = 1e30;
+    for (int r = 0; r < 5; ++r) {
+      ps = std::min(ps, MeasureTicks(single, 6).mean_ns);
+      cs = std::min(cs, MeasureTicks(single_comp, 6).mean_ns);
+      pd = std::min(pd, MeasureTicks(dual, 6).mean_ns);
+      cd = std::min(cd, MeasureTicks(dual_comp, 6).mean_ns);
+    }
+    std::printf("compensator in the loop (tests/consumer/comp.json, exact inverse), mean ns/tick, best of 5:\n");
+    std::printf("  single: plain %.1f  comp %.1f  comp/plain %.2f  (+%.1f ns)\n", ps, cs, cs / ps, cs - ps);
+    std::printf("  dual:   plain %.1f  comp %.1f  comp/plain %.2f  (+%.1f ns)\n", pd, cd, cd / pd, cd - pd);
+  }
   const Latency ls = MeasureTicks(single, 30), ld = MeasureTicks(dual, 30);
   std::printf("tick latency (steady_clock, %ld ticks each, includes ~20 ns clock overhead)\n", ls.ticks);
   std::printf("  single: mean %.0f ns  p99 %.0f ns  max %.0f ns\n", ls.mean_ns, ls.p99_ns, ls.max_ns);

@@ -1,12 +1,15 @@
 // tick() allocates nothing: global operator new is replaced in this executable
-// and counts while the ticks run (dual, single, override, pause, compensation).
+// and counts while the ticks run (dual, single, override, pause, compensation,
+// and the runtime Compensator behind deflect interp --comp's adapter).
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <new>
 
+#include "../../apps/loop_compensator.hpp"
 #include "libfit/interp/interpolator.hpp"
+#include "libfit/runtime/compensator.hpp"
 #include "programs.hpp"
 
 namespace {
@@ -99,5 +102,33 @@ TEST(InterpAlloc, TickAllocatesNothing) {
     li::PlanError e;
     ASSERT_TRUE(ip.Load(p, li::Method::kDual, &e)) << e.Format();
     EXPECT_EQ(CountTicks(ip), 0) << "with compensation";
+  }
+}
+
+TEST(InterpAlloc, RuntimeCompensatorInTheLoopAllocatesNothing) {
+  // deflect interp --comp's loop: SCARA model inputs, the runtime Compensator
+  // (exact inverse and Eq. 9, rate limited) behind LoopCompensator. The paper
+  // path leaves the file's theta envelope (-90..180 deg): the clamp path runs too.
+  for (bool eq9 : {false, true}) {
+    for (auto policy : {libfit::runtime::EnvelopePolicy::kClamp}) {
+      libfit::runtime::CompensatorOptions opt;
+      opt.eq9 = eq9;
+      opt.envelope_policy = policy;
+      opt.max_step_dz_mm = 0.05;
+      libfit::runtime::Compensator comp;
+      libfit::runtime::LoadError le;
+      ASSERT_EQ(comp.LoadPath(LIBFIT_SOURCE_DIR "/tests/consumer/comp.json", opt, &le), libfit::runtime::LoadStatus::kOk)
+          << le.message;
+      deflect::LoopCompensator loop(&comp);
+      for (auto m : {li::Method::kDual, li::Method::kSingle}) {
+        li::Interpolator ip;
+        ip.SetCompensator(&loop);
+        li::PlanError e;
+        ASSERT_TRUE(ip.Load(li::testing::PaperProgram(), m, &e)) << e.Format();
+        comp.Reset();
+        EXPECT_EQ(CountTicks(ip), 0) << li::MethodName(m) << " eq9 " << eq9;
+        EXPECT_GT(loop.last().dz_mm, 0.0);  // the compensator ran
+      }
+    }
   }
 }

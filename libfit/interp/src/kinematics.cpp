@@ -15,8 +15,12 @@ double UnwrapNearDeg(double a_deg, double ref_deg) noexcept {
   return a_deg + 360.0 * std::round((ref_deg - a_deg) / 360.0);
 }
 
-ScaraKinematics::ScaraKinematics(const std::array<double, 3>& link_mm, int elbow, double singular_margin_deg) noexcept
-    : l_(link_mm), elbow_(elbow >= 0 ? 1 : -1), margin_sin_(std::sin(singular_margin_deg * kDeg)) {}
+ScaraKinematics::ScaraKinematics(const std::array<double, 3>& link_mm, int elbow, double singular_margin_deg,
+                                 double radial_offset_mm) noexcept
+    : l_(link_mm),
+      elbow_(elbow >= 0 ? 1 : -1),
+      margin_sin_(std::sin(singular_margin_deg * kDeg)),
+      radial_offset_mm_(radial_offset_mm) {}
 
 void ScaraKinematics::Forward(const Joints& q, Pose* p) const noexcept {
   const double a1 = q[0] * kDeg, a12 = (q[0] + q[1]) * kDeg, phi = q[0] + q[1] + q[2];
@@ -49,6 +53,14 @@ IkStatus ScaraKinematics::Inverse(const Pose& p, const Joints& near, Joints* q) 
 }
 
 double ScaraKinematics::Conditioning(const Joints& q) const noexcept { return std::fabs(std::sin(q[1] * kDeg)); }
+
+bool ScaraKinematics::CompensationInputs(const Joints& q, double* x_mm, double* theta_deg) const noexcept {
+  Pose p;
+  Forward(q, &p);
+  *x_mm = std::hypot(p.x_mm, p.y_mm) - radial_offset_mm_;
+  *theta_deg = std::atan2(p.y_mm, p.x_mm) / kDeg;
+  return true;
+}
 
 CylindricalKinematics::CylindricalKinematics(double r0_mm, double e_mm, double x_max_mm,
                                              double singular_margin_deg) noexcept

@@ -87,11 +87,12 @@ bool Interpolator::Plan(PlanError* err) {
     if (!(Fin(w) && w >= 0.0)) return Fail(err, -1, "joint_max_deg_s", "joint_max must be finite and >= 0");
   if (!(Fin(r.singular_margin_deg) && r.singular_margin_deg >= 0.0 && r.singular_margin_deg < 45.0))
     return Fail(err, -1, "singular_margin_deg", "singular_margin_deg must be in [0, 45)");
+  if (!Fin(r.radial_offset_mm)) return Fail(err, -1, "robot", "radial_offset_mm must be finite");
   kin_ = MakeKinematics(r);
   if (comp_) {
     double x, th;
     if (!kin_->CompensationInputs(Joints{}, &x, &th))
-      return Fail(err, -1, "robot", "compensation in the loop needs a robot with z, theta, x (type cylindrical)");
+      return Fail(err, -1, "robot", "compensation in the loop needs a robot with deflection-model inputs z, x, theta");
   }
 
   Joints q0{};

@@ -17,7 +17,7 @@ const char* SegmentTypeName(SegmentType t) noexcept {
 std::unique_ptr<Kinematics> MakeKinematics(const RobotSpec& r) {
   if (r.type == RobotType::kCylindrical)
     return std::make_unique<CylindricalKinematics>(r.r0_mm, r.e_mm, r.x_max_mm, r.singular_margin_deg);
-  return std::make_unique<ScaraKinematics>(r.link_mm, r.elbow, r.singular_margin_deg);
+  return std::make_unique<ScaraKinematics>(r.link_mm, r.elbow, r.singular_margin_deg, r.radial_offset_mm);
 }
 
 Pose SegmentGeometry::At(double s) const noexcept {

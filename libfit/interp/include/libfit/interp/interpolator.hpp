@@ -112,6 +112,7 @@ class Interpolator {
   double override_pct() const noexcept { return override_pct_; }
 
   bool loaded() const noexcept { return loaded_; }
+  bool finished() const noexcept { return finished_; }  // the final setpoint was given
   Method method() const noexcept { return method_; }
   const PlanSummary& plan() const noexcept { return plan_; }
   const Kinematics& kinematics() const noexcept { return *kin_; }

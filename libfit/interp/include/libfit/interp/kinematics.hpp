@@ -43,18 +43,24 @@ class Kinematics {
 // x = L1 cos q1 + L2 cos(q1+q2) + L3 cos(q1+q2+q3), y likewise with sin,
 // phi = q1+q2+q3; elbow = sign of q2 kept by Inverse(). Singular at
 // sin q2 = 0 (arm stretched or folded): Conditioning = |sin q2|.
+// Deflection-model inputs of the TCP (x, y): theta_deg = atan2(y, x) (the
+// arm's direction about +Z, CCW from +X, in (-180, 180]) and x_mm = hypot(x, y)
+// - radial_offset_mm (the radial extension from the base axis).
 class ScaraKinematics final : public Kinematics {
  public:
-  ScaraKinematics(const std::array<double, 3>& link_mm, int elbow, double singular_margin_deg = 2.0) noexcept;
+  ScaraKinematics(const std::array<double, 3>& link_mm, int elbow, double singular_margin_deg = 2.0,
+                  double radial_offset_mm = 0.0) noexcept;
   void Forward(const Joints& q, Pose* p) const noexcept override;
   IkStatus Inverse(const Pose& p, const Joints& near, Joints* q) const noexcept override;
   double Conditioning(const Joints& q) const noexcept override;
+  bool CompensationInputs(const Joints& q, double* x_mm, double* theta_deg) const noexcept override;
   int elbow() const noexcept { return elbow_; }
 
  private:
   std::array<double, 3> l_;
   int elbow_;
   double margin_sin_;
+  double radial_offset_mm_ = 0.0;
 };
 
 // Contract section 2 without sag: P = [T + (r0+x) cos th - e sin th,

@@ -37,6 +37,7 @@ struct RobotSpec {
   double r0_mm = 0.0, e_mm = 0.0, x_max_mm = 2000.0;   // cylindrical (contract section 2)
   Joints joint_max{0.0, 0.0, 0.0, 0.0};                // deg/s or mm/s; 0 = unlimited
   double singular_margin_deg = 2.0;
+  double radial_offset_mm = 0.0;  // SCARA: model x = TCP radius - this (ScaraKinematics::CompensationInputs)
 };
 
 struct Program {

@@ -1,0 +1,50 @@
+// Adapter: libfit::runtime::Compensator -> libfit::interp::ZCompensator, the
+// compensator in the interpolation loop (docs/runtime.md). Header-only and
+// self-contained so that a controller can copy it; libfit::interp itself does
+// not depend on libfit::runtime. Real time: Inverse() is noexcept and
+// allocates nothing.
+#pragma once
+
+#include <array>
+
+#include "libfit/interp/compensator.hpp"
+#include "libfit/runtime/compensator.hpp"
+
+namespace deflect {
+
+class LoopCompensator final : public libfit::interp::ZCompensator {
+ public:
+  static constexpr int kMaxChannels = libfit::runtime::Compensator::kMaxChannels;
+
+  explicit LoopCompensator(libfit::runtime::Compensator* comp) noexcept : comp_(comp) {}
+
+  // Extra channel k (the order of Compensator::channel_names()), e.g. payload_kg.
+  void SetChannel(int k, double value) noexcept {
+    if (k >= 0 && k < kMaxChannels) channels_[static_cast<std::size_t>(k)] = value;
+  }
+
+  // false (-> interp Status::kCompensationFailed, z_cmd = z_r) for a runtime status < 0.
+  bool Inverse(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) noexcept override {
+    last_ = comp_->Inverse(z_r_mm, x_mm, theta_deg, channels_.data());
+    last_x_mm_ = x_mm;
+    last_theta_deg_ = theta_deg;
+    if (static_cast<int>(last_.status) < 0) return false;
+    *z_cmd_mm = last_.z_cmd_mm;
+    return true;
+  }
+
+  // The result of the last call and the model inputs it was given.
+  const libfit::runtime::InverseResult& last() const noexcept { return last_; }
+  double last_x_mm() const noexcept { return last_x_mm_; }
+  double last_theta_deg() const noexcept { return last_theta_deg_; }
+  // dz the interpolator applied on the last call: 0 when it fell back to z_r.
+  double applied_dz_mm() const noexcept { return static_cast<int>(last_.status) < 0 ? 0.0 : last_.dz_mm; }
+
+ private:
+  libfit::runtime::Compensator* comp_;
+  std::array<double, kMaxChannels> channels_{};
+  libfit::runtime::InverseResult last_{};
+  double last_x_mm_ = 0.0, last_theta_deg_ = 0.0;
+};
+
+}  // namespace deflect
