@@ -183,6 +183,11 @@ if full:
         if op in ip and kdl:
             rows.append((f'interpolator {op[3:]}', f'{ns(ip[op]):.1f} ns/tick', f'KDL sample+IK {ns(kdl):.1f} ns',
                          f'{ns(ip[op]) / ns(kdl):.2f}x the baseline time'))
+    for op in ['BM_TickDual', 'BM_TickSingle']:  # the runtime compensator in the loop (interp --comp)
+        c = ip.get(op + 'Comp')
+        if c and op in ip:
+            rows.append((f'interpolator {op[3:]} + compensator', f'{ns(c):.1f} ns/tick',
+                         f'{op[7:]} without it {ns(ip[op]):.1f} ns', f'{ns(c) / ns(ip[op]):.2f}x the baseline time'))
     fit = [l.split() for l in open(f'{w}/fit_times.txt')]
     r0, t0 = float(fit[0][1]), float(fit[0][2])
     for _, n, t in fit:

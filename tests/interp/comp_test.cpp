@@ -101,12 +101,36 @@ TEST(InterpComp, RefusalsAreReported) {
     EXPECT_EQ(st, li::Status::kCompensationFailed);
     EXPECT_DOUBLE_EQ(sp.z_cmd_mm, sp.q[3]);  // uncompensated, never NaN
   }
-  {
+}
+
+// SCARA (contract section 5): the model inputs are theta = atan2(y, x) of the
+// TCP and x = hypot(x, y) - radial_offset_mm (docs/cli.md, deflect interp --comp).
+TEST(InterpComp, ScaraInputsAreTcpAngleAndRadiusMinusOffset) {
+  for (double offset : {0.0, 350.0}) {
+    li::Program p = li::testing::PaperProgram();
+    p.robot.radial_offset_mm = offset;
     PaperLike comp;
     li::Interpolator ip;
     ip.SetCompensator(&comp);
     li::PlanError e;
-    EXPECT_FALSE(ip.Load(li::testing::PaperProgram(), li::Method::kDual, &e));  // SCARA has no x, theta
-    EXPECT_NE(e.message.find("cylindrical"), std::string::npos);
+    ASSERT_TRUE(ip.Load(p, li::Method::kDual, &e)) << e.Format();
+    li::JointSetpoint sp;
+    long ticks = 0;
+    for (li::Status st = li::Status::kWorking; st == li::Status::kWorking; ++ticks) {
+      st = ip.tick(&sp);
+      ASSERT_TRUE(st == li::Status::kWorking || st == li::Status::kFinished) << li::StatusName(st);
+      const double x = std::hypot(sp.tcp.x_mm, sp.tcp.y_mm) - offset;
+      const double th = std::atan2(sp.tcp.y_mm, sp.tcp.x_mm) * 180.0 / M_PI;
+      ASSERT_NEAR(sp.z_cmd_mm, sp.q[3] + Dz(sp.q[3], x, th), 1e-9) << "tick " << ticks;
+    }
+    EXPECT_GT(ticks, 1000);
   }
+  li::Program bad = li::testing::PaperProgram();
+  bad.robot.radial_offset_mm = std::nan("");
+  PaperLike comp;
+  li::Interpolator ip;
+  ip.SetCompensator(&comp);
+  li::PlanError e;
+  EXPECT_FALSE(ip.Load(bad, li::Method::kDual, &e));
+  EXPECT_NE(e.message.find("radial_offset_mm"), std::string::npos) << e.message;
 }

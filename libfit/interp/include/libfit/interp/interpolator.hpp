@@ -94,7 +94,7 @@ class Interpolator {
   Interpolator(const Interpolator&) = delete;
   Interpolator& operator=(const Interpolator&) = delete;
 
-  // Before Load(); null = none. Only robots with CompensationInputs (cylindrical) accept one.
+  // Before Load(); null = none. Only robots with CompensationInputs (cylindrical, SCARA) accept one.
   void SetCompensator(ZCompensator* compensator) noexcept { comp_ = compensator; }
 
   // Validates and plans the program (dry run at 100 %: reachability,
