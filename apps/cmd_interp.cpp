@@ -218,8 +218,9 @@ int Run(const Options& o) {
   const bool offset_given = !std::isnan(o.radial_offset_mm);
   if (offset_given) {
     if (prog.robot.type != li::RobotType::kScara)
-      throw InputError("", 0, 0, "--radial-offset-mm applies to the scara robot only (a cylindrical robot's x is its joint)");
-    if (!std::isfinite(o.radial_offset_mm)) throw InputError("", 0, 0, "--radial-offset-mm must be finite");
+      throw InputError(o.path, 0, 0,
+                       "--radial-offset-mm applies to the scara robot only (a cylindrical robot's x is its joint)");
+    if (!std::isfinite(o.radial_offset_mm)) throw InputError(o.path, 0, 0, "--radial-offset-mm must be finite");
     prog.robot.radial_offset_mm = o.radial_offset_mm;
   }
   const li::Method method = o.method == "single" ? li::Method::kSingle : li::Method::kDual;

@@ -117,7 +117,8 @@ TEST(InterpAlloc, RuntimeCompensatorInTheLoopAllocatesNothing) {
       opt.max_step_dz_mm = 0.05;
       libfit::runtime::Compensator comp;
       libfit::runtime::LoadError le;
-      ASSERT_EQ(comp.LoadPath(LIBFIT_SOURCE_DIR "/tests/consumer/comp.json", opt, &le), libfit::runtime::LoadStatus::kOk)
+      ASSERT_EQ(comp.LoadPath(LIBFIT_SOURCE_DIR "/tests/consumer/comp.json", opt, &le),
+                libfit::runtime::LoadStatus::kOk)
           << le.message;
       deflect::LoopCompensator loop(&comp);
       for (auto m : {li::Method::kDual, li::Method::kSingle}) {

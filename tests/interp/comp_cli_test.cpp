@@ -232,7 +232,8 @@ TEST(InterpCompCli, BadInputsExitTwoLocatedAndWriteNothing) {
   EXPECT_NE(err.find("NAME=VALUE"), std::string::npos) << err;
   untouched();
   // A bad EVENTS.json: located at the offending value.
-  const std::string ev = "{\"events\": [\n  {\"t_s\": 0.5, \"type\": \"pause\"},\n  {\"t_s\": 0.9, \"type\": \"jump\"}\n]}\n";
+  const std::string ev =
+      "{\"events\": [\n  {\"t_s\": 0.5, \"type\": \"pause\"},\n  {\"t_s\": 0.9, \"type\": \"jump\"}\n]}\n";
   std::ofstream(d / "bad_ev.json") << ev;
   const auto [line, col] = Where(ev, "\"jump\"");
   prepare();
@@ -314,7 +315,8 @@ TEST(InterpCompCli, PauseHoldsStillAndDelaysTheEndByItsDuration) {
   EXPECT_NEAR(ev["paused_s"].get<double>(), t_resume - t_pause, ts + 1e-9);
   // The plain run inside the events run's report is the plain run.
   EXPECT_NEAR(ev["cycle_time_without_s"].get<double>(), r0["cycle_time_s"].get<double>(), 1e-9);
-  EXPECT_NEAR(ev["path_error_without"]["max_abs_mm"].get<double>(), r0["path_error"]["max_abs_mm"].get<double>(), 1e-12);
+  EXPECT_NEAR(ev["path_error_without"]["max_abs_mm"].get<double>(), r0["path_error"]["max_abs_mm"].get<double>(),
+              1e-12);
   // End time grows by the pause duration, within the filter times (a pause
   // that starts in a cruise ramps down and back up over the same filter).
   const double grow = r1["cycle_time_s"].get<double>() - r0["cycle_time_s"].get<double>();
