@@ -94,7 +94,7 @@ class Interpolator {
   Interpolator(const Interpolator&) = delete;
   Interpolator& operator=(const Interpolator&) = delete;
 
-  // Before Load(); null = none. Only robots with CompensationInputs (cylindrical) accept one.
+  // Before Load(); null = none. Only robots with CompensationInputs (cylindrical, SCARA) accept one.
   void SetCompensator(ZCompensator* compensator) noexcept { comp_ = compensator; }
 
   // Validates and plans the program (dry run at 100 %: reachability,
@@ -112,6 +112,7 @@ class Interpolator {
   double override_pct() const noexcept { return override_pct_; }
 
   bool loaded() const noexcept { return loaded_; }
+  bool finished() const noexcept { return finished_; }  // the final setpoint was given
   Method method() const noexcept { return method_; }
   const PlanSummary& plan() const noexcept { return plan_; }
   const Kinematics& kinematics() const noexcept { return *kin_; }
