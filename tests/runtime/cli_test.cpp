@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -228,6 +230,59 @@ TEST_F(Cli, BadInputExits2NamingTheLocation) {
   EXPECT_EQ(err, "deflect: error: nosuch.json: cannot open file\n");
 }
 
+// The C header's own evaluation, compiled as C, against the runtime on the
+// paper's model (whose table is exact): dz, the default exact command and
+// Eq. 9's, to 1e-9 mm over random poses.
+TEST_F(Cli, CHeaderCommandsWhatTheRuntimeCommands) {
+  const CompFile f = testing::PaperComp();
+  std::ofstream(dir_ + "/paper.json", std::ios::binary) << SerializeCompFile(f);
+  ASSERT_EQ(Run("export paper.json --format c-header --out paper.h"), 0);
+  const std::string h = ReadAll(dir_ + "/paper.h");
+  EXPECT_NE(h.find("The a1 printed in the paper"), std::string::npos);
+  EXPECT_NE(h.find("exact (recommended): "), std::string::npos);
+  WriteAll(dir_ + "/eval.c",
+           "#include <stdio.h>\n#include \"paper.h\"\nint main(void) { double z, x, t;\n"
+           "  while (scanf(\"%lf %lf %lf\", &z, &x, &t) == 3)\n"
+           "    printf(\"%.17g %.17g %.17g\\n\", deflect_dz_mm(z, x, t), deflect_z_cmd_mm(z, x, t), "
+           "deflect_z_cmd_eq9_mm(z, x, t));\n  return 0; }\n");
+  std::mt19937_64 rng(20261222);
+  std::string poses;
+  std::vector<std::array<double, 3>> p;
+  for (int i = 0; i < 300; ++i) {
+    // Inside the fixture's envelope, z' kept below the top (z <= 2100, dz < 25 mm).
+    p.push_back({std::uniform_real_distribution<double>(60.0, 2100.0)(rng),
+                 std::uniform_real_distribution<double>(0.0, 1500.0)(rng),
+                 std::uniform_real_distribution<double>(-720.0, 720.0)(rng)});
+    char b[96];
+    std::snprintf(b, sizeof b, "%.17g %.17g %.17g\n", p.back()[0], p.back()[1], p.back()[2]);
+    poses += b;
+  }
+  WriteAll(dir_ + "/poses.txt", poses);
+  ASSERT_EQ(std::system(("cd '" + dir_ + "' && cc -std=c99 -Wall -Wextra -Werror -O2 -o eval eval.c -lm && ./eval < poses.txt > eval.txt").c_str()), 0);
+  std::istringstream in(ReadAll(dir_ + "/eval.txt"));
+  Compensator exact, eq9;
+  CompensatorOptions o;
+  ASSERT_EQ(exact.Load(f, o, nullptr), LoadStatus::kOk);
+  o.eq9 = true;
+  ASSERT_EQ(eq9.Load(f, o, nullptr), LoadStatus::kOk);
+  double worst = 0.0;
+  int n = 0;
+  for (const auto& q : p) {
+    double dz = 0, zc = 0, zc9 = 0;
+    ASSERT_TRUE(in >> dz >> zc >> zc9);
+    const InverseResult e = exact.Inverse(q[0], q[1], q[2], nullptr), e9 = eq9.Inverse(q[0], q[1], q[2], nullptr);
+    ASSERT_EQ(e.status, Status::kOk);
+    ASSERT_EQ(e9.status, Status::kOk);
+    EXPECT_NEAR(dz, e9.dz_mm, 1e-9);
+    EXPECT_NEAR(zc, e.z_cmd_mm, 1e-9);
+    EXPECT_NEAR(zc9, e9.z_cmd_mm, 1e-9);
+    worst = std::max({worst, std::abs(zc - e.z_cmd_mm), std::abs(zc9 - e9.z_cmd_mm), std::abs(dz - e9.dz_mm)});
+    ++n;
+  }
+  EXPECT_EQ(n, 300);
+  std::printf("C header vs runtime over %d poses: max difference %.3g mm\n", n, worst);
+}
+
 TEST_F(Cli, ExportLegacyTable) {
   CompFile f;
   ASSERT_EQ(LoadCompFilePath(comp_, &f, nullptr), LoadStatus::kOk);
@@ -239,7 +294,7 @@ TEST_F(Cli, ExportLegacyTable) {
   WriteAll(dir_ + "/use.c",
            "#include <stdio.h>\n#include \"legacy.h\"\nint main(void) { printf(\"%.17g %.17g\\n\", deflect_delta_mm[2][3], "
            "DEFLECT_X_MAX_MM); return 0; }\n");
-  ASSERT_EQ(std::system(("cd '" + dir_ + "' && cc -std=c99 -Wall -Werror -o use use.c && ./use > use.txt").c_str()), 0);
+  ASSERT_EQ(std::system(("cd '" + dir_ + "' && cc -std=c99 -Wall -Werror -o use use.c -lm && ./use > use.txt").c_str()), 0);
   double d = 0.0, xm = 0.0;
   ASSERT_EQ(std::sscanf(ReadAll(dir_ + "/use.txt").c_str(), "%lf %lf", &d, &xm), 2);
   EXPECT_EQ(d, f.legacy.delta_mm[2][3]);
