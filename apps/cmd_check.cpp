@@ -1,6 +1,6 @@
 // deflect check COMP.json LOG.csv [--max-rms MM] [--max-abs MM] [--json OUT.json]
 // deflect check COMP.json --tracker T.csv [--tracker T2.csv ...] --controller C.csv [...]
-// Evaluates a compensation against a recorded log (issue 4; contract section 3):
+// Evaluates a compensation against a recorded log (docs/cli.md):
 //  - a verification run recorded with compensation on (a nonzero comp_mm
 //    column): the fork should sit at the target z_mm - comp_mm; the tracker
 //    registration (and r0, e) is fitted to that, the vertical residual is what

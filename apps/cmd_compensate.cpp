@@ -1,5 +1,5 @@
 // deflect compensate COMP.json [--in POSES.csv] [--out OUT.csv] [--forward]
-// (contract section 3). Built on libfit::runtime::Compensator, so what it
+// (docs/cli.md). Built on libfit::runtime::Compensator, so what it
 // prints is what the controller computes: each row is one control cycle after
 // Reset() (no rate limit across rows), default CompensatorOptions unless
 // --refuse / --max-dz-mm say otherwise.

@@ -1,6 +1,6 @@
 // deflect fit LOG.csv [LOG2.csv ...] --out COMP.json --report REPORT.json
 //   [--tracker T.csv [--tracker T2.csv ...] --controller C.csv] [--model paper|auto] [--no-diagnose]
-// Joint tracker registration + deflection fit (issue 4; contract sections 3, 4).
+// Joint tracker registration + deflection fit (docs/cli.md, docs/formats.md).
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -33,7 +33,7 @@
 #ifdef LIBFIT_PLOT_HAS_FIT
 #include <filesystem>
 
-#include "libfit/plot/from_fit.hpp"  // --plots, --html (issue 8)
+#include "libfit/plot/from_fit.hpp"  // --plots, --html
 #endif
 
 namespace {
@@ -45,7 +45,7 @@ using nlohmann::json;
 struct Args {
   std::vector<std::string> logs, trackers;
   std::string controller, out, report, model = "paper", folds = "auto", loss = "huber";
-  std::string plots_dir, html;  // --plots DIR, --html FILE (issue 8)
+  std::string plots_dir, html;  // --plots DIR, --html FILE
   std::string settle = "auto";  // --settle auto|S
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
   double clock_window_s = io::StationMergeOptions{}.clock_window_s;
@@ -200,9 +200,9 @@ int Run(const Args& a) {
   ri.inputs = inputs;
   ri.clock = clock;
   ri.options = {{"model", a.model}, {"folds", a.folds}, {"loss", a.loss}, {"diagnose", !a.no_diagnose}};
-  // Residual diagnosis (issue 5, libfit/diag/diagnose.hpp) unless --no-diagnose:
+  // Residual diagnosis (libfit/diag/diagnose.hpp) unless --no-diagnose:
   // adds the effects the model lacks (nuisances fitted, not exported) and
-  // fills ri.effects (contract section 4 "effects"), ri.diagnosis and ri.final_fit.
+  // fills ri.effects (docs/formats.md "effects"), ri.diagnosis and ri.final_fit.
   if (!a.no_diagnose) {
     libfit::diag::DiagnosisOptions dopt;
     dopt.pipeline = po;
@@ -226,7 +226,7 @@ int Run(const Args& a) {
   ri.exported_holdout = &verdict.exported_holdout;
   const json report = fit::BuildReport(ri);
 
-  // Compensation file through the one writer (issue 6).
+  // Compensation file through the one writer.
   libfit::runtime::CompFile cf;
   cf.model = ri.final_fit.fit.model;
   cf.x_max_mm = problem.x_max_mm;
@@ -259,7 +259,7 @@ int Run(const Args& a) {
   prov.fit_summary.Set("groups", ri.final_fit.fit.summary.groups);
   prov.fit_summary.Set("samples_used", static_cast<long>(problem.counts.used));
 
-  // Plots and HTML report (issue 8): rendered and staged with the other outputs.
+  // Plots and HTML report: rendered and staged with the other outputs.
 #ifdef LIBFIT_PLOT_HAS_FIT
   std::unique_ptr<libfit::plot::FitVisuals> visuals;
   if (!a.plots_dir.empty() || !a.html.empty()) {

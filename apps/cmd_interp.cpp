@@ -1,5 +1,5 @@
 // deflect interp PATH.json --method dual|single --out TRAJ.csv --report R.json
-// (contract sections 3 and 5): runs the interpolator over a path file and
+// (docs/cli.md, docs/formats.md): runs the interpolator over a path file and
 // writes the trajectory with its path error and a report.
 #include <fmt/format.h>
 
@@ -22,7 +22,7 @@
 #ifdef LIBFIT_PLOT_HAS_INTERP
 #include <filesystem>
 
-#include "libfit/plot/from_interp.hpp"  // --plot (issue 8)
+#include "libfit/plot/from_interp.hpp"  // --plot
 #endif
 
 namespace {
@@ -155,7 +155,7 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
   if (!tuned.is_null()) rep["tuned_junctions"] = tuned;
 
   if (!report_file.empty()) outputs.Add(report_file) << rep.dump(2) << "\n";
-  // --plot: programmed vs single vs dual and the path error (issue 8), staged with the other outputs.
+  // --plot: programmed vs single vs dual and the path error, staged with the other outputs.
 #ifdef LIBFIT_PLOT_HAS_INTERP
   if (!plot_file.empty())
     libfit::plot::WriteInterpPlot(prog, outputs.Add(plot_file), std::filesystem::path(path_file).filename().string() +

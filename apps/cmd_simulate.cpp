@@ -1,6 +1,6 @@
 // deflect simulate SCENARIO.json --out LOG.csv --truth TRUTH.json [--seed N]
 //   [--truth-rows ROWS.csv] [--split TRACKER.csv CONTROLLER.csv]
-// Synthetic laser-tracker logs with ground truth (issue 3; contract section 1).
+// Synthetic laser-tracker logs with ground truth (docs/formats.md).
 #include <cstdint>
 #include <iostream>
 #include <memory>

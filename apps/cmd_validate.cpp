@@ -1,4 +1,4 @@
-// deflect validate [--json] [--trials N] [--seed S] (contract section 3):
+// deflect validate [--json] [--trials N] [--seed S] (docs/cli.md):
 // checks the paper's printed closed form (Eq. 6-7, Eq. 17) against the
 // conditions the sextic must meet, names the misprinted coefficient(s) and
 // the corrected expression, and verifies the implemented form. Exit 1 when the

@@ -11,7 +11,7 @@
 
 namespace deflect {
 
-// Exit statuses (contract section 3).
+// Exit statuses (docs/cli.md).
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitGateFailed = 1;
 inline constexpr int kExitBadInput = 2;

@@ -1,4 +1,4 @@
-// deflect: static deflection calibration toolkit (contract section 3).
+// deflect: static deflection calibration toolkit (docs/cli.md).
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>

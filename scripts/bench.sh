@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Speed table (issue 9): builds the bench targets in Release and prints ONE
+# Speed table: builds the bench targets in Release and prints ONE
 # table of ratios, each figure against a baseline measured in the same run:
 #   log parse MB/s            vs getline+strtod over the same bytes (io_bench)
 #   fit time vs rows 10k..1M  vs the 10k-row fit (deflect fit end to end on deflect simulate logs)

@@ -1,10 +1,10 @@
 #!/usr/bin/python3
-"""Speed baseline for `deflect fit` (issue 4): a straightforward numpy/scipy
+"""Speed baseline for `deflect fit`: a straightforward numpy/scipy
 least_squares of the same model on the same log, timed in this process, and
 `deflect fit` run end to end (subprocess) on the same file. Prints both times
 and their ratio, and the paper deltas of both fits so they can be compared.
 
-Model (contract section 2): P = [T + (r0+x) cos th - e sin th,
+Model (docs/model.md): P = [T + (r0+x) cos th - e sin th,
 (r0+x) sin th + e cos th, z - dz], P_tracker = R_s P + t_s per station,
 dz = (x/xm)^2 sum_ij delta_ij L_i(z) S_j(theta) (paper Eq. 5-8, the derived
 closed form of libfit/model/src/paper.cpp). Settled rows: measured, all axes

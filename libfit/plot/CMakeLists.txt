@@ -1,4 +1,4 @@
-# Plots (PNG via OpenCV) and the self-contained HTML report (issue 8).
+# Plots (PNG via OpenCV) and the self-contained HTML report.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json REQUIRED)
 file(GLOB LIBFIT_PLOT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)

@@ -1,7 +1,7 @@
-// Bad-input corpus (issue 9): every case of cases.json runs the built deflect
+// Bad-input corpus: every case of cases.json runs the built deflect
 // on a malformed file and must exit with status 2, name the problem and its
 // location (file:line:col) on stderr, create no output file, and leave an
-// output file that already exists byte-identical (contract section 3).
+// output file that already exists byte-identical (docs/cli.md).
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>

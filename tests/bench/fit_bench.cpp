@@ -1,4 +1,4 @@
-// `deflect fit` pipeline speed (issue 4): read + derive + classify + group +
+// `deflect fit` pipeline speed: read + derive + classify + group +
 // paper fit + hold-out on a simulated log, beside reading alone (the floor,
 // measured in the same process). The scipy comparison is
 // scripts/bench_scipy_fit.py (a separate process by nature).

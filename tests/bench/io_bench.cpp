@@ -1,4 +1,4 @@
-// Log reader speed on a 1M-row combined log (contract section 1 columns plus
+// Log reader speed on a 1M-row combined log (docs/formats.md columns plus
 // an extra channel, ~87 MB), reported as bytes/s and as ratios against two
 // baselines measured in the same process over the same bytes:
 //   memchr_lines   a plain memchr line count (the memory-bandwidth ceiling)

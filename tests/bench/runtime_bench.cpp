@@ -1,6 +1,6 @@
 // ns per Compensator::Inverse / Forward call for the paper model and a
 // general model, beside a plain hand-written evaluation of the same
-// polynomial (the baseline, the limit) in the same process. Targets (issue 6):
+// polynomial (the baseline, the limit) in the same process. Targets:
 // <= 20 ns inverse, <= 50 ns forward.
 //
 //   build-runtime/tests/bench/runtime_bench --benchmark_min_time=0.5

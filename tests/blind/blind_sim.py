@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Blind scenario generator for the residual diagnosis.
 
-Written from the physics of the glass-handling robot alone (contract section 1
-log format, section 2 kinematics, the error-motion note, the paper), without
+Written from the physics of the glass-handling robot alone (the log format
+of docs/formats.md, the kinematics of docs/model.md, the error-motion note, the paper), without
 reading the toolkit's own simulator or diagnosis.  See README.md beside this
 file.
 
@@ -10,7 +10,7 @@ file.
     blind_sim.py --list
     blind_sim.py --write-scenarios scenarios.json
 
-Conventions (base frame of contract section 2: origin on the theta axis at
+Conventions (base frame of docs/model.md: origin on the theta axis at
 T = 0, z = 0, +Z up, theta about +Z from +X, the rail along +X):
 
     P = [T + rho cos(th) - e sin(th), rho sin(th) + e cos(th), z - sag],  rho = r0 + x

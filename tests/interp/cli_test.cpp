@@ -1,4 +1,4 @@
-// deflect interp (contract sections 3 and 5) on the bundled path files, and
+// deflect interp (docs/cli.md, docs/formats.md) on the bundled path files, and
 // its handling of bad path files.
 #include <gtest/gtest.h>
 

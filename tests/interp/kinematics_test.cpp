@@ -66,7 +66,7 @@ TEST(Kinematics, CylindricalInverseOfForward) {
                        std::uniform_real_distribution<double>(0.0, 2200.0)(rng)};
     li::Pose p;
     k.Forward(q, &p);
-    // Contract section 2 without sag.
+    // The kinematics of docs/model.md without sag.
     const double r = 350.0 + q[1], a = q[0] * M_PI / 180.0;
     ASSERT_NEAR(p.x_mm, q[2] + r * std::cos(a) - 25.0 * std::sin(a), 1e-9);
     ASSERT_NEAR(p.y_mm, r * std::sin(a) + 25.0 * std::cos(a), 1e-9);

@@ -1,4 +1,4 @@
-// Reader (contract section 1): every bad input is an InputError with the
+// Reader (docs/formats.md): every bad input is an InputError with the
 // exact message and line:column; accepted variations parse to the same data.
 #include "libfit/io/reader.hpp"
 

@@ -1,6 +1,6 @@
 // Synthetic motion and logs for the io tests, with known truth: a stop-and-go
 // program of cycloidal moves (zero speed and acceleration at both ends), the
-// contract section 2 kinematics, a tracker pose, fork ringing after stops,
+// docs/model.md kinematics, a tracker pose, fork ringing after stops,
 // noise, beam breaks and a clock offset. Independent of the library code.
 #pragma once
 
@@ -84,7 +84,7 @@ struct Geometry {
   double r0 = 350, e = 40;  // mm
   double yaw = 0.7, tilt = 0.01;  // rad, tracker pose
   double cx = -3000, cy = 4000, cz = -500;
-  // Reflector in the tracker frame (contract section 2, sag = ringing).
+  // Reflector in the tracker frame (docs/model.md, sag = ringing).
   void Tracker(const Axes& a, double sag, double out[3]) const {
     const double th = a.theta * M_PI / 180;
     const double P[3] = {a.T + (r0 + a.x) * std::cos(th) - e * std::sin(th),

@@ -88,7 +88,7 @@ TEST(InterpPlot, BothMethodsWithWindowsAndErrors) {
   EXPECT_EQ(d.traces[1].name, "dual");
   EXPECT_EQ(d.programmed_x_mm.size(), 3u);
   EXPECT_EQ(d.overlap_windows_s.size(), 2u);  // two junctions
-  // Dual: on the programmed geometry outside the overlap windows (issue 7).
+  // Dual: on the programmed geometry outside the overlap windows.
   const PathTrace& dual = d.traces[1];
   double max_outside = 0.0, max_single = 0.0;
   for (std::size_t i = 0; i < dual.t_s.size(); ++i) {

@@ -13,6 +13,7 @@
 
 #include "fixtures.hpp"
 #include "libfit/runtime/compensator.hpp"
+#include "libfit/model/paper.hpp"
 #include "libfit/runtime/legacy.hpp"
 
 namespace libfit::runtime {
@@ -224,6 +225,41 @@ TEST_F(Cli, ExportLegacyTable) {
   EXPECT_EQ(xm, 1500.0);
   std::string err;
   EXPECT_EQ(Run("export comp.json --format xml", &err), 2);
+}
+
+// The header's own evaluation (corrected a1) and exact inverse equal the
+// library's paper model built from the same table, at poses all round theta.
+TEST_F(Cli, ExportedHeaderEvaluatesCorrectedSag) {
+  CompFile f;
+  ASSERT_EQ(LoadCompFilePath(comp_, &f, nullptr), LoadStatus::kOk);
+  ASSERT_EQ(Run("export comp.json --format c-header --out legacy.h"), 0);
+  const std::string h = ReadAll(dir_ + "/legacy.h");
+  EXPECT_NE(h.find("a1 = 4(8 d1 - 9 d2 + 8 d3 - 7 d4) / (9 pi^6)"), std::string::npos);
+  EXPECT_NE(h.find("WARNING: the paper prints a1 wrongly"), std::string::npos);
+  const double poses[][3] = {{0, 1500, -90}, {700, 1200, 0}, {1400, 900, 45}, {300, 1500, 135}, {1000, 600, 180},
+                             {200, 1400, -135}, {1200, 1500, 270}, {600, 1000, -200}};
+  std::string prog = "#include <stdio.h>\n#include \"legacy.h\"\nint main(void) {\n";
+  for (const auto& p : poses)
+    prog += "  printf(\"%.17g %.17g\\n\", deflect_sag_mm(" + std::to_string(p[0]) + ", " + std::to_string(p[1]) + ", " +
+            std::to_string(p[2]) + "), deflect_command_z_mm(" + std::to_string(p[0]) + ", " + std::to_string(p[1]) +
+            ", " + std::to_string(p[2]) + "));\n";
+  prog += "  return 0;\n}\n";
+  WriteAll(dir_ + "/sag.c", prog);
+  ASSERT_EQ(std::system(("cd '" + dir_ + "' && cc -std=c99 -Wall -Wextra -Werror -o sag sag.c -lm && ./sag > sag.txt").c_str()),
+            0);
+  const model::Model paper = model::PaperModel(f.x_max_mm, f.z_max_mm, f.legacy.delta_mm);
+  std::istringstream out(ReadAll(dir_ + "/sag.txt"));
+  for (const auto& p : poses) {
+    double sag = 0.0, zcmd = 0.0;
+    ASSERT_TRUE(out >> sag >> zcmd);
+    const double in[3] = {p[0], p[1], p[2]};
+    EXPECT_NEAR(sag, paper.Evaluate(in), 1e-9) << p[0] << " " << p[1] << " " << p[2];
+    const model::ForwardResult r = paper.SolveMotorZ(in);
+    ASSERT_EQ(r.status, model::ForwardStatus::kOk);
+    EXPECT_NEAR(zcmd, r.z_r_mm, 1e-9);
+    const double at[3] = {zcmd, p[1], p[2]};
+    EXPECT_NEAR(zcmd - paper.Evaluate(at), p[0], 1e-9);  // the fork lands at z_r
+  }
 }
 
 }  // namespace

@@ -327,6 +327,33 @@ TEST(CompensatorStatus, ClampAndRefuse) {
   EXPECT_EQ(refuse.Inverse(1000.0, 700.0, 10.0, heavy).status, Status::kRefused);
 }
 
+// The arc of the bundled calibrations, -90 .. 180 deg (docs/runtime.md):
+// 270 deg is -90 deg, on the arc's boundary and inside (not clamped); outside
+// the arc an angle takes the nearer end, a tie (225 deg) the upper one.
+TEST(CompensatorStatus, ThetaArcMinus90To180) {
+  CompFile f = PaperComp();
+  for (auto& r : f.envelope)
+    if (r.name == "theta_deg") r = {"theta_deg", -90.0, 180.0};
+  CompensatorOptions o;
+  o.eq9 = true;  // dz at z_r: compared with the model at the same z
+  Compensator c;
+  ASSERT_EQ(c.Load(f, o, nullptr), LoadStatus::kOk);
+  auto model_dz = [&](double th) { return FitterDz(f, Pose{1000.0, 1200.0, th, {0.0, 0.0}}); };
+  struct Case {
+    double theta, evaluated_at;
+    bool clamped;
+  };
+  for (const Case& k : {Case{270.0, -90.0, false}, Case{-90.0, -90.0, false}, Case{180.0, 180.0, false},
+                        Case{200.0, 180.0, true}, Case{225.0, 180.0, true}, Case{226.0, -90.0, true},
+                        Case{269.0, -90.0, true}, Case{-100.0, -90.0, true}, Case{630.0, -90.0, false}}) {
+    SCOPED_TRACE(k.theta);
+    const InverseResult r = c.Inverse(1000.0, 1200.0, k.theta, nullptr);
+    EXPECT_EQ(r.status, k.clamped ? Status::kLimited : Status::kOk);
+    EXPECT_EQ(r.flags, k.clamped ? kFlagClamped : 0u);
+    EXPECT_NEAR(r.dz_mm, model_dz(k.evaluated_at), 1e-9);
+  }
+}
+
 TEST(CompensatorStatus, DzCap) {
   CompensatorOptions o;
   o.max_abs_dz_mm = 1.0;

@@ -196,7 +196,7 @@ TEST(Truth, GridEqualsIndependentModel) {
 
 TEST(Simulate, MeasurementGeometryMatchesContract) {
   // Noise-free: the base-frame point from the tracker and the truth pose gives
-  // x, y per contract section 2 and the sag of the truth rows.
+  // x, y per docs/model.md and the sag of the truth rows.
   Scenario s = simtest::Quiet(simtest::Small());
   s.effects.bending.enabled = true;
   s.effects.backlash.enabled = true;

@@ -67,7 +67,7 @@ json ResidualStats(const std::vector<double>& v) {
           {"p95_abs_mm", a[static_cast<std::size_t>(std::min<double>(n - 1, std::ceil(0.95 * n) - 1))]}};
 }
 
-// What z' = z_r + dz(z_r) (contract section 2, paper Eq. 9) leaves when the
+// What z' = z_r + dz(z_r) (docs/model.md, paper Eq. 9) leaves when the
 // exported sag model is, as fitted, the sag at the motor z: the fork then
 // sags dz(z') instead of dz(z_r), a height error of dz(z_r + dz) - dz(z_r)
 // (~ dz d(dz)/dz). Evaluated at the fit's active groups, z_r = their z.

@@ -72,7 +72,7 @@ void Fft(std::vector<std::complex<double>>& a, bool inverse) {
     for (auto& x : a) x /= static_cast<double>(n);
 }
 
-// Controller reflector positions (contract section 2, sag ignored), mm.
+// Controller reflector positions (docs/model.md, sag ignored), mm.
 struct Path {
   std::vector<double> t, x, y, z;
 };

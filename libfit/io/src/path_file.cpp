@@ -1,4 +1,4 @@
-// Path-file reader (contract section 5); moved from apps/cmd_interp.cpp so the
+// Path-file reader (docs/formats.md); moved from apps/cmd_interp.cpp so the
 // fuzzer (tests/fuzz) and the CLI share it.
 #include "libfit/io/path_file.hpp"
 

@@ -12,7 +12,7 @@ std::string ChannelLabel(const std::string& channel) {
     derived = channel.substr(colon + 1);
   }
   if (base == "t_s") base = "time_s";
-  // Unit suffixes of log columns (contract section 1) and common extras.
+  // Unit suffixes of log columns (docs/formats.md) and common extras.
   static const std::array<std::pair<const char*, const char*>, 9> kUnits = {{{"_mm", "mm"},
                                                                              {"_deg", "deg"},
                                                                              {"_s", "s"},

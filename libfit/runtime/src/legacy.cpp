@@ -178,7 +178,70 @@ std::string LegacyCHeader(const CompFile& f) {
     for (int j = 0; j < 4; ++j) s += (j ? ", " : "") + FmtC(f.legacy.delta_mm[i][j]);
     s += i < 2 ? "},\n" : "}\n";
   }
-  s += "};\n\n#endif /* DEFLECT_LEGACY_TABLE_H */\n";
+  s += "};\n\n";
+  // The evaluation itself, so that no controller re-derives the sextic from
+  // the paper's print (its a1 is wrong: docs/model.md).
+  s +=
+      "/* deflect_sag_mm: the sag of paper Eq. 5-8 with the table above, in mm,\n"
+      " * positive = fork low, at the motor z (z_mm as commanded, x_mm from 0 =\n"
+      " * fully retracted, theta_deg counter-clockwise about +Z from +X).\n"
+      " * f_i(theta) = a1 t^6 + a2 t^5 + ... + a7, t = theta in rad in [-pi, pi),\n"
+      " * d1..d4 = deflect_delta_mm[i][0..3] (theta = -90, 0, 90, 180 deg):\n"
+      " *   a1 = 4(8 d1 - 9 d2 + 8 d3 - 7 d4) / (9 pi^6)\n"
+      " *   a2 = 16(d3 - d1) / (9 pi^5)      a3 = (47 d4 - 64 d3 + 81 d2 - 64 d1) / (9 pi^4)\n"
+      " *   a4 = 32(d1 - d3) / (9 pi^3)      a5 = 2(-5 d4 + 16 d3 - 27 d2 + 16 d1) / (9 pi^2)\n"
+      " *   a6 = 16(d3 - d1) / (9 pi)        a7 = d2\n"
+      " * WARNING: the paper prints a1 wrongly (Eq. 6: 4(-7 d1 + 8 d2 - 9 d3 + 8 d4) /\n"
+      " * (9 pi^5); Eq. 17: the same over 9 pi^6). A controller built to the printed\n"
+      " * a1 computes the wrong sag: use these functions or the a1 above.\n"
+      " * No envelope clamp here: keep the pose inside the calibrated envelope.\n"
+      " * Needs <math.h> (link with -lm). */\n"
+      "#include <math.h>\n\n"
+      "static inline double deflect_sextic_mm(const double d[4], double theta_deg) {\n"
+      "    const double pi = 3.14159265358979323846;\n"
+      "    double t = fmod(theta_deg + 180.0, 360.0);\n"
+      "    if (t < 0.0) t += 360.0;\n"
+      "    t = (t - 180.0) * (pi / 180.0);\n"
+      "    {\n"
+      "        const double p2 = pi * pi, p3 = p2 * pi, p4 = p3 * pi, p5 = p4 * pi, p6 = p5 * pi;\n"
+      "        const double a1 = 4.0 * (8.0 * d[0] - 9.0 * d[1] + 8.0 * d[2] - 7.0 * d[3]) / (9.0 * p6);\n"
+      "        const double a2 = 16.0 * (d[2] - d[0]) / (9.0 * p5);\n"
+      "        const double a3 = (47.0 * d[3] - 64.0 * d[2] + 81.0 * d[1] - 64.0 * d[0]) / (9.0 * p4);\n"
+      "        const double a4 = 32.0 * (d[0] - d[2]) / (9.0 * p3);\n"
+      "        const double a5 = 2.0 * (-5.0 * d[3] + 16.0 * d[2] - 27.0 * d[1] + 16.0 * d[0]) / (9.0 * p2);\n"
+      "        const double a6 = 16.0 * (d[2] - d[0]) / (9.0 * pi);\n"
+      "        const double a7 = d[1];\n"
+      "        return (((((a1 * t + a2) * t + a3) * t + a4) * t + a5) * t + a6) * t + a7;\n"
+      "    }\n"
+      "}\n\n"
+      "/* p, q, r of Eq. 8 times (x / x_max)^2: sag = A z^2 + B z + C. */\n"
+      "static inline void deflect_sag_poly(double x_mm, double theta_deg, double* A, double* B, double* C) {\n"
+      "    const double zm = DEFLECT_Z_MAX_MM, k = (x_mm / DEFLECT_X_MAX_MM) * (x_mm / DEFLECT_X_MAX_MM);\n"
+      "    const double f1 = deflect_sextic_mm(deflect_delta_mm[0], theta_deg);\n"
+      "    const double f2 = deflect_sextic_mm(deflect_delta_mm[1], theta_deg);\n"
+      "    const double f3 = deflect_sextic_mm(deflect_delta_mm[2], theta_deg);\n"
+      "    *A = k * (2.0 * f1 - 4.0 * f2 + 2.0 * f3) / (zm * zm);\n"
+      "    *B = k * (-3.0 * f1 + 4.0 * f2 - f3) / zm;\n"
+      "    *C = k * f1;\n"
+      "}\n\n"
+      "static inline double deflect_sag_mm(double z_mm, double x_mm, double theta_deg) {\n"
+      "    double A, B, C;\n"
+      "    deflect_sag_poly(x_mm, theta_deg, &A, &B, &C);\n"
+      "    return (A * z_mm + B) * z_mm + C;\n"
+      "}\n\n"
+      "/* deflect_command_z_mm: the motor command z' for the wanted fork height z_r,\n"
+      " * exact (the default of deflect compensate and the runtime): z' - sag(z') = z_r,\n"
+      " * the stable root of a quadratic. The paper's Eq. 9 is z_r + deflect_sag_mm(z_r, ...),\n"
+      " * off by about sag * d(sag)/dz (the fit report's final.eq9_second_order). */\n"
+      "static inline double deflect_command_z_mm(double z_r_mm, double x_mm, double theta_deg) {\n"
+      "    double A, B, C, a, b, c;\n"
+      "    deflect_sag_poly(x_mm, theta_deg, &A, &B, &C);\n"
+      "    a = -A;\n"
+      "    b = 1.0 - B;\n"
+      "    c = -(C + z_r_mm);\n"
+      "    return -2.0 * c / (b + sqrt(b * b - 4.0 * a * c));\n"
+      "}\n\n";
+  s += "#endif /* DEFLECT_LEGACY_TABLE_H */\n";
   return s;
 }
 

@@ -220,7 +220,7 @@ SimOutput Simulate(const Scenario& s, std::uint64_t seed, const SimOptions& opti
     const double fork_dyn = vib.enabled ? y : parts.fork_mm;
     const double sag = fork_dyn + parts.rail_mm + parts.z_error_mm + parts.drift_mm + parts.backlash_mm;
 
-    // Reflector in the base frame (contract section 2).
+    // Reflector in the base frame (docs/model.md).
     const double th = st.theta_deg * kDeg, rr = r.r0_mm + st.x_mm;
     const double P[3] = {st.T_mm + rr * std::cos(th) - r.e_mm * std::sin(th), rr * std::sin(th) + r.e_mm * std::cos(th),
                          st.z_mm - sag};

@@ -17,7 +17,7 @@
 namespace libfit::fit {
 
 // Sag (mm) at motor position z = in[kSlotZ] for coefficients c.
-// implicit == false (contract section 2): sag = dz(z; c), ds/dc = row(z).
+// implicit == false (docs/model.md): sag = dz(z; c), ds/dc = row(z).
 // implicit == true: the root of z = z_r + dz(z_r; c), sag = z - z_r, and
 // ds/dc = row(z_r) / (1 + d(dz)/d(z_r)). scratch: reused buffer.
 double SagOf(const model::Model& model, const double* in, const double* c, double* ds_dc,

@@ -1,4 +1,4 @@
-// Joint tracker registration and deflection fit (contract section 2).
+// Joint tracker registration and deflection fit (docs/model.md).
 //
 // Measurement model per dwell group g at station s:
 //   P = [T + (r0 + x) cos th - e sin th, (r0 + x) sin th + e cos th, z - sag]

@@ -1,4 +1,4 @@
-// The fit as `deflect fit` runs it, and the unit the diagnosis (issue 5)
+// The fit as `deflect fit` runs it, and the unit the diagnosis
 // builds on: check a model against the data, fit it, cross-validate it.
 //
 //   ModelFit m = FitModel(problem, spec, "name", options);   // one model

@@ -1,4 +1,4 @@
-// The fit report (REPORT.json, contract section 4, format "deflect-report/1")
+// The fit report (REPORT.json, docs/formats.md, format "deflect-report/1")
 // and its readable text form.
 #pragma once
 
@@ -30,7 +30,7 @@ struct ReportInput {
   std::vector<ModelFit> candidates;            // base model candidates (--model auto, >= 5 directions; may be empty)
   std::string selection_folds;                 // their hold-out folds
   double between_directions_rms_mm = 0.0;      // theta folds: the chosen model's hold-out at unmeasured directions
-  nlohmann::json effects = nlohmann::json::array();  // filled by the diagnosis (issue 5); [] without it
+  nlohmann::json effects = nlohmann::json::array();  // filled by the diagnosis; [] without it
   nlohmann::json diagnosis = nlohmann::json();       // diagnosis details (free form), null without it
   nlohmann::json inputs = nlohmann::json::array();   // per log: path, sha256, rows, ...
   nlohmann::json clock = nlohmann::json();           // merge summary (clock offset) when merged
@@ -45,7 +45,7 @@ struct ReportInput {
 // Figures of a fit in the report's units: {"rms_mm", "max_abs_mm", ...}.
 nlohmann::json ResidualStats(const std::vector<double>& values_mm);
 
-// The whole report. Keys of contract section 4 always present.
+// The whole report. The contract's keys (docs/formats.md) always present.
 nlohmann::json BuildReport(const ReportInput& in);
 
 // Readable text report (stdout of `deflect fit`).

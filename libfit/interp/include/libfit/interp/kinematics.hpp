@@ -1,5 +1,5 @@
-// Robot kinematics for the interpolator: the SCARA 3R of contract section 5
-// (plus a z axis) and the cylindrical robot of contract section 2.
+// Robot kinematics for the interpolator: the SCARA 3R of docs/formats.md
+// (plus a z axis) and the cylindrical robot of docs/model.md.
 // Joint vectors are in degrees (rotary) and mm (linear); all calls are
 // noexcept and allocation-free.
 #pragma once
@@ -32,7 +32,7 @@ class Kinematics {
   virtual IkStatus Inverse(const Pose& p, const Joints& near, Joints* q) const noexcept = 0;
   // Distance from a singularity, 0 at the singularity, 1 far from it.
   virtual double Conditioning(const Joints& q) const noexcept = 0;
-  // Inputs of the deflection model (contract section 2); false if this robot has none.
+  // Inputs of the deflection model (docs/model.md); false if this robot has none.
   virtual bool CompensationInputs(const Joints&, double* /*x_mm*/, double* /*theta_deg*/) const noexcept {
     return false;
   }
@@ -57,7 +57,7 @@ class ScaraKinematics final : public Kinematics {
   double margin_sin_;
 };
 
-// Contract section 2 without sag: P = [T + (r0+x) cos th - e sin th,
+// The kinematics of docs/model.md without sag: P = [T + (r0+x) cos th - e sin th,
 // (r0+x) sin th + e cos th, z], phi = theta. Inverse takes theta = phi and
 // solves the 2x2 linear system for (T, x); singular where sin(theta) = 0
 // (arm along the traverse: T and x redundant), Conditioning = |sin theta|.

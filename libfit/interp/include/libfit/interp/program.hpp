@@ -1,4 +1,4 @@
-// A motion program (contract section 5, PATH.json) and the geometry of its
+// A motion program (docs/formats.md, PATH.json) and the geometry of its
 // segments. Configuration-time types: they may allocate.
 #pragma once
 
@@ -34,7 +34,7 @@ struct RobotSpec {
   RobotType type = RobotType::kScara;
   std::array<double, 3> link_mm{600.0, 600.0, 300.0};  // SCARA L1, L2, L3
   int elbow = 1;                                       // SCARA: sign of q2
-  double r0_mm = 0.0, e_mm = 0.0, x_max_mm = 2000.0;   // cylindrical (contract section 2)
+  double r0_mm = 0.0, e_mm = 0.0, x_max_mm = 2000.0;   // cylindrical (docs/model.md)
   Joints joint_max{0.0, 0.0, 0.0, 0.0};                // deg/s or mm/s; 0 = unlimited
   double singular_margin_deg = 2.0;
 };

@@ -1,4 +1,4 @@
-// Derived channels of a log (contract section 4): for every axis column
+// Derived channels of a log (docs/formats.md): for every axis column
 // (z_mm, theta_deg, x_mm and T_mm when present) `COLUMN:velocity` (unit/s),
 // `COLUMN:acceleration` (unit/s^2) and `COLUMN:direction` (-1, 0, +1). Time
 // is t_s. Stored in Log::derived, found with Log::Find.

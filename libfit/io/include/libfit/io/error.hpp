@@ -1,5 +1,5 @@
 // Bad-input errors of the toolkit: they name file, line and column and make
-// the CLI exit with status 2 (contract section 3).
+// the CLI exit with status 2 (docs/cli.md).
 #pragma once
 
 #include <stdexcept>

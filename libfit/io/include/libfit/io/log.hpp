@@ -1,4 +1,4 @@
-// A measurement log in memory (contract section 1): parsed columns, one
+// A measurement log in memory (docs/formats.md): parsed columns, one
 // entry per data row, plus metadata and provenance. Produced by the reader
 // (reader.hpp) and by the simulator; consumed by the fitter and `check`.
 #pragma once
@@ -17,7 +17,7 @@ struct Channel {
   std::vector<double> values;
 };
 
-// Sample classes (issue 3): the fitter uses kSettled.
+// Sample classes: the fitter uses kSettled.
 enum class SampleClass : std::uint8_t {
   kSettled = 0,
   kNoMeasurement = 1,  // valid == 0 or X/Y/Z empty/nan

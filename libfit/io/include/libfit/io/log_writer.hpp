@@ -1,4 +1,4 @@
-// The one CSV writer of measurement logs (contract section 1): combined logs,
+// The one CSV writer of measurement logs (docs/formats.md): combined logs,
 // and the separate tracker / controller logs of a field campaign whose clocks
 // differ by a constant offset.
 //

@@ -1,4 +1,4 @@
-// Merging a separate tracker log and controller log (contract section 1)
+// Merging a separate tracker log and controller log (docs/formats.md)
 // whose clocks differ by an unknown constant offset:
 //
 //   t_controller = t_tracker + offset_s

@@ -1,4 +1,4 @@
-// Reader of interpolator path files (PATH.json, contract section 5) into an
+// Reader of interpolator path files (PATH.json, docs/formats.md) into an
 // interp::Program. Strict: unknown keys (except "_comment"-style keys starting
 // with '_'), wrong types and non-finite numbers are errors. Every defect is an
 // InputError naming the file, the line and column of the offending value (or

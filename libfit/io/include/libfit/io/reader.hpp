@@ -1,4 +1,4 @@
-// Strict, streaming reader of measurement logs (contract section 1).
+// Strict, streaming reader of measurement logs (docs/formats.md).
 //
 // Columns are found by header name in any order; `#` comments, `# key: value`
 // metadata, blank lines, CRLF and a UTF-8 BOM are accepted. Empty or `nan`
@@ -22,7 +22,7 @@
 
 namespace libfit::io {
 
-// Which columns are required (contract section 1).
+// Which columns are required (docs/formats.md).
 enum class LogKind {
   kCombined,    // t_s, z_mm, theta_deg, x_mm, X_mm, Y_mm, Z_mm
   kTracker,     // t_s, X_mm, Y_mm, Z_mm [, valid] [, station]; axis vectors stay empty

@@ -1,6 +1,6 @@
 // A small strict CSV table reader for pose files (`deflect compensate`):
 // a header of column names, then rows of cells. Same lexical conventions as
-// measurement logs (contract section 1): '#' comment lines, blank lines, CRLF
+// measurement logs (docs/formats.md): '#' comment lines, blank lines, CRLF
 // and a UTF-8 BOM accepted; no quoting. Cells are kept as text (the CLI
 // copies input columns verbatim) and parsed as numbers on request. Every
 // defect is an InputError naming file, line and column (1-based, columns

@@ -3,7 +3,7 @@
 //
 //   dz(v) = sum_b sum_{k1..kn} c_b[k1..kn] * B_b1,k1(v_b1) * ... * B_bn,kn(v_bn)
 //
-// dz is the downward sag in mm at the motor z (contract section 2): the
+// dz is the downward sag in mm at the motor z (docs/model.md): the
 // compensated command z' solves z' - dz(z') = z_r (SolveMotorZ, the runtime's
 // default); Forward() inverts the paper's Eq. 9, z' = z_r + dz(z_r). The paper's model (Eq. 5-8) is one block x^2 (x) Lagrange-z
 // (x) paper sextic in theta, whose 12 coefficients are delta_ij (paper.hpp).

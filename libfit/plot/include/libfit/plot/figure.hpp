@@ -1,5 +1,5 @@
-// A small plotting module with one look for every plot of the toolkit
-// (issue 8): Figure -> grid of Axes -> series, rendered with OpenCV and saved
+// A small plotting module with one look for every plot of the toolkit:
+// Figure -> grid of Axes -> series, rendered with OpenCV and saved
 // as PNG through libfit::io::OutputSet.
 //
 //   Figure fig(1200, 800);

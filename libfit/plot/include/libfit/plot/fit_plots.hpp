@@ -1,4 +1,4 @@
-// The plots of `deflect fit --plots DIR` (issue 8) from plain data, so the
+// The plots of `deflect fit --plots DIR` from plain data, so the
 // plot module does not depend on the fit engine (from_fit.hpp builds this
 // from a fit result).
 #pragma once

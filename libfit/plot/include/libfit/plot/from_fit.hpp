@@ -67,7 +67,7 @@ class FitVisuals {
   std::string notes_;
 };
 
-// The channels REPORT.json's "effects" use (contract section 4), with the
+// The channels REPORT.json's "effects" use (docs/formats.md), with the
 // effect name as the reason: what the diagnosis flagged.
 std::vector<FlaggedChannel> FlaggedFromReport(const nlohmann::json& report);
 

@@ -1,4 +1,4 @@
-// The plot of `deflect interp --plot FILE` (issue 8, like the paper's Fig. 11):
+// The plot of `deflect interp --plot FILE` (like the paper's Fig. 11):
 // (a) the whole path, programmed vs each method, (b) a magnified corner,
 // (c) the path error over time. Plain data; from_interp.hpp fills it from
 // the interpolator.

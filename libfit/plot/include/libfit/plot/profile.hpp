@@ -1,6 +1,6 @@
 // Binned residual profile: the mean residual per bin of a channel with a
 // confidence band, the picture a field engineer reads a missing effect from.
-// The inputs are per dwell group (the independent units, issue 5), not raw
+// The inputs are per dwell group (the independent units), not raw
 // samples.
 #pragma once
 

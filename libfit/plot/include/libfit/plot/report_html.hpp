@@ -1,6 +1,6 @@
 // `deflect fit --html FILE`: one self-contained HTML report from REPORT.json
-// (contract section 4 and whatever the fit adds), the text report and the
-// rendered plots (issue 8).
+// (docs/formats.md and whatever the fit adds), the text report and the
+// rendered plots.
 #pragma once
 
 #include <nlohmann/json.hpp>

@@ -72,7 +72,7 @@ struct CompFile {
   // only the variables they use (z_mm, x_mm, theta_deg always first); a
   // loaded file's model.variables() are the inputs the controller supplies.
   model::Model model;
-  double x_max_mm = 0.0;  // strokes of the normalisation (contract section 1)
+  double x_max_mm = 0.0;  // strokes of the normalisation (docs/formats.md)
   double z_max_mm = 0.0;
   // Every channel seen in the fit; must cover each model variable.
   std::vector<ChannelRange> envelope;

@@ -1,7 +1,7 @@
 // The real-time compensator a robot controller runs every control cycle
 // (paper Section 3): load a compensation file once, then per cycle
 //   Inverse: (z_r, x, theta, channels) -> z' with z' - dz(z') = z_r, dz, d(dz)/d(z, x, theta)
-//   Forward: (z', x, theta, channels)  -> z_r = z' - dz(z')                     (contract section 2)
+//   Forward: (z', x, theta, channels)  -> z_r = z' - dz(z')                     (docs/model.md)
 // dz is the sag the fit estimated at the motor z. The paper's Eq. 9,
 // z' = z_r + dz(z_r) (Forward then solves it, paper Section 3.2), is
 // CompensatorOptions::eq9.
@@ -64,7 +64,7 @@ struct CompensatorOptions {
   double max_abs_dz_mm = 50.0;  // safety cap on |dz| (paper-size robots sag ~20 mm)
   // Rate limit on dz per Inverse() call, i.e. per control cycle; inf = off.
   double max_step_dz_mm = std::numeric_limits<double>::infinity();
-  // false (default, contract section 2 since v1.1): dz is what the fit made
+  // false (default since contract v1.1, docs/model.md): dz is what the fit made
   // it, the sag at the motor z, inverted exactly: Inverse solves
   // z' - dz(z') = z_r (for a model quadratic in z the stable closed-form
   // root; otherwise a safeguarded Newton/bisection of at most

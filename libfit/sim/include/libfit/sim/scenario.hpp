@@ -33,7 +33,7 @@ struct Robot {
   std::string id = "LTR-AD7FL1";
   double x_max_mm = 3697.0, z_max_mm = 2400.0, T_max_mm = 7000.0;
   double theta_min_deg = -180.0, theta_max_deg = 270.0;  // allowed commanded range
-  double r0_mm = 850.0, e_mm = 35.0;                      // reflector offsets (contract 2)
+  double r0_mm = 850.0, e_mm = 35.0;                      // reflector offsets (docs/model.md)
   model::Deltas deltas_mm = {{{19.0, 18.2, 17.5, 18.6},   // z = 0,    theta = -90, 0, 90, 180
                               {15.6, 14.9, 14.2, 15.2},   // z = z_m/2
                               {8.9, 9.6, 8.2, 9.1}}};     // z = z_m
@@ -93,7 +93,7 @@ struct Program {
 
 struct Station {
   std::array<double, 3> position_mm{0.0, 0.0, 0.0};  // c_s in the robot base frame
-  // R_s = Rx(roll) * Ry(pitch) * Rz(yaw): P_tracker = R_s (P - c_s) (contract 2).
+  // R_s = Rx(roll) * Ry(pitch) * Rz(yaw): P_tracker = R_s (P - c_s) (docs/model.md).
   double yaw_deg = 0.0, pitch_deg = 0.0, roll_deg = 0.0;
   // Line of sight: the station sees the reflector while the wrapped
   // theta - center is within +-half_width (the robot body hides the rest).

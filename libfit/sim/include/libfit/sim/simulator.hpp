@@ -1,5 +1,5 @@
 // `deflect simulate`: what a field engineer records with a laser tracker on
-// the robot, with its ground truth (issue 3).
+// the robot, with its ground truth.
 //
 // Physics per sample at time t (program time, s):
 //   fork sag y(t): y'' + 2 zeta w y' + w^2 y = w^2 u(t), u = fork(t) (1 + a_z/g)
@@ -45,7 +45,7 @@ struct SimOptions {
 };
 
 struct SimOutput {
-  io::Log log;             // combined log (contract section 1)
+  io::Log log;             // combined log (docs/formats.md)
   io::Log tracker_log;     // split: t_s, X/Y/Z, valid, station (tracker clock = t_s + clock_offset_s when written)
   io::Log controller_log;  // split: t_s, axes, channels, at the controller's own sample instants
   double clock_offset_s = 0.0;

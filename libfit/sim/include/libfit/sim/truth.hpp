@@ -4,7 +4,7 @@
 //   fork   = (paper(z, x, theta) + c3 (x/xm)^3 + c4 (x/xm)^4) * (1 + k payload) * scale[arm]
 //   static = fork + rail(T) + z_error(z) + drift(t) + backlash(x direction)
 //
-// dz is the downward sag in mm (contract section 2). "Compensable" is the part
+// dz is the downward sag in mm (docs/model.md). "Compensable" is the part
 // a controller can know from its channels (fork + rail + z_error); drift and
 // backlash are nuisances. The fork part passes through the vibration mode in
 // the simulator; the rest acts on the measured point directly.
