@@ -1,5 +1,5 @@
 // deflect interp PATH.json --method dual|single --out TRAJ.csv --report R.json
-// (contract sections 3 and 5): runs the interpolator over a path file and
+// (docs/cli.md, docs/formats.md): runs the interpolator over a path file and
 // writes the trajectory with its path error and a report.
 // --comp COMP.json runs the runtime compensator in the loop (loop_compensator.hpp;
 // TRAJ.csv adds dz_mm,z_cmd_mm); --events EVENTS.json drives pause, resume and
@@ -30,7 +30,7 @@
 #ifdef LIBFIT_PLOT_HAS_INTERP
 #include <filesystem>
 
-#include "libfit/plot/from_interp.hpp"  // --plot (issue 8)
+#include "libfit/plot/from_interp.hpp"  // --plot
 #endif
 
 namespace {
@@ -470,7 +470,7 @@ int Run(const Options& o) {
   }
 
   if (!o.report.empty()) outputs.Add(o.report) << rep.dump(2) << "\n";
-  // --plot: programmed vs single vs dual and the path error (issue 8), staged with the other outputs.
+  // --plot: programmed vs single vs dual and the path error, staged with the other outputs.
 #ifdef LIBFIT_PLOT_HAS_INTERP
   if (!o.plot.empty())
     libfit::plot::WriteInterpPlot(prog, outputs.Add(o.plot), std::filesystem::path(o.path).filename().string() +
@@ -484,7 +484,7 @@ int Run(const Options& o) {
 
 std::function<int()> Setup(CLI::App& sub) {
   auto o = std::make_shared<Options>();
-  sub.add_option("PATH.json", o->path, "Path file (contract section 5)")->required();
+  sub.add_option("PATH.json", o->path, "Path file (docs/formats.md)")->required();
   sub.add_option("--method", o->method, "single (conventional, one filter) or dual (the paper's)")
       ->check(CLI::IsMember({"single", "dual"}));
   sub.add_option("--out", o->out, "Trajectory TRAJ.csv")->required();

@@ -1,6 +1,6 @@
 // deflect simulate SCENARIO.json --out LOG.csv --truth TRUTH.json [--seed N]
 //   [--truth-rows ROWS.csv] [--split TRACKER.csv CONTROLLER.csv]
-// Synthetic laser-tracker logs with ground truth (issue 3; contract section 1).
+// Synthetic laser-tracker logs with ground truth (docs/formats.md).
 #include <cstdint>
 #include <iostream>
 #include <memory>
@@ -67,7 +67,7 @@ int Run(const Args& a) {
 DEFLECT_COMMAND("simulate", "Simulate a laser-tracker calibration log with ground truth", [](CLI::App& sub) {
   auto a = std::make_shared<Args>();
   sub.add_option("scenario", a->scenario, "Scenario JSON (see data/README.md)")->required()->check(CLI::ExistingFile);
-  sub.add_option("--out", a->out, "Combined log CSV (contract section 1)");
+  sub.add_option("--out", a->out, "Combined log CSV (docs/formats.md)");
   sub.add_option("--truth", a->truth, "Truth JSON: parameters, station poses, dz grid, sample counts");
   sub.add_option("--truth-rows", a->truth_rows, "Per-row truth CSV (class, sag, components)");
   sub.add_option("--seed", a->seed, "Random seed (deterministic output per seed)");

@@ -220,7 +220,7 @@ SimOutput Simulate(const Scenario& s, std::uint64_t seed, const SimOptions& opti
     const double fork_dyn = vib.enabled ? y : parts.fork_mm;
     const double sag = fork_dyn + parts.rail_mm + parts.z_error_mm + parts.drift_mm + parts.backlash_mm;
 
-    // Reflector in the base frame (contract section 2).
+    // Reflector in the base frame (docs/model.md).
     const double th = st.theta_deg * kDeg, rr = r.r0_mm + st.x_mm;
     const double P[3] = {st.T_mm + rr * std::cos(th) - r.e_mm * std::sin(th), rr * std::sin(th) + r.e_mm * std::cos(th),
                          st.z_mm - sag};
@@ -379,7 +379,7 @@ SimOutput Simulate(const Scenario& s, std::uint64_t seed, const SimOptions& opti
                      {"deltas_mm", deltas},
                      {"delta_layout", "deltas_mm[i][j]: z_i = 0, z_m/2, z_m; theta_j = -90, 0, 90, 180 deg"},
                      {"stations", stations},
-                     {"station_convention", "P_tracker = R (P - c_mm) (contract section 2)"},
+                     {"station_convention", "P_tracker = R (P - c_mm) (docs/model.md)"},
                      {"effects", ToJson(s)["effects"]},
                      {"vibration", ToJson(s)["robot"]["vibration"]}};
   std::vector<std::string> enabled;
