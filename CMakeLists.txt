@@ -14,10 +14,12 @@ option(LIBFIT_BUILD_APPS "Build the deflect CLI (needs Ceres, OpenCV, CLI11, fmt
 option(LIBFIT_BUILD_BENCH "Build the benchmarks" ON)
 option(LIBFIT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(LIBFIT_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(LIBFIT_WERROR "Treat warnings in project code as errors (scripts/bootstrap.sh turns it on)" OFF)
 
-# Warnings for project code only (targets call libfit_warnings()).
+# Warnings for project code only (targets call libfit_warnings()). The build
+# is warning-clean; LIBFIT_WERROR keeps it so.
 function(libfit_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${LIBFIT_WERROR}>:-Werror>)
 endfunction()
 
 # The controller-side modules (model, runtime, interp): libfit_<name> with

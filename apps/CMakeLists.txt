@@ -4,15 +4,8 @@ find_package(nlohmann_json REQUIRED)
 file(GLOB DEFLECT_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(deflect main.cpp ${DEFLECT_COMMANDS})
 target_include_directories(deflect PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(deflect PRIVATE CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json libfit::model libfit::io)
-# Modules link in as they land.
-foreach(t libfit_runtime libfit_interp libfit_sim libfit_fit libfit_diag libfit_plot libfit_plan)
-  if(TARGET ${t})
-    target_link_libraries(deflect PRIVATE ${t})
-  endif()
-endforeach()
-if(TARGET libfit_plot)
-  target_compile_definitions(deflect PRIVATE DEFLECT_HAS_PLOT=1)  # deflect diff --plot
-endif()
+target_compile_definitions(deflect PRIVATE DEFLECT_VERSION="${PROJECT_VERSION}")  # command.hpp kVersion
+target_link_libraries(deflect PRIVATE CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
+  libfit::model libfit::runtime libfit::interp libfit::io libfit::sim libfit::fit libfit::diag libfit::plot libfit::plan)
 libfit_warnings(deflect)
 install(TARGETS deflect RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

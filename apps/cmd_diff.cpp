@@ -17,9 +17,7 @@
 #include "libfit/io/error.hpp"
 #include "libfit/runtime/comp_file.hpp"
 #include "libfit/runtime/envelope_grid.hpp"
-#ifdef DEFLECT_HAS_PLOT
 #include "libfit/plot/figure.hpp"
-#endif
 
 namespace {
 
@@ -194,7 +192,6 @@ int Run(const Args& a) {
                     {"gate", {{"max_abs_mm", std::isfinite(a.max_abs_mm) ? json(a.max_abs_mm) : json()}, {"pass", pass}}}};
     outputs.Add(a.json_out) << j.dump(1) << "\n";
   }
-#ifdef DEFLECT_HAS_PLOT
   if (!a.plot.empty()) {
     namespace plt = libfit::plot;
     plt::Figure fig(1400, 1000, 2, 2);
@@ -281,9 +278,6 @@ int Run(const Args& a) {
     const std::vector<unsigned char> png = fig.EncodePng();
     outputs.Add(a.plot).write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
   }
-#else
-  if (!a.plot.empty()) throw io::InputError(a.plot, 0, 0, "diff: --plot needs the plot module, not in this build");
-#endif
   outputs.Commit();
   return pass ? deflect::kExitOk : deflect::kExitGateFailed;
 }

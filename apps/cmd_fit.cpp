@@ -1,6 +1,6 @@
 // deflect fit LOG.csv [LOG2.csv ...] --out COMP.json --report REPORT.json
 //   [--tracker T.csv [--tracker T2.csv ...] --controller C.csv] [--model paper|auto] [--no-diagnose]
-// Joint tracker registration + deflection fit (issue 4; contract sections 3, 4).
+// Joint tracker registration + deflection fit (contract sections 3, 4).
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -30,11 +30,9 @@
 #include "libfit/io/reader.hpp"
 #include "libfit/io/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
-#ifdef LIBFIT_PLOT_HAS_FIT
 #include <filesystem>
 
-#include "libfit/plot/from_fit.hpp"  // --plots, --html (issue 8)
-#endif
+#include "libfit/plot/from_fit.hpp"  // --plots, --html
 
 namespace {
 
@@ -45,7 +43,7 @@ using nlohmann::json;
 struct Args {
   std::vector<std::string> logs, trackers;
   std::string controller, out, report, model = "paper", folds = "auto", loss = "huber";
-  std::string plots_dir, html;  // --plots DIR, --html FILE (issue 8)
+  std::string plots_dir, html;  // --plots DIR, --html FILE
   std::string settle = "auto";  // --settle auto|S
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
   double clock_window_s = io::StationMergeOptions{}.clock_window_s;
@@ -200,7 +198,7 @@ int Run(const Args& a) {
   ri.inputs = inputs;
   ri.clock = clock;
   ri.options = {{"model", a.model}, {"folds", a.folds}, {"loss", a.loss}, {"diagnose", !a.no_diagnose}};
-  // Residual diagnosis (issue 5, libfit/diag/diagnose.hpp) unless --no-diagnose:
+  // Residual diagnosis (libfit/diag/diagnose.hpp) unless --no-diagnose:
   // adds the effects the model lacks (nuisances fitted, not exported) and
   // fills ri.effects (contract section 4 "effects"), ri.diagnosis and ri.final_fit.
   if (!a.no_diagnose) {
@@ -226,7 +224,7 @@ int Run(const Args& a) {
   ri.exported_holdout = &verdict.exported_holdout;
   const json report = fit::BuildReport(ri);
 
-  // Compensation file through the one writer (issue 6).
+  // Compensation file through the one writer.
   libfit::runtime::CompFile cf;
   cf.model = ri.final_fit.fit.model;
   cf.x_max_mm = problem.x_max_mm;
@@ -244,7 +242,7 @@ int Run(const Args& a) {
   }
   auto& prov = cf.provenance;
   prov.created_utc = NowUtc();
-  prov.toolkit_version = "deflect 0.1.0";
+  prov.toolkit_version = deflect::kVersion;
   for (const auto& in : inputs)
     prov.inputs.push_back({in["path"].get<std::string>(), in["sha256"].get<std::string>(), in["rows"].get<long>()});
   for (const auto& log : logs)
@@ -259,8 +257,7 @@ int Run(const Args& a) {
   prov.fit_summary.Set("groups", ri.final_fit.fit.summary.groups);
   prov.fit_summary.Set("samples_used", static_cast<long>(problem.counts.used));
 
-  // Plots and HTML report (issue 8): rendered and staged with the other outputs.
-#ifdef LIBFIT_PLOT_HAS_FIT
+  // Plots and HTML report: rendered and staged with the other outputs.
   std::unique_ptr<libfit::plot::FitVisuals> visuals;
   if (!a.plots_dir.empty() || !a.html.empty()) {
     libfit::plot::FitVisualsRequest vr;
@@ -277,10 +274,6 @@ int Run(const Args& a) {
     vr.html_path = a.html;
     visuals = std::make_unique<libfit::plot::FitVisuals>(vr, outputs);
   }
-#else
-  if (!a.plots_dir.empty() || !a.html.empty())
-    throw io::InputError("", 0, 0, "fit: --plots and --html need the plot module, not in this build");
-#endif
 
   // COMP, REPORT, plots, HTML and the text report: all complete, then renamed.
   std::string comp_text;

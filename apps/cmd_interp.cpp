@@ -19,11 +19,9 @@
 #include "libfit/io/reading.hpp"
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/path_file.hpp"
-#ifdef LIBFIT_PLOT_HAS_INTERP
 #include <filesystem>
 
 #include "libfit/plot/from_interp.hpp"  // --plot (issue 8)
-#endif
 
 namespace {
 
@@ -156,13 +154,9 @@ int Run(const std::string& path_file, const std::string& method_name, const std:
 
   if (!report_file.empty()) outputs.Add(report_file) << rep.dump(2) << "\n";
   // --plot: programmed vs single vs dual and the path error (issue 8), staged with the other outputs.
-#ifdef LIBFIT_PLOT_HAS_INTERP
   if (!plot_file.empty())
     libfit::plot::WriteInterpPlot(prog, outputs.Add(plot_file), std::filesystem::path(path_file).filename().string() +
                                                                     ": programmed vs single vs dual");
-#else
-  if (!plot_file.empty()) throw InputError(plot_file, 0, 0, "--plot needs the plot module, not in this build");
-#endif
   outputs.Commit();
   return deflect::kExitOk;
 }

@@ -11,6 +11,10 @@
 
 namespace deflect {
 
+// "deflect X.Y.Z": --version and the files' provenance. The number is written
+// once, in the top-level CMakeLists.txt project() (DEFLECT_VERSION).
+inline constexpr const char* kVersion = "deflect " DEFLECT_VERSION;
+
 // Exit statuses (contract section 3).
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitGateFailed = 1;

@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
   using namespace deflect;
   CLI::App app{"deflect: static deflection calibration for LCD glass-handling robots"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string("deflect 0.1.0"));
+  app.set_version_flag("--version", std::string(deflect::kVersion));
   auto& reg = Registry();
   std::sort(reg.begin(), reg.end(), [](const Command& a, const Command& b) { return a.name < b.name; });
   std::function<int()> action;

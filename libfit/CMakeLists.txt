@@ -1,17 +1,11 @@
 # Real-time side (standard library only): a controller links these alone.
 add_subdirectory(model)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/CMakeLists.txt)
-  add_subdirectory(runtime)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/interp/CMakeLists.txt)
-  add_subdirectory(interp)
-endif()
+add_subdirectory(runtime)
+add_subdirectory(interp)
 
-# Offline side (toolkit): log I/O, simulator, fitter, diagnosis, plots.
+# Offline side (toolkit): log I/O, simulator, fitter, diagnosis, plots, planner.
 if(LIBFIT_BUILD_APPS)
   foreach(sub io sim fit diag plot plan)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
-      add_subdirectory(${sub})
-    endif()
+    add_subdirectory(${sub})
   endforeach()
 endif()

@@ -9,7 +9,7 @@ cd "$root"
 jobs=$(nproc)
 
 bash scripts/deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DLIBFIT_WERROR=ON >/dev/null  # warning-clean, kept so
 cmake --build build -j"$jobs"
 
 case "$mode" in

@@ -24,13 +24,11 @@ if(LIBFIT_BUILD_APPS)
   list(APPEND LIBFIT_TEST_DIRS io sim fit diag plot plan cli docs bad_input)
 endif()
 foreach(sub ${LIBFIT_TEST_DIRS})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
-    add_subdirectory(${sub})
-  endif()
+  add_subdirectory(${sub})
 endforeach()
 
 # Benchmarks (Google Benchmark), not registered with CTest.
-if(LIBFIT_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+if(LIBFIT_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 

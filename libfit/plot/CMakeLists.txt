@@ -9,14 +9,7 @@ target_include_directories(libfit_plot SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(libfit_plot PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json PRIVATE libfit::io)
 libfit_warnings(libfit_plot)
 
-# Glue from the producers' results to the plain plot data, when they are built.
-if(TARGET libfit_interp)
-  target_sources(libfit_plot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/glue/from_interp.cpp)
-  target_link_libraries(libfit_plot PUBLIC libfit::interp)
-  target_compile_definitions(libfit_plot PUBLIC LIBFIT_PLOT_HAS_INTERP=1)
-endif()
-if(TARGET libfit_fit)
-  target_sources(libfit_plot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/glue/from_fit.cpp)
-  target_link_libraries(libfit_plot PUBLIC libfit::fit)
-  target_compile_definitions(libfit_plot PUBLIC LIBFIT_PLOT_HAS_FIT=1)
-endif()
+# Glue from the producers' results (fit, interp) to the plain plot data.
+target_sources(libfit_plot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/glue/from_interp.cpp
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/src/glue/from_fit.cpp)
+target_link_libraries(libfit_plot PUBLIC libfit::interp libfit::fit)

@@ -416,7 +416,9 @@ TEST_F(Outputs, UnboundedInputsFailFastInBoundedMemory) {
     const Result r = Run(c.args);
     EXPECT_EQ(r.status, 2) << r.err;
     EXPECT_TRUE(Has(r.err, c.message)) << r.err;
-    if (kMemoryIsMeasurable) EXPECT_LT(r.maxrss_kb, kFewHundredMb);
+    if (kMemoryIsMeasurable) {
+      EXPECT_LT(r.maxrss_kb, kFewHundredMb);
+    }
     EXPECT_EQ(Listing(), before);
   }
 }

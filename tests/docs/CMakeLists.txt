@@ -2,6 +2,4 @@
 # --help, docs/formats.md against the REPORT.json `deflect fit` writes.
 find_package(nlohmann_json REQUIRED)
 libfit_test(docs_test docs_test.cpp LIBS nlohmann_json::nlohmann_json)
-if(TARGET deflect)
-  add_dependencies(docs_test deflect)
-endif()
+add_dependencies(docs_test deflect)

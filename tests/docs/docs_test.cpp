@@ -182,7 +182,7 @@ bool Mentions(const std::string& md, const std::string& key) { return md.find("`
 
 TEST(Docs, ReportKeysDocumented) {
   ASSERT_TRUE(fs::exists(kDeflect)) << kDeflect;
-  if (!HasSubcommand("fit")) GTEST_SKIP() << "`deflect fit` is not registered in this build: REPORT.json keys not checked";
+  ASSERT_TRUE(HasSubcommand("fit")) << "`deflect fit` is not registered: REPORT.json keys cannot be checked";
   const fs::path dir = fs::temp_directory_path() / ("deflect_docs_test_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string comp = (dir / "comp.json").string(), rep = (dir / "report.json").string();

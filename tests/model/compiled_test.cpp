@@ -70,7 +70,8 @@ Model RandomPolyModel(std::mt19937_64& rng, bool z_quadratic, bool mixed = false
   const int nblocks = std::uniform_int_distribution<int>(1, 3)(rng);
   for (int b = 0; b < nblocks; ++b) {
     Block blk;
-    blk.name = "b" + std::to_string(b);
+    blk.name = std::to_string(b);
+    blk.name.insert(blk.name.begin(), 'b');  // not "b" + ...: GCC 12 -Wrestrict false positive
     const int nf = std::uniform_int_distribution<int>(1, 4)(rng);
     std::vector<int> slots = {0, 1, 2, 3};
     std::shuffle(slots.begin(), slots.end(), rng);

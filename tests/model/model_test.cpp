@@ -59,7 +59,8 @@ Model RandomModel(std::mt19937_64& rng, bool z_quadratic_only, Env* env) {
   const int nblocks = std::uniform_int_distribution<int>(1, 3)(rng);
   for (int b = 0; b < nblocks; ++b) {
     Block blk;
-    blk.name = "b" + std::to_string(b);
+    blk.name = std::to_string(b);
+    blk.name.insert(blk.name.begin(), 'b');  // not "b" + ...: GCC 12 -Wrestrict false positive
     blk.compensable = b != 1;
     const int nf = std::uniform_int_distribution<int>(1, 3)(rng);
     std::vector<int> slots = {0, 1, 2, 3, 4};

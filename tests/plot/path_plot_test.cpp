@@ -10,9 +10,7 @@
 #include <sstream>
 
 #include "libfit/plot/path_plot.hpp"
-#ifdef LIBFIT_PLOT_HAS_INTERP
 #include "libfit/plot/from_interp.hpp"
-#endif
 
 namespace libfit::plot {
 namespace {
@@ -51,8 +49,6 @@ TEST(PathPlot, PlainDataRendersAllThreePanels) {
                                         static_cast<int>(std::lround(zoom.x_map()(100.0))));
   EXPECT_FALSE(IsBackground(c));
 }
-
-#ifdef LIBFIT_PLOT_HAS_INTERP
 
 // LP - CP - LP on a SCARA (links 600/600/300), acc = dec = overlap so that the
 // single method runs too.
@@ -124,8 +120,6 @@ TEST(InterpPlot, SingleLeftOutWhenItCannotRun) {
   EXPECT_EQ(d.traces[0].name, "dual");
   EXPECT_NE(notes.find("single"), std::string::npos);
 }
-
-#endif
 
 }  // namespace
 }  // namespace libfit::plot

@@ -147,7 +147,10 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
     if (xi.num_levels >= 5) pows.push_back({1, 3, 4});
     for (const auto& pw : pows) {
       std::string n = "(x/xm)^{";
-      for (std::size_t i = 0; i < pw.size(); ++i) n += (i ? "," : "") + std::to_string(pw[i]);
+      for (std::size_t i = 0; i < pw.size(); ++i) {
+        if (i) n += ',';
+        n += std::to_string(pw[i]);  // not "," + ...: GCC 12 -Wrestrict false positive
+      }
       finish({n + "}", "bending", {"x_mm"}, true, "", {{"x_mm", model::Basis::Power(pw, xm)}}});
     }
   }

@@ -5,8 +5,8 @@ namespace libfit::io {
 std::string FormatLocation(const std::string& file, long line, long column) {
   std::string s = file.empty() ? std::string("<input>") : file;
   if (line > 0) {
-    s += ":" + std::to_string(line);
-    if (column > 0) s += ":" + std::to_string(column);
+    (s += ':') += std::to_string(line);  // not ":" + ...: GCC 12 -Wrestrict false positive
+    if (column > 0) (s += ':') += std::to_string(column);
   }
   return s;
 }

@@ -1,5 +1,5 @@
-// Path-file reader (contract section 5); moved from apps/cmd_interp.cpp so the
-// fuzzer (tests/fuzz) and the CLI share it.
+// Path-file reader (contract section 5), shared by the CLI and the fuzzer
+// (tests/fuzz).
 #include "libfit/io/path_file.hpp"
 
 #include <fmt/format.h>

@@ -2,7 +2,7 @@
 // with ranges, unknown keys rejected. Every error is an InputError naming the
 // JSON pointer of the offending value and, with a locator over the source
 // text, its line and column (else those of its nearest existing parent).
-// Moved from the scenario reader so every JSON input is read the same way.
+// Every JSON input is read through it, the same way.
 #pragma once
 
 #include <cstddef>

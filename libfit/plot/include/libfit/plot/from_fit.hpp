@@ -1,6 +1,5 @@
 // Glue: the plain plot data of `deflect fit --plots` (fit_plots.hpp) from a
-// fit problem and its baseline and final fits. Built only when libfit::fit
-// is part of the build (LIBFIT_PLOT_HAS_FIT).
+// fit problem and its baseline and final fits.
 #pragma once
 
 #include <nlohmann/json.hpp>

@@ -1,5 +1,4 @@
-// Glue: the path plot (path_plot.hpp) of an interpolator program. Built only
-// when libfit::interp is part of the build (LIBFIT_PLOT_HAS_INTERP).
+// Glue: the path plot (path_plot.hpp) of an interpolator program.
 #pragma once
 
 #include <ostream>
