@@ -1,4 +1,5 @@
 libfit_test(fit_cost_test cost_test.cpp LIBS libfit::fit)
+libfit_test(fit_kinematics_test kinematics_test.cpp LIBS libfit::fit)  # libfit::model's kinematics with Ceres jets
 libfit_test(fit_sim_test sim_test.cpp LIBS libfit::fit libfit::sim)
 libfit_test(fit_cli_test cli_test.cpp LIBS libfit::fit libfit::sim libfit::runtime)
 libfit_test(fit_holdout_test holdout_test.cpp LIBS libfit::fit libfit::sim)

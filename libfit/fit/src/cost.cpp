@@ -5,6 +5,8 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "libfit/model/kinematics.hpp"
+
 namespace libfit::fit {
 
 namespace {
@@ -71,8 +73,8 @@ bool GroupCost::Evaluate(double const* const* parameters, double* residuals, dou
   if (want_dc) ds_dc.resize(static_cast<std::size_t>(nc_));
   const double sag = nc_ > 0 ? SagOf(*model_, in_.data(), parameters[3], want_dc ? ds_dc.data() : nullptr, &scratch, implicit_)
                              : 0.0;
-  const double rx = r0 + x_;
-  const Eigen::Vector3d P(T_ + rx * cth_ - e * sth_, rx * sth_ + e * cth_, in_[model::kSlotZ] - sag);
+  Eigen::Vector3d P;
+  model::ReflectorPosition(T_, x_, cth_, sth_, in_[model::kSlotZ], r0, e, sag, P.data());
   // Unit-quaternion rotation f(q) = p + 2w (v x p) + 2 v x (v x p); its
   // derivative on R^4 agrees with the normalised one in the tangent space.
   const Eigen::Vector3d v(q.x(), q.y(), q.z());
@@ -101,8 +103,10 @@ bool GroupCost::Evaluate(double const* const* parameters, double* residuals, dou
   }
   if (jacobians[2]) {
     Eigen::Map<Eigen::Matrix<double, 3, 2, Eigen::RowMajor>> J(jacobians[2]);
-    J.col(0) = -W * (R * Eigen::Vector3d(cth_, sth_, 0.0));
-    J.col(1) = -W * (R * Eigen::Vector3d(-sth_, cth_, 0.0));
+    double dP[3][model::kReflectorParams];
+    model::ReflectorJacobian(x_, cth_, sth_, r0, e, dP);
+    J.col(0) = -W * (R * Eigen::Vector3d(dP[0][model::kReflectorR0], dP[1][model::kReflectorR0], dP[2][model::kReflectorR0]));
+    J.col(1) = -W * (R * Eigen::Vector3d(dP[0][model::kReflectorE], dP[1][model::kReflectorE], dP[2][model::kReflectorE]));
   }
   if (want_dc) {
     // dP_z/dc = -ds/dc  ->  dr/dc = +W R e_z ds/dc^T

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "libfit/model/kinematics.hpp"
+
 namespace libfit::interp {
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -55,11 +57,13 @@ CylindricalKinematics::CylindricalKinematics(double r0_mm, double e_mm, double x
     : r0_(r0_mm), e_(e_mm), x_max_(x_max_mm), margin_sin_(std::sin(singular_margin_deg * kDeg)) {}
 
 void CylindricalKinematics::Forward(const Joints& q, Pose* p) const noexcept {
-  const double th = q[0] * kDeg, c = std::cos(th), s = std::sin(th), r = r0_ + q[1];
-  p->x_mm = q[2] + r * c - e_ * s;
-  p->y_mm = r * s + e_ * c;
+  const double th = q[0] * kDeg;
+  double P[3];
+  model::ReflectorPosition(q[2], q[1], std::cos(th), std::sin(th), q[3], r0_, e_, 0.0, P);
+  p->x_mm = P[0];
+  p->y_mm = P[1];
   p->phi_deg = q[0];
-  p->z_mm = q[3];
+  p->z_mm = P[2];
 }
 
 IkStatus CylindricalKinematics::Inverse(const Pose& p, const Joints& near, Joints* q) const noexcept {

@@ -10,6 +10,7 @@
 
 #include "libfit/io/derived.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/model/kinematics.hpp"
 
 namespace libfit::io {
 
@@ -84,10 +85,10 @@ Path ControllerPath(const Log& c, double r0_mm, double e_mm) {
   const std::size_t n = c.size();
   p.x.resize(n), p.y.resize(n), p.z.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const double a = th[i] * M_PI / 180.0, r = r0_mm + c.x_mm[i];
-    p.x[i] = c.T_mm[i] + r * std::cos(a) - e_mm * std::sin(a);
-    p.y[i] = r * std::sin(a) + e_mm * std::cos(a);
-    p.z[i] = c.z_mm[i];
+    const double a = th[i] * M_PI / 180.0;
+    double P[3];
+    model::ReflectorPosition(c.T_mm[i], c.x_mm[i], std::cos(a), std::sin(a), c.z_mm[i], r0_mm, e_mm, 0.0, P);
+    p.x[i] = P[0], p.y[i] = P[1], p.z[i] = P[2];
   }
   return p;
 }

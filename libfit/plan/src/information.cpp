@@ -8,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "libfit/model/kinematics.hpp"
+
 namespace libfit::plan {
 
 namespace {
@@ -66,8 +68,9 @@ int InformationModel::Samples(const Pose& p) const {
 }
 
 double InformationModel::SigmaMm(const Pose& p) const {
-  const double th = p.theta_deg * kDeg, rr = r0_mm_ + p.x_mm;
-  const double P[3] = {p.T_mm + rr * std::cos(th) - e_mm_ * std::sin(th), rr * std::sin(th) + e_mm_ * std::cos(th), p.z_mm};
+  const double th = p.theta_deg * kDeg;
+  double P[3];
+  model::ReflectorPosition(p.T_mm, p.x_mm, std::cos(th), std::sin(th), p.z_mm, r0_mm_, e_mm_, 0.0, P);
   const auto& c = stations_[static_cast<std::size_t>(p.station)].position_mm;
   const double d_m = std::sqrt((P[0] - c[0]) * (P[0] - c[0]) + (P[1] - c[1]) * (P[1] - c[1]) + (P[2] - c[2]) * (P[2] - c[2])) / 1000.0;
   const double pt_mm = (noise_.point_um + noise_.point_um_per_m * d_m) / 1000.0;
@@ -87,15 +90,17 @@ Eigen::VectorXd InformationModel::DzRow(const Pose& p) const {
 Eigen::MatrixXd InformationModel::Block(const Pose& p) const {
   const int np = num_parameters(), base = 6 * p.station, off = num_nuisance() - 2, co = num_nuisance();
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(3, np);
-  const double th = p.theta_deg * kDeg, c = std::cos(th), s = std::sin(th), rr = r0_mm_ + p.x_mm;
-  const Eigen::Vector3d P(p.T_mm + rr * c - e_mm_ * s, rr * s + e_mm_ * c, p.z_mm);
+  const double th = p.theta_deg * kDeg, c = std::cos(th), s = std::sin(th);
+  Eigen::Vector3d P;
+  model::ReflectorPosition(p.T_mm, p.x_mm, c, s, p.z_mm, r0_mm_, e_mm_, 0.0, P.data());
+  double dP[3][model::kReflectorParams];
+  model::ReflectorJacobian(p.x_mm, c, s, r0_mm_, e_mm_, dP);
   // w x P: columns e_k x P.
   J.col(base + 0) << 0.0, -P.z(), P.y();
   J.col(base + 1) << P.z(), 0.0, -P.x();
   J.col(base + 2) << -P.y(), P.x(), 0.0;
   J.block<3, 3>(0, base + 3).setIdentity();
-  J.col(off) << c, s, 0.0;
-  J.col(off + 1) << -s, c, 0.0;
+  for (int i = 0; i < 3; ++i) J(i, off) = dP[i][model::kReflectorR0], J(i, off + 1) = dP[i][model::kReflectorE];
   J.block(2, co, 1, num_coefficients()) = -DzRow(p).transpose();
   return J / SigmaMm(p);
 }

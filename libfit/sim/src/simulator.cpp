@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "libfit/io/output_set.hpp"
+#include "libfit/model/kinematics.hpp"
 #include "libfit/sim/motion.hpp"
 #include "libfit/sim/random.hpp"
 #include "libfit/sim/truth.hpp"
@@ -221,9 +222,9 @@ SimOutput Simulate(const Scenario& s, std::uint64_t seed, const SimOptions& opti
     const double sag = fork_dyn + parts.rail_mm + parts.z_error_mm + parts.drift_mm + parts.backlash_mm;
 
     // Reflector in the base frame (contract section 2).
-    const double th = st.theta_deg * kDeg, rr = r.r0_mm + st.x_mm;
-    const double P[3] = {st.T_mm + rr * std::cos(th) - r.e_mm * std::sin(th), rr * std::sin(th) + r.e_mm * std::cos(th),
-                         st.z_mm - sag};
+    const double th = st.theta_deg * kDeg;
+    double P[3];
+    model::ReflectorPosition(st.T_mm, st.x_mm, std::cos(th), std::sin(th), st.z_mm, r.r0_mm, r.e_mm, sag, P);
     const int si = m.station;
     const Station& sta = s.stations[static_cast<std::size_t>(si)];
     double d[3] = {P[0] - sta.position_mm[0], P[1] - sta.position_mm[1], P[2] - sta.position_mm[2]};

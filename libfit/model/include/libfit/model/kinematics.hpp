@@ -1,5 +1,6 @@
 // The reflector's position in the robot base frame, written once for every
-// caller (fit, diagnosis, simulator, merge) and templated for Ceres jets:
+// caller (fit cost and registration, simulator, merge, planner, the
+// interpolator's cylindrical kinematics) and templated for Ceres jets:
 //
 //   P = [T + (r0 + x) cos th - e sin th,  (r0 + x) sin th + e cos th,  z - sag]
 //
@@ -35,6 +36,28 @@ inline void ReflectorPosition(const S& T_mm, const S& x_mm, const S& cos_th, con
   P[0] = T_mm + l.u_mm;
   P[1] = l.v_mm;
   P[2] = z_mm - sag_mm;
+}
+
+// dP/dq (mm per unit of q) for q = (T, x, theta [rad], z, r0, e, sag), as
+// columns J[i][k] = dP_i/dq_k; tests/fit/kinematics_test.cpp checks it
+// against Ceres jets and central differences.
+inline constexpr int kReflectorT = 0, kReflectorX = 1, kReflectorTheta = 2, kReflectorZ = 3, kReflectorR0 = 4,
+                     kReflectorE = 5, kReflectorSag = 6, kReflectorParams = 7;
+template <typename S>
+inline void ReflectorJacobian(const S& x_mm, const S& cos_th, const S& sin_th, const S& r0_mm, const S& e_mm,
+                              S J[3][kReflectorParams]) {
+  const LeverArms<S> l = ReflectorLevers(x_mm, cos_th, sin_th, r0_mm, e_mm);
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < kReflectorParams; ++k) J[i][k] = S(0);
+  J[0][kReflectorT] = S(1);
+  J[0][kReflectorX] = J[0][kReflectorR0] = cos_th;
+  J[1][kReflectorX] = J[1][kReflectorR0] = sin_th;
+  J[0][kReflectorTheta] = -l.v_mm;
+  J[1][kReflectorTheta] = l.u_mm;
+  J[2][kReflectorZ] = S(1);
+  J[0][kReflectorE] = -sin_th;
+  J[1][kReflectorE] = cos_th;
+  J[2][kReflectorSag] = S(-1);
 }
 
 }  // namespace libfit::model
