@@ -5,7 +5,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake g++ clang libclang-rt-14-dev
   libceres-dev libsuitesparse-dev libeigen3-dev libfmt-dev libopencv-dev
-  libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-math-dev
+  libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-math-dev libssl-dev
   liborocos-kdl-dev
   python3 python3-numpy python3-scipy python3-sympy python3-matplotlib
   python3-nbconvert python3-ipykernel jupyter-nbconvert

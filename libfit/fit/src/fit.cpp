@@ -6,6 +6,7 @@
 #include <glog/logging.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <array>
@@ -110,23 +111,19 @@ bool Kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Ve
             Eigen::Quaterniond* R, Eigen::Vector3d* t) {
   const std::size_t n = src.size();
   if (n < 3 || dst.size() != n) return false;
-  Eigen::Vector3d ms = Eigen::Vector3d::Zero(), md = Eigen::Vector3d::Zero();
+  Eigen::Matrix3Xd S(3, static_cast<Eigen::Index>(n)), D(3, static_cast<Eigen::Index>(n));
   for (std::size_t i = 0; i < n; ++i) {
-    ms += src[i];
-    md += dst[i];
+    S.col(static_cast<Eigen::Index>(i)) = src[i];
+    D.col(static_cast<Eigen::Index>(i)) = dst[i];
   }
-  ms /= static_cast<double>(n);
-  md /= static_cast<double>(n);
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < n; ++i) H += (src[i] - ms) * (dst[i] - md).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Vector3d sv = svd.singularValues();
-  if (!(sv[1] > 1e-9 * std::max(sv[0], 1e-300))) return false;  // collinear: rotation about the line free
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
-  const Eigen::Matrix3d Rm = svd.matrixV() * D * svd.matrixU().transpose();
-  *R = Eigen::Quaterniond(Rm).normalized();
-  *t = md - Rm * ms;
+  // Collinear points leave the rotation about their line free: the second
+  // singular value of the cross-covariance vanishes.
+  const Eigen::Matrix3d H = (S.colwise() - S.rowwise().mean()) * (D.colwise() - D.rowwise().mean()).transpose();
+  const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(H).singularValues();
+  if (!(sv[1] > 1e-9 * std::max(sv[0], 1e-300))) return false;
+  const Eigen::Matrix4d T = Eigen::umeyama(S, D, false);  // Kabsch with the reflection guard
+  *R = Eigen::Quaterniond(Eigen::Matrix3d(T.topLeftCorner<3, 3>())).normalized();
+  *t = T.topRightCorner<3, 1>();
   return true;
 }
 
@@ -531,11 +528,9 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
   if (options.fit_model)
     for (const auto& n : tangent_names) res.parameter_names.push_back(n);
   const int np = static_cast<int>(res.parameter_names.size());
-  const int inliers = static_cast<int>(active.size()) - down;
   res.summary.chi2 = chi2;
   res.summary.dof = 3 * static_cast<int>(active.size()) + 2 * static_cast<int>(leveled.size()) - np;
   res.summary.reduced_chi2 = res.summary.dof > 0 ? 2.0 * last.final_cost / res.summary.dof : kNaN;
-  (void)inliers;
 
   // Observability: the weighted Jacobian in the tangent space, columns scaled to unit norm.
   if (options.compute_observability && np > 0) {

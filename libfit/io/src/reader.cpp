@@ -23,7 +23,7 @@
 #include "libfit/io/error.hpp"
 #include "libfit/io/number.hpp"
 #include "libfit/io/reading.hpp"
-#include "libfit/runtime/sha256.hpp"
+#include "libfit/io/sha256.hpp"
 
 namespace libfit::io {
 
@@ -543,7 +543,8 @@ Log ParseInBlocks(std::string_view bytes, const std::string& name, const ReadOpt
   CheckOptions(options);
   Parser parser(name, options);
   parser.SetSizeHint(bytes.size());
-  runtime::Sha256 sha;  // the project's one SHA-256 (provenance hashes)
+  std::unique_ptr<Sha256> sha;  // provenance hash (libcrypto)
+  if (options.compute_sha256) sha = std::make_unique<Sha256>();
   const char* const base = bytes.data();
   const std::size_t n = bytes.size();
   const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
@@ -551,7 +552,7 @@ Log ParseInBlocks(std::string_view bytes, const std::string& name, const ReadOpt
   const char* p = base;
   while (done < n) {
     const std::size_t next = n - done > options.block_bytes ? done + options.block_bytes : n;
-    if (options.compute_sha256) sha.Update(base + done, next - done);
+    if (sha) sha->Update(base + done, next - done);
     done = next;
     p = parser.Consume(p, base + done, done == n);
     const std::size_t parsed = (static_cast<std::size_t>(p - base) / page) * page;
@@ -560,7 +561,7 @@ Log ParseInBlocks(std::string_view bytes, const std::string& name, const ReadOpt
       released = parsed;
     }
   }
-  if (options.compute_sha256) parser.log().sha256 = runtime::ToHex(sha.Final());
+  if (sha) parser.log().sha256 = sha->FinalHex();
   parser.summary().bytes = n;
   return parser.Finish(summary);
 }
@@ -591,8 +592,8 @@ Log ReadLog(const std::string& path, const ReadOptions& options, ReadSummary* su
   // partial last line over to the next block.
   Parser parser(path, options);
   if (S_ISREG(st.st_mode)) parser.SetSizeHint(static_cast<std::size_t>(st.st_size));
-  std::unique_ptr<runtime::Sha256> sha;  // the project's one SHA-256 (provenance hashes)
-  if (options.compute_sha256) sha = std::make_unique<runtime::Sha256>();
+  std::unique_ptr<Sha256> sha;  // provenance hash (libcrypto)
+  if (options.compute_sha256) sha = std::make_unique<Sha256>();
   std::vector<char> buf(options.block_bytes);
   std::size_t have = 0, total = 0;
   for (;;) {
@@ -614,7 +615,7 @@ Log ReadLog(const std::string& path, const ReadOptions& options, ReadSummary* su
     std::memmove(buf.data(), rest, left);
     have = left;
   }
-  if (sha) parser.log().sha256 = runtime::ToHex(sha->Final());
+  if (sha) parser.log().sha256 = sha->FinalHex();
   parser.summary().bytes = total;
   return parser.Finish(summary);
 }

@@ -11,7 +11,7 @@
 
 #include "libfit/io/error.hpp"
 #include "libfit/io/time_stamp.hpp"
-#include "libfit/runtime/sha256.hpp"
+#include "libfit/io/sha256.hpp"
 
 namespace libfit::io {
 
@@ -907,7 +907,7 @@ Log ParseTrackerExport(std::string_view bytes, const std::string& name, const Ex
   ExportParser p(t, sum);
   Log log = p.Run(f);
   log.metadata["source_encoding"] = text.encoding;
-  log.sha256 = runtime::Sha256Hex(bytes);
+  log.sha256 = Sha256Hex(bytes);
   return log;
 }
 

@@ -155,9 +155,12 @@ struct FitResult {
   RobotTilt robot_tilt;
   FitSummary summary;
   // Parameter order of covariance/observability (tangent space): per station
-  // rot_x, rot_y, rot_z (rad, left perturbation), t_x, t_y, t_z (mm); with
+  // rot_x, rot_y, rot_z, t_x, t_y, t_z (mm); with
   // leveled stations gravity_x, gravity_y (rad); r0, e; model coefficients.
   // Fixed parameters are left out.
+  // Rotation tangent (Ceres EigenQuaternionManifold): q' = [cos|d|, sin|d| d/|d|] * q,
+  // a left perturbation whose d (rad) is HALF the rotation vector; a rotation
+  // angle's sd is 2 sd(d) (the rotvec_*_deg estimates are converted so).
   std::vector<std::string> parameter_names;
   Eigen::MatrixXd covariance;             // scaled; empty when not computed
   std::vector<Estimate> estimates;        // readable: rotations in deg, c_s in mm, r0, e, coefficients
@@ -192,7 +195,7 @@ FitResult Fit(const FitProblem& problem, const model::Model& spec, const FitOpti
 // FitProblem channels by name. Throws std::invalid_argument if one is missing.
 std::vector<int> ModelChannelMap(const FitProblem& problem, const model::Model& model);
 
-// Closed-form rigid registration (Kabsch, no scale): R, t minimising
+// Closed-form rigid registration (Kabsch, no scale; Eigen::umeyama): R, t minimising
 // sum |dst - (R src + t)|^2. Returns false for fewer than 3 or collinear points.
 bool Kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
             Eigen::Quaterniond* R, Eigen::Vector3d* t);
