@@ -22,10 +22,7 @@
 #include "libfit/io/json_reader.hpp"
 #include "libfit/plan/plan.hpp"
 #include "libfit/sim/scenario.hpp"
-#if __has_include("libfit/plot/figure.hpp")
 #include "libfit/plot/figure.hpp"
-#define DEFLECT_PLAN_HAS_PLOT 1
-#endif
 
 namespace {
 
@@ -41,7 +38,6 @@ struct Args {
   bool quiet = false;
 };
 
-#ifdef DEFLECT_PLAN_HAS_PLOT
 // Two heatmaps of the predicted sd of dz (um): max over theta (and T, load
 // case) on the (x, z) grid, and max over z on the (x, theta) grid, with the dwells.
 std::vector<unsigned char> RenderSigmaPng(const plan::PlanResult& p) {
@@ -104,7 +100,6 @@ std::vector<unsigned char> RenderSigmaPng(const plan::PlanResult& p) {
   b.set_legend(pl::LegendLoc::kHidden);
   return fig.EncodePng();
 }
-#endif
 
 // Every output of one run, written together: each goes to a temporary file
 // first and all are renamed at the end, so a failure leaves none behind.
@@ -127,12 +122,8 @@ void WriteOutputs(const Args& a, const plan::PlanResult& p, const plan::PlanRequ
     open(a.sigma) << j.dump(1) << "\n";
   }
   if (!a.plot.empty()) {
-#ifdef DEFLECT_PLAN_HAS_PLOT
     const std::vector<unsigned char> png = RenderSigmaPng(p);
     open(a.plot).write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-#else
-    throw io::InputError(a.plot, 0, 0, "--plot needs the plot module, not in this build");
-#endif
   }
   outputs.Commit();
 }
