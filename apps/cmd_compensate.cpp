@@ -17,6 +17,7 @@
 #include "libfit/io/error.hpp"
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/table.hpp"
+#include "libfit/model/lag.hpp"
 #include "libfit/runtime/compensator.hpp"
 
 namespace {
@@ -61,7 +62,19 @@ int Run(const Args& a) {
   const int cx = t.Require("x_mm", need);
   const int ct = t.Require("theta_deg", need);
   std::vector<int> cch;
-  for (const auto& name : comp.channel_names()) cch.push_back(t.Require(name, need));
+  for (const auto& name : comp.channel_names()) {
+    // A lagged channel "COLUMN:lag<tau>s" (model/lag.hpp) absent from the
+    // input: each row is a static pose, at steady state, where the lag's
+    // output equals its input, so COLUMN itself is used.
+    std::string column;
+    if (t.Find(name) < 0 && libfit::model::ParseLagChannel(name, &column, nullptr) && t.Find(column) >= 0) {
+      std::cerr << "deflect: note: " << name << " is not in " << t.name() << "; each pose is taken at steady state, "
+                << "where it equals " << column << "\n";
+      cch.push_back(t.Find(column));
+      continue;
+    }
+    cch.push_back(t.Require(name, need));
+  }
   const std::vector<std::string> added =
       a.forward ? std::vector<std::string>{"z_mm", "dz_mm"} : std::vector<std::string>{"dz_mm", "z_cmd_mm"};
   for (const auto& name : added)

@@ -72,13 +72,85 @@ def generate(gen, name, seed, log, truth):
 
 
 def truth_eval(gen, deflect, comp, truth):
-    ev = os.path.join(SHARED_SIM, "truth_eval.py") if gen == "independent" else os.path.join(BLIND, "truth_eval.py")
-    p, _ = run([PY, ev, deflect, comp, truth])
-    line = p.stdout.strip().splitlines()[-1] if p.stdout.strip() else "{}"
+    """The exported model's dz against the true sag at the same pose (gauge removed).
+
+    Both evaluators pipe the truth grid through `deflect compensate`. Since the
+    exact inverse is the default, the default mode's dz_mm is dz at the
+    command z', not at the grid's z; `--forward` with z_cmd_mm = the grid's z
+    gives dz at that z, the quantity the truth holds. The independent
+    generator's own truth_eval.py reads the default mode's dz_mm, so it is run
+    on a copy of the grid through `--forward` here (same gauge, same
+    statistics); its own output is kept as `shared_eval`.
+    """
+    if gen == "blind":
+        p, _ = run([PY, os.path.join(BLIND, "truth_eval.py"), deflect, comp, truth])
+        line = p.stdout.strip().splitlines()[-1] if p.stdout.strip() else "{}"
+        try:
+            return json.loads(line)
+        except json.JSONDecodeError:
+            return {"error": line[:200]}
+    import numpy as np
+    t = json.load(open(truth))
+    g = np.array(t["grid"])
+    rows = ["z_cmd_mm,x_mm,theta_deg,T_mm,payload_kg,arm,temp_C"]
+    rows += [f"{r[0]:.3f},{r[1]:.3f},{r[2]:.3f},{r[3]:.3f},{r[4]:.1f},{int(r[5])},21.0" for r in g]
+    p = subprocess.run([deflect, "compensate", comp, "--forward"], input="\n".join(rows) + "\n",
+                       capture_output=True, text=True, timeout=120)
+    if p.returncode != 0:
+        return {"error": "compensate --forward exited %d: %s" % (p.returncode, p.stderr.strip()[-200:])}
+    out = [ln.split(",") for ln in p.stdout.splitlines() if ln.strip() and not ln.startswith("#")]
+    j = out[0].index("dz_mm")
+    dz = np.array([float(r[j]) for r in out[1:]])
+    res = gauge_stats(t, g, dz - g[:, 6])
+    res["landing"] = landing_eval(deflect, comp, t, g, [])
+    res["landing_eq9"] = landing_eval(deflect, comp, t, g, ["--eq9"])
+    q, _ = run([PY, os.path.join(SHARED_SIM, "truth_eval.py"), deflect, comp, truth])
     try:
-        return json.loads(line)
-    except json.JSONDecodeError:
-        return {"error": line[:200]}
+        res["shared_eval"] = json.loads(q.stdout.strip().splitlines()[-1])
+    except (json.JSONDecodeError, IndexError):
+        res["shared_eval"] = {"error": q.stdout.strip()[-200:]}
+    return res
+
+
+def gauge_stats(t, g, d):
+    """truth_eval.py's statistics: the least-squares rigid-motion gauge a + b X_base + c Y_base removed
+    over the measured directions, then rms/max there and max between them."""
+    import numpy as np
+    w = np.isin(g[:, 2], t.get("work_theta", [-90.0, 0.0, 90.0, 180.0]))
+    th = np.radians(g[:, 2])
+    r = t.get("r0_mm", 650.0) + g[:, 1]
+    e = t.get("e_mm", 12.0)
+    A = np.stack([np.ones(len(g)), g[:, 3] + r * np.cos(th) - e * np.sin(th), r * np.sin(th) + e * np.cos(th)], axis=1)
+    coef = np.linalg.lstsq(A[w], d[w], rcond=None)[0]
+    d = d - A @ coef
+    return dict(work_rms_mm=float(np.sqrt(np.mean(d[w] ** 2))), work_max_mm=float(np.max(np.abs(d[w]))),
+                between_max_mm=float(np.max(np.abs(d[~w]))))
+
+
+def landing_eval(deflect, comp, t, g, flags):
+    """Where the fork lands: z_cmd from `deflect compensate` for z_r = the grid's z, then
+    z_cmd - true_sag(z_cmd) - z_r with the generator's own sag function (gauge removed)."""
+    import numpy as np
+    sys.path.insert(0, SHARED_SIM)
+    import independent_sim as isim
+    rows = ["z_mm,x_mm,theta_deg,T_mm,payload_kg,arm,temp_C"]
+    rows += [f"{r[0]:.3f},{r[1]:.3f},{r[2]:.3f},{r[3]:.3f},{r[4]:.1f},{int(r[5])},21.0" for r in g]
+    p = subprocess.run([deflect, "compensate", comp] + flags, input="\n".join(rows) + "\n",
+                       capture_output=True, text=True, timeout=120)
+    if p.returncode != 0:
+        return {"error": "compensate exited %d" % p.returncode}
+    out = [ln.split(",") for ln in p.stdout.splitlines() if ln.strip() and not ln.startswith("#")]
+    j = out[0].index("z_cmd_mm")
+    zc = np.array([float(r[j]) for r in out[1:]])
+    scen = t.get("scenario", "clean")
+    sag = isim.true_sag(zc, g[:, 1], np.radians(g[:, 2]), g[:, 4], g[:, 5], scen)
+    if scen == "rail":
+        sag = sag - (isim.rail(g[:, 3]) - isim.rail(0.0))
+    # Only poses whose z' stays inside the stroke (z_r within dz of the top is clamped by design).
+    inside = zc <= t.get("z_max_mm", 2400.0)
+    res = gauge_stats(t, g[inside], (zc - sag - g[:, 0])[inside])
+    res["rows"] = int(inside.sum())
+    return res
 
 
 def one(gen, name, expected, also, expected_verdict, flags, seed, deflect, work):
@@ -116,21 +188,66 @@ def fmt(v, d=4):
 
 def markdown(recs, title):
     out = [f"## {title}", "",
-           "| generator | scenario | seed | effects found (primary channel) | right | paper only: max / rms mm | after: max / rms mm | between max mm | verdict (ratio) | fit s |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "| generator | scenario | seed | effects found (primary channel) | right | paper only: max / rms mm | after: max / rms mm | between max mm | fork lands, max mm: exact / Eq. 9 | verdict (ratio) | fit s |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in recs:
         if "error" in r:
-            out.append(f"| {r['generator']} | {r['scenario']} | {r['seed']} | exit {r['exit']}: {r['error']} | {'yes' if r['expected_verdict']=='refused' else 'no'} | | | | | {r['fit_s']} |")
+            out.append(f"| {r['generator']} | {r['scenario']} | {r['seed']} | exit {r['exit']}: {r['error']} | {'yes' if r['expected_verdict']=='refused' else 'no'} | | | | | | {r['fit_s']} |")
             continue
         eff = ", ".join(f"{e['name']} ({e['channels'][0] if e['channels'] else '?'})" for e in r["effects"]) or "none"
         a, b = r.get("after", {}), r.get("paper", {})
+        land = "-"
+        if isinstance(a.get("landing"), dict) and isinstance(a.get("landing_eq9"), dict):
+            land = f"{fmt(a['landing'].get('work_max_mm'))} / {fmt(a['landing_eq9'].get('work_max_mm'))}"
+        if r.get("known_miss"):
+            eff += " (known miss)"
         out.append(f"| {r['generator']} | {r['scenario']} | {r['seed']} | {eff} | {'yes' if r['found'] and not r['wrong'] else 'no'} | "
                    f"{fmt(b.get('work_max_mm'))} / {fmt(b.get('work_rms_mm'))} | {fmt(a.get('work_max_mm'))} / {fmt(a.get('work_rms_mm'))} | "
-                   f"{fmt(a.get('between_max_mm'))} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}) | {r['fit_s']} |")
+                   f"{fmt(a.get('between_max_mm'))} | {land} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}) | {r['fit_s']} |")
     return "\n".join(out) + "\n"
 
 
+def document(res, gens, known, argv):
+    """The head of docs/validation.md: how it was made, the targets, the summary per generator."""
+    args = " ".join(a for a in argv if not a.startswith("/"))
+    out = ["# Validation of the closed loop on logs it was not written from", "",
+           "Written by `scripts/validate_loop.py` (do not edit by hand):", "",
+           f"    /usr/bin/python3 scripts/validate_loop.py {args}", "",
+           "Generators: `independent` is ../shared/sim/independent_sim.py (a generator of the same robot written "
+           "without the toolkit's code), `blind` is tests/blind/ (24 scenarios written from the physics and frozen "
+           "before the diagnosis was changed). Seeds start at 2001 (independent) and 3001 (blind); the development "
+           "seeds were 11 and 17.", "",
+           "Columns: *after* is the exported model's dz against the true sag at the same pose (truth grid, "
+           "rigid-motion gauge removed) at the measured directions; *paper only* the same for `--no-diagnose`; "
+           "*fork lands* (independent generator) is where the fork ends for the command `deflect compensate` "
+           "prints, z' - true_sag(z') - z_r, with the default exact inverse and with `--eq9`.", "",
+           "## Targets", "",
+           "| quantity | target |", "|---|---|",
+           f"| effect runs with the right channel and no wrong one | >= {TARGETS['right_channel']:.0%} |",
+           f"| clean runs with any effect (false discoveries) | <= {TARGETS['false_discovery']:.0%} |",
+           f"| truth error after, max at measured directions, median seed | <= {TARGETS['after_max_mm']} mm |",
+           f"| the same, worst seed | <= {TARGETS['after_worst_mm']} mm |", "",
+           "## Summary", "",
+           "| generator | runs | failed | right channel | false discoveries (clean runs) | after max: median / worst mm | fork lands max worst: exact / Eq. 9 mm | verdict as expected | median fit s |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for g in gens:
+        m = res["summary"][g]
+        pct = lambda v: "-" if v is None else f"{v:.0%}"
+        out.append(f"| {g} | {m.get('runs')} | {m.get('errors')} | {pct(m.get('right_channel'))} of {m.get('effect_runs', 0)} | "
+                   f"{pct(m.get('false_discovery'))} of {m.get('clean_runs', 0)} | {fmt(m.get('after_max_median_mm'))} / "
+                   f"{fmt(m.get('after_max_worst_mm'))} | {fmt(m.get('landing_max_worst_mm'))} / "
+                   f"{fmt(m.get('landing_eq9_max_worst_mm'))} | {pct(m.get('verdict_matches_expected'))} | "
+                   f"{fmt(m.get('median_fit_s'), 1)} |")
+    if known:
+        out += ["", "## Known misses (not counted in the summary; their rows are marked below)", "",
+                "| scenario | why |", "|---|---|"]
+        out += [f"| {k} | {v} |" for k, v in sorted(known.items())]
+    return "\n".join(out) + "\n\n"
+
+
 def summary(recs):
+    misses = [r for r in recs if r.get("known_miss")]
+    recs = [r for r in recs if not r.get("known_miss")]
     clean = [r for r in recs if r["scenario"] == "clean" and "error" not in r]
     eff = [r for r in recs if r["expected_channels"] and "error" not in r]
     refused = [r for r in recs if r["expected_verdict"] == "refused"]
@@ -146,6 +263,15 @@ def summary(recs):
             afters.sort()
             s["after_max_median_mm"] = afters[len(afters) // 2]
             s["after_max_worst_mm"] = afters[-1]
+    lands = [r["after"]["landing"]["work_max_mm"] for r in recs if "error" not in r and
+             isinstance(r.get("after", {}).get("landing"), dict) and "work_max_mm" in r["after"]["landing"]]
+    if lands:
+        s["landing_max_worst_mm"] = max(lands)
+        s["landing_eq9_max_worst_mm"] = max(r["after"]["landing_eq9"]["work_max_mm"] for r in recs if "error" not in r and
+                                            isinstance(r.get("after", {}).get("landing_eq9"), dict) and
+                                            "work_max_mm" in r["after"]["landing_eq9"])
+    if misses:
+        s["known_misses"] = {"runs": len(misses), "right": sum(1 for r in misses if r.get("found") and not r.get("wrong"))}
     if refused:
         s["refused_ok"] = sum(1 for r in refused if r.get("exit") == 2) / len(refused)
     ok = [r for r in recs if "error" not in r and r.get("verdict")]
@@ -168,7 +294,16 @@ def main():
     ap.add_argument("--json", default="")
     ap.add_argument("--markdown", default="")
     ap.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
+    ap.add_argument("--known-misses", default="",
+                    help="file of 'generator/scenario reason' lines: reported, not counted against the targets")
     o = ap.parse_args()
+    known = {}
+    if o.known_misses:
+        for ln in open(o.known_misses):
+            ln = ln.split("#", 1)[0].strip()
+            if ln:
+                key, _, why = ln.partition(" ")
+                known[key] = why.strip()
     gens = [g for g in o.generators.split(",") if g]
     if "independent" in gens and not os.path.exists(os.path.join(SHARED_SIM, "independent_sim.py")):
         print("validate_loop: ../shared/sim is not here; only the blind set runs", file=sys.stderr)
@@ -191,6 +326,8 @@ def main():
                 print(f"\rvalidate: {i + 1}/{len(jobs)} {g}/{name} seed {seed}        ", end="", file=sys.stderr, flush=True)
             try:
                 recs.append(one(g, name, exp, also, verdict, flags, seed, o.deflect, work))
+                if f"{g}/{name}" in known:
+                    recs[-1]["known_miss"] = known[f"{g}/{name}"]
             except Exception as e:  # a generator failure is recorded, not fatal
                 recs.append({"generator": g, "scenario": name, "seed": seed, "expected_channels": exp,
                              "expected_verdict": verdict, "exit": -1, "error": str(e)[:200], "fit_s": 0})
@@ -201,7 +338,8 @@ def main():
     if o.json:
         with open(o.json, "w") as f:
             json.dump(res, f, indent=1)
-    md = "".join(markdown([r for r in recs if r["generator"] == g], g) + "\n" for g in gens)
+    md = document(res, gens, known, sys.argv[1:]) + "".join(
+        markdown([r for r in recs if r["generator"] == g], g) + "\n" for g in gens)
     if o.markdown:
         with open(o.markdown, "w") as f:
             f.write(md)
@@ -215,8 +353,14 @@ def main():
                 bad.append(f"{g}: false discoveries {s['false_discovery']:.2f}")
             if s.get("right_channel", 1) < TARGETS["right_channel"]:
                 bad.append(f"{g}: right channel {s['right_channel']:.2f}")
+            if s.get("after_max_median_mm", 0) > TARGETS["after_max_mm"]:
+                bad.append(f"{g}: median truth error after {s['after_max_median_mm']:.4f} mm")
             if s.get("after_max_worst_mm", 0) > TARGETS["after_worst_mm"]:
                 bad.append(f"{g}: worst truth error after {s['after_max_worst_mm']:.4f} mm")
+        for r in recs:
+            if r.get("known_miss") and r.get("found") and not r.get("wrong") and "error" not in r:
+                print(f"note: {r['generator']}/{r['scenario']} seed {r['seed']} is listed as a known miss but was "
+                      "found: remove it from the list", file=sys.stderr)
         if bad:
             print("targets missed: " + "; ".join(bad), file=sys.stderr)
             return 1

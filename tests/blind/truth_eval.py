@@ -4,9 +4,10 @@
     truth_eval.py DEFLECT COMP.json TRUTH.json
 
 Pipes the truth grid (z_mm, x_mm, theta_deg, T_mm and the scenario's channels)
-through `DEFLECT compensate COMP.json` (default mode: `dz_mm` is the model at
-the given z, which is the contract's sag at the motor z, the same quantity as
-the truth's dz_mm) and reads `dz_mm` back.  The residual
+through `DEFLECT compensate COMP.json --forward` with the grid's z as
+`z_cmd_mm` (then `dz_mm` is the model at that z, the sag at the motor z, the
+same quantity as the truth's dz_mm; the default inverse evaluates dz at the
+command z' instead) and reads `dz_mm` back.  The residual
 dz_comp - dz_true has the rigid-motion gauge removed (least squares
 a + b*X_base + c*Y_base over the rows at the measured directions, X_base and
 Y_base the reflector's base-frame position from the truth r0/e): a rigid motion
@@ -79,11 +80,11 @@ def main(argv):
         elif kind == "direction":
             extra[nm] = np.where(((np.arange(n) * (3 + k) + k) // 2) % 2 == 0, 1.0, -1.0)
     all_in = in_cols + list(extra)
-    lines = [",".join(all_in)]
+    lines = [",".join("z_cmd_mm" if c == "z_mm" else c for c in all_in)]
     for i in range(n):
         vals = [col[c][i] for c in in_cols] + [extra[c][i] for c in extra]
         lines.append(",".join(fmt(v) for v in vals))
-    proc = subprocess.run([deflect, "compensate", comp_path], input="\n".join(lines) + "\n",
+    proc = subprocess.run([deflect, "compensate", comp_path, "--forward"], input="\n".join(lines) + "\n",
                           capture_output=True, text=True)
     if proc.returncode != 0:
         print(json.dumps({"error": "compensate exited %d" % proc.returncode,

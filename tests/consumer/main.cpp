@@ -160,12 +160,20 @@ void RunOne(const std::string& path) {
   Expect(max_forward_err_mm < 1e-9, "operator's z equals the programmed z_r every tick");
   Expect(limited == 0, "no rate limiting on a 1000 mm/s move");
   // Independent value: at a node of the paper's table (z = z_m/2, theta = 90
-  // deg) Eq. 5-8 give dz = (x/x_m)^2 delta[1][2]; valid when the fitted model
-  // is the paper's (the file's legacy projection is exact).
+  // deg) Eq. 5-8 give dz = (x/x_m)^2 delta[1][2] at that z, which is what the
+  // Eq. 9 option applies there (the default evaluates dz at z' instead);
+  // valid when the fitted model is the paper's (the legacy projection is exact).
   const rt::CompFile& f = comp.file();
   if (f.legacy.projection_max_abs_mm < 1e-9 && f.z_max_mm == 2400.0) {
     const double want = std::pow(3000.0 / f.x_max_mm, 2) * f.legacy.delta_mm[1][2];
-    Expect(std::fabs((sp.z_cmd_mm - sp.q[3]) - want) < 1e-9, "final dz = (x/x_m)^2 delta_23 (paper Eq. 5)");
+    rt::CompensatorOptions eq9_options;
+    eq9_options.eq9 = true;
+    rt::Compensator eq9;
+    Expect(eq9.Load(f, eq9_options, nullptr) == rt::LoadStatus::kOk, "Eq. 9 compensator loads");
+    const rt::InverseResult at_node = eq9.Inverse(sp.q[3], sp.q[1], sp.q[0], channels.data());
+    Expect(std::fabs(at_node.dz_mm - want) < 1e-9, "Eq. 9 dz at the node = (x/x_m)^2 delta_23 (paper Eq. 5)");
+    const rt::ForwardOutput back = comp.Forward(sp.z_cmd_mm, sp.q[1], sp.q[0], channels.data());
+    Expect(std::fabs(back.dz_mm - (sp.z_cmd_mm - sp.q[3])) < 1e-9, "the exact command's dz is dz at z'");
   }
   std::printf("  tick loop: %ld ticks (%.3f s), max dz %.6f mm, max |forward(z') - z_r| %.3g mm\n", ticks, sp.t_s,
               max_dz_mm, max_forward_err_mm);

@@ -302,8 +302,8 @@ TEST(Plan, RunTimeIsTheSimulatedProgramsAndFitsTheBudget) {
 }
 
 TEST(Plan, EveryHoldOutFoldOfTheFitCanTrainTheModel) {
-  // Two load cases and the payload block: the fit's own folds (auto: by pass,
-  // the k-th visit of a pose, whatever the load) on the simulated program.
+  // Two load cases and the payload block: the fit's own folds (auto: sweeps
+  // dealt into folds, each spanning the program) on the simulated program.
   const plan::PlanRequest r = Request(
       900.0, {{"model", {{{"kind", "paper"}}, {{"kind", "payload"}}}}, {"passes", {{{"payload_kg", 0}}, {{"payload_kg", 60}}}}});
   const plan::PlanResult p = plan::MakePlan(r);
@@ -311,7 +311,7 @@ TEST(Plan, EveryHoldOutFoldOfTheFitCanTrainTheModel) {
   const Simulated q = SimulateQuiet(p.program);
   fit::FoldKind kind;
   const std::vector<int> fold = fit::MakeFolds(q.problem, fit::HoldoutOptions{}, &kind);
-  EXPECT_EQ(kind, fit::FoldKind::kPass);
+  EXPECT_EQ(kind, fit::FoldKind::kSweep);
   const model::Model spec = plan::BuildModel(r);
   const int nf = *std::max_element(fold.begin(), fold.end()) + 1;
   EXPECT_GE(nf, 2);

@@ -110,8 +110,10 @@ TEST_F(Cli, CompensatePrintsWhatTheRuntimeComputes) {
     const InverseResult inv = c.Inverse(z, x, th, ch);
     EXPECT_EQ(std::stod(row[6]), inv.dz_mm);  // shortest round-trip text: exact
     EXPECT_EQ(std::stod(row[7]), inv.z_cmd_mm);
-    const double in[6] = {z, x, th, ch[0], 0.0, ch[1]};  // fitter's slots: payload, station, arm
+    // The default, exact inverse: dz is the fitter's model at z' = z_cmd, and z' - dz(z') = z.
+    const double in[6] = {std::stod(row[7]), x, th, ch[0], 0.0, ch[1]};  // fitter's slots: payload, station, arm
     EXPECT_NEAR(std::stod(row[6]), f.model.EvaluateCompensable(in), 1e-9);
+    EXPECT_NEAR(std::stod(row[7]) - std::stod(row[6]), z, 1e-9);
   }
   // stdin/stdout give the same bytes.
   ASSERT_EQ(Run("compensate comp.json < poses.csv > out2.csv"), 0);
@@ -142,9 +144,26 @@ TEST_F(Cli, ForwardRecoversZ) {
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/refused.csv"));
 }
 
-// --exact: the printed command satisfies z' - dz(z') = z with dz from a
-// plain run at z' (an independent evaluation of the same file), and
-// --forward --exact returns z.
+// A lagged channel the poses lack is its sensor column at steady state: the
+// same dz as a file whose channel is the sensor itself, and a note says so.
+TEST_F(Cli, LaggedChannelOfAStaticPoseIsItsSensor) {
+  std::ofstream(dir_ + "/lag.json", std::ios::binary) << SerializeCompFile(testing::GeneralComp(7, "payload_kg:lag600s"));
+  WriteAll(dir_ + "/poses.csv", Poses(50));
+  std::string err;
+  ASSERT_EQ(Run("compensate comp.json --in poses.csv --out plain.csv", &err), 0) << err;
+  ASSERT_EQ(Run("compensate lag.json --in poses.csv --out lag.csv", &err), 0) << err;
+  EXPECT_NE(err.find("payload_kg:lag600s is not in poses.csv; each pose is taken at steady state"), std::string::npos)
+      << err;
+  EXPECT_EQ(ReadAll(dir_ + "/lag.csv"), ReadAll(dir_ + "/plain.csv"));
+  // Without the sensor column either, the lagged channel is a missing input.
+  WriteAll(dir_ + "/bare.csv", "z_mm,x_mm,theta_deg,arm_id\n1000,800,10,1\n");
+  EXPECT_EQ(Run("compensate lag.json --in bare.csv --out bare_out.csv", &err), 2);
+  EXPECT_NE(err.find("payload_kg:lag600s"), std::string::npos) << err;
+}
+
+// The default (and --exact): the printed command satisfies z' - dz(z') = z
+// with dz from an --eq9 run at z' (Eq. 9 evaluates dz at the given z: an
+// independent evaluation of the same file), and --forward returns z.
 TEST_F(Cli, ExactInvertsTheMotorSag) {
   WriteAll(dir_ + "/poses.csv", Poses(100));
   std::string err;
@@ -158,8 +177,11 @@ TEST_F(Cli, ExactInvertsTheMotorSag) {
   }
   WriteAll(dir_ + "/at_cmd.csv", at_cmd);
   WriteAll(dir_ + "/fwd.csv", fwd);
-  ASSERT_EQ(Run("compensate comp.json --in at_cmd.csv --out plain.csv", &err), 0) << err;
-  ASSERT_EQ(Run("compensate comp.json --exact --forward --in fwd.csv --out back.csv", &err), 0) << err;
+  ASSERT_EQ(Run("compensate comp.json --eq9 --in at_cmd.csv --out plain.csv", &err), 0) << err;
+  ASSERT_EQ(Run("compensate comp.json --forward --in fwd.csv --out back.csv", &err), 0) << err;
+  ASSERT_EQ(Run("compensate comp.json --in poses.csv --out default.csv", &err), 0) << err;
+  EXPECT_EQ(ReadAll(dir_ + "/default.csv"), ReadAll(dir_ + "/exact.csv"));
+  EXPECT_EQ(Run("compensate comp.json --exact --eq9 --in poses.csv", &err), 2);
   const Csv plain = ParseCsv(ReadAll(dir_ + "/plain.csv")), back = ParseCsv(ReadAll(dir_ + "/back.csv"));
   ASSERT_EQ(plain.rows.size(), 100u);
   ASSERT_EQ(back.rows.size(), 100u);
@@ -167,7 +189,7 @@ TEST_F(Cli, ExactInvertsTheMotorSag) {
   ASSERT_EQ(dz_col, 5);
   for (std::size_t r = 0; r < ex.rows.size(); ++r) {
     const double z = std::stod(ex.rows[r][0]), z_cmd = std::stod(ex.rows[r][7]);
-    const double dz_at_cmd = std::stod(plain.rows[r][static_cast<std::size_t>(dz_col)]);  // dz(z') by the default path
+    const double dz_at_cmd = std::stod(plain.rows[r][static_cast<std::size_t>(dz_col)]);  // dz(z') by Eq. 9 at z'
     EXPECT_NEAR(z_cmd - dz_at_cmd, z, 1e-9) << "row " << r;
     EXPECT_NEAR(std::stod(back.rows[r][5]), z, 1e-9) << "row " << r;
   }

@@ -59,36 +59,59 @@ double FitterDz(const CompFile& f, const Pose& p, double* J = nullptr) {
   return f.model.EvaluateCompensable(in, J);
 }
 
+// Eq. 9: dz and J are the fitter's at z_r. Exact (default): dz is the
+// fitter's at z' = z_cmd, z' - dz(z') = z_r, and J follows from the fitter's
+// J at z' (s = d(dz)/dz there): d(dz)/dz_r = s / (1 - s), d(dz)/dv = J_v / (1 - s).
 void ExpectAgreement(const CompFile& f, Compensator& c, std::uint64_t seed) {
+  const bool eq9 = c.options().eq9;
   std::mt19937_64 rng(seed);
   const int n = test::Sweeps();
   double worst = 0.0, worst_j = 0.0;
+  int beyond_stroke = 0;
   for (int i = 0; i < n; ++i) {
     const Pose p = RandomPose(rng, f);
     c.Reset();
     const InverseResult r = c.Inverse(p.z, p.x, p.theta, p.ch);
+    if (!eq9 && r.status == Status::kLimited && r.flags == kFlagClamped) {
+      ++beyond_stroke;  // z_r within dz of the stroke end: z' is clamped (ExactMotorSagLandsAtTarget)
+      continue;
+    }
     ASSERT_EQ(r.status, Status::kOk) << i;
+    ASSERT_EQ(r.z_cmd_mm, p.z + r.dz_mm);
+    Pose q = p;
+    if (!eq9) q.z = r.z_cmd_mm;
     double J[model::kMaxVariables];
-    const double dz = FitterDz(f, p, J);
+    const double dz = FitterDz(f, q, J);
+    if (!eq9) {
+      ASSERT_NEAR(r.z_cmd_mm - dz, p.z, 1e-9) << "pose " << i;
+      const double s = J[0];
+      J[0] = s / (1.0 - s);
+      for (int k = 1; k < 3; ++k) J[k] /= 1.0 - s;
+    }
     worst = std::max(worst, std::abs(r.dz_mm - dz));
     ASSERT_NEAR(r.dz_mm, dz, 1e-9) << "pose " << i;
-    ASSERT_EQ(r.z_cmd_mm, p.z + r.dz_mm);
     for (int k = 0; k < 3; ++k) {
       worst_j = std::max(worst_j, std::abs(r.J_dz_in[static_cast<std::size_t>(k)] - J[k]));
       ASSERT_NEAR(r.J_dz_in[static_cast<std::size_t>(k)], J[k], 1e-9) << "pose " << i << " slot " << k;
     }
   }
-  std::printf("max |runtime - model|: dz %.3g mm, J %.3g over %d poses\n", worst, worst_j, n);
+  EXPECT_LT(beyond_stroke, n / 10);
+  std::printf("%s: max |runtime - model|: dz %.3g mm, J %.3g over %d poses (%d with z' beyond the stroke)\n",
+              eq9 ? "Eq. 9" : "exact", worst, worst_j, n, beyond_stroke);
 }
 
 TEST(Compensator, AgreesWithModelBeforeAndAfterFile) {
-  for (const CompFile& f : {PaperComp(), GeneralComp()}) {
-    Compensator direct, from_file;
-    LoadError e;
-    ASSERT_EQ(direct.Load(f, CompensatorOptions{}, &e), LoadStatus::kOk) << e.Format();
-    ExpectAgreement(f, direct, test::Seed());
-    ASSERT_EQ(from_file.Load(SerializeCompFile(f), CompensatorOptions{}, &e), LoadStatus::kOk) << e.Format();
-    ExpectAgreement(f, from_file, test::Seed() + 1);
+  for (const bool eq9 : {false, true}) {
+    CompensatorOptions o;
+    o.eq9 = eq9;
+    for (const CompFile& f : {PaperComp(), GeneralComp()}) {
+      Compensator direct, from_file;
+      LoadError e;
+      ASSERT_EQ(direct.Load(f, o, &e), LoadStatus::kOk) << e.Format();
+      ExpectAgreement(f, direct, test::Seed());
+      ASSERT_EQ(from_file.Load(SerializeCompFile(f), o, &e), LoadStatus::kOk) << e.Format();
+      ExpectAgreement(f, from_file, test::Seed() + 1);
+    }
   }
 }
 
@@ -140,11 +163,14 @@ TEST(Compensator, JacobianMatchesFiniteDifferences) {
 }
 
 // Forward(Inverse(z_r)) == z_r, inside and outside the envelope, with and
-// without an active |dz| cap; z_r + dz(z_r) = z' re-checked with the model.
+// without an active |dz| cap, in both modes; the relation re-checked with the
+// model: z_r + dz(z_r) = z' (Eq. 9), z' - dz(z') = z_r (exact).
 TEST(Compensator, ForwardInvertsInverse) {
+  for (const bool eq9 : {false, true})
   for (double cap : {50.0, 2.5}) {
     for (const CompFile& f : {PaperComp(), GeneralComp()}) {
       CompensatorOptions o;
+      o.eq9 = eq9;
       o.max_abs_dz_mm = cap;
       Compensator c;
       ASSERT_EQ(c.Load(f, o, nullptr), LoadStatus::kOk);
@@ -167,12 +193,12 @@ TEST(Compensator, ForwardInvertsInverse) {
         if (inv.flags == 0) {
           // Independent residual check with the fitter's model.
           Pose q = p;
-          q.z = fw.z_mm;
+          q.z = eq9 ? fw.z_mm : inv.z_cmd_mm;
           EXPECT_NEAR(fw.z_mm + FitterDz(f, q), inv.z_cmd_mm, 1e-9);
         }
       }
-      std::printf("cap %.1f mm: max |forward(inverse(z)) - z| %.3g mm over %d poses (%d capped, %d clamped)\n", cap,
-                  worst, n, capped, clamped);
+      std::printf("%s, cap %.1f mm: max |forward(inverse(z)) - z| %.3g mm over %d poses (%d capped, %d clamped)\n",
+                  eq9 ? "Eq. 9" : "exact", cap, worst, n, capped, clamped);
       EXPECT_GT(clamped, 0);
       if (cap < 10.0) {
         EXPECT_GT(capped, 0);
@@ -280,10 +306,15 @@ TEST(CompensatorStatus, NonFiniteInputs) {
   EXPECT_STREQ(ToString(Status::kNonFinite), "non_finite");
 }
 
+// The policies act on the point where dz is evaluated; under Eq. 9 that is
+// the given pose, so the expected values are the model's there. (The exact
+// mode's clamp of z' beyond the stroke: ExactMotorSagLandsAtTarget and
+// ExactCommandBeyondTheStrokeIsClamped.)
 TEST(CompensatorStatus, ClampAndRefuse) {
   const CompFile f = GeneralComp();
   Compensator clamp, refuse;
   CompensatorOptions o;
+  o.eq9 = true;
   ASSERT_EQ(clamp.Load(f, o, nullptr), LoadStatus::kOk);
   o.envelope_policy = EnvelopePolicy::kRefuse;
   ASSERT_EQ(refuse.Load(f, o, nullptr), LoadStatus::kOk);
@@ -327,6 +358,37 @@ TEST(CompensatorStatus, ClampAndRefuse) {
   EXPECT_EQ(refuse.Inverse(1000.0, 700.0, 10.0, heavy).status, Status::kRefused);
 }
 
+// The default, exact inverse near the top of the stroke: a z_r within dz of
+// it asks for a z' above the envelope; z' is flagged clamped (dz evaluated at
+// the top, so the fork lands short by exactly the overshoot), or refused.
+TEST(CompensatorStatus, ExactCommandBeyondTheStrokeIsClamped) {
+  const CompFile f = PaperComp();
+  CompensatorOptions o;
+  Compensator clamp, refuse;
+  ASSERT_EQ(clamp.Load(f, o, nullptr), LoadStatus::kOk);
+  o.envelope_policy = EnvelopePolicy::kRefuse;
+  ASSERT_EQ(refuse.Load(f, o, nullptr), LoadStatus::kOk);
+  double z_hi = 0.0;
+  for (const auto& r : f.envelope)
+    if (r.name == "z_mm") z_hi = r.max;
+  const double x = 1500.0, th = 0.0;
+  const double dz_top = FitterDz(f, Pose{z_hi, x, th, {0, 0}});
+  ASSERT_GT(dz_top, 1.0);
+  // Inside: z_r + dz(z') stays below the top.
+  InverseResult r = clamp.Inverse(z_hi - 2.0 * dz_top, x, th, nullptr);
+  EXPECT_EQ(r.status, Status::kOk);
+  EXPECT_LT(r.z_cmd_mm, z_hi);
+  // z_r = top - dz/2: z' would be above the top.
+  const double z_r = z_hi - 0.5 * dz_top;
+  r = clamp.Inverse(z_r, x, th, nullptr);
+  EXPECT_EQ(r.status, Status::kLimited);
+  EXPECT_EQ(r.flags, kFlagClamped);
+  EXPECT_NEAR(r.dz_mm, dz_top, 1e-12);
+  EXPECT_EQ(r.z_cmd_mm, z_r + r.dz_mm);
+  EXPECT_EQ(r.J_dz_in[0], 0.0);
+  EXPECT_EQ(refuse.Inverse(z_r, x, th, nullptr).status, Status::kRefused);
+}
+
 TEST(CompensatorStatus, DzCap) {
   CompensatorOptions o;
   o.max_abs_dz_mm = 1.0;
@@ -344,6 +406,7 @@ TEST(CompensatorStatus, DzCap) {
 
 TEST(CompensatorStatus, RateLimitAndReset) {
   CompensatorOptions o;
+  o.eq9 = true;  // target = the model's dz at the pose (the limiter is the same code in both modes)
   o.max_step_dz_mm = 0.01;
   Compensator c;
   const CompFile f = PaperComp();

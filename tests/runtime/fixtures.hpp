@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 
 #include "libfit/model/basis.hpp"
 #include "libfit/model/model.hpp"
@@ -42,13 +43,14 @@ inline CompFile PaperComp() {
 
 // Paper block + x^3 bending (x) Chebyshev z (x) Fourier theta + payload term
 // + per-arm offset + a nuisance block that must not be exported.
-inline CompFile GeneralComp(std::uint64_t seed = 7) {
+// payload_name renames the payload channel (e.g. a lagged "payload_kg:lag600s").
+inline CompFile GeneralComp(std::uint64_t seed = 7, const std::string& payload_name = "payload_kg") {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   CompFile f;
   f.model = model::PaperModel(kXMax, kZMax, PaperDeltasExample());
   model::Model& m = f.model;
-  const int payload = m.AddVariable("payload_kg");
+  const int payload = m.AddVariable(payload_name);
   const int nuisance = m.AddVariable("station");
   const int arm = m.AddVariable("arm_id");
   auto add = [&](model::Block b, double scale) {
@@ -79,7 +81,7 @@ inline CompFile GeneralComp(std::uint64_t seed = 7) {
   add(nz, 3.0);
   FillCommon(&f);
   f.envelope = {{"z_mm", 50.0, 2150.0},  {"x_mm", 0.0, 1500.0}, {"theta_deg", -100.0, 190.0},
-                {"payload_kg", 0.0, 150.0}, {"arm_id", 1.0, 2.0}, {"station", 0.0, 1.0},
+                {payload_name, 0.0, 150.0}, {"arm_id", 1.0, 2.0}, {"station", 0.0, 1.0},
                 {"T_mm", 0.0, 5000.0}};
   return f;
 }
