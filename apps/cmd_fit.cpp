@@ -30,11 +30,9 @@
 #include "libfit/io/reader.hpp"
 #include "libfit/io/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
-#ifdef LIBFIT_PLOT_HAS_FIT
 #include <filesystem>
 
 #include "libfit/plot/from_fit.hpp"  // --plots, --html
-#endif
 
 namespace {
 
@@ -244,7 +242,7 @@ int Run(const Args& a) {
   }
   auto& prov = cf.provenance;
   prov.created_utc = NowUtc();
-  prov.toolkit_version = "deflect 0.1.0";
+  prov.toolkit_version = deflect::kVersion;
   for (const auto& in : inputs)
     prov.inputs.push_back({in["path"].get<std::string>(), in["sha256"].get<std::string>(), in["rows"].get<long>()});
   for (const auto& log : logs)
@@ -260,7 +258,6 @@ int Run(const Args& a) {
   prov.fit_summary.Set("samples_used", static_cast<long>(problem.counts.used));
 
   // Plots and HTML report: rendered and staged with the other outputs.
-#ifdef LIBFIT_PLOT_HAS_FIT
   std::unique_ptr<libfit::plot::FitVisuals> visuals;
   if (!a.plots_dir.empty() || !a.html.empty()) {
     libfit::plot::FitVisualsRequest vr;
@@ -277,10 +274,6 @@ int Run(const Args& a) {
     vr.html_path = a.html;
     visuals = std::make_unique<libfit::plot::FitVisuals>(vr, outputs);
   }
-#else
-  if (!a.plots_dir.empty() || !a.html.empty())
-    throw io::InputError("", 0, 0, "fit: --plots and --html need the plot module, not in this build");
-#endif
 
   // COMP, REPORT, plots, HTML and the text report: all complete, then renamed.
   std::string comp_text;

@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -26,12 +27,8 @@
 #include "libfit/io/reading.hpp"
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/path_file.hpp"
-#include "libfit/runtime/compensator.hpp"
-#ifdef LIBFIT_PLOT_HAS_INTERP
-#include <filesystem>
-
 #include "libfit/plot/from_interp.hpp"  // --plot
-#endif
+#include "libfit/runtime/compensator.hpp"
 
 namespace {
 
@@ -471,13 +468,9 @@ int Run(const Options& o) {
 
   if (!o.report.empty()) outputs.Add(o.report) << rep.dump(2) << "\n";
   // --plot: programmed vs single vs dual and the path error, staged with the other outputs.
-#ifdef LIBFIT_PLOT_HAS_INTERP
   if (!o.plot.empty())
     libfit::plot::WriteInterpPlot(prog, outputs.Add(o.plot), std::filesystem::path(o.path).filename().string() +
                                                                  ": programmed vs single vs dual");
-#else
-  if (!o.plot.empty()) throw InputError(o.plot, 0, 0, "--plot needs the plot module, not in this build");
-#endif
   outputs.Commit();
   return deflect::kExitOk;
 }

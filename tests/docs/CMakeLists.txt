@@ -4,6 +4,4 @@
 # (Pages/DocCommands.Run/*), the clock-offset sign on data/split.
 find_package(nlohmann_json REQUIRED)
 libfit_test(docs_test docs_test.cpp LIBS nlohmann_json::nlohmann_json)
-if(TARGET deflect)
-  add_dependencies(docs_test deflect)
-endif()
+add_dependencies(docs_test deflect)
