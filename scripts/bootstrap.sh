@@ -17,7 +17,7 @@ case "$mode" in
     bash scripts/demo.sh build
     ;;
   test)
-    bash scripts/test.sh build
+    DEFLECT_REQUIRE_BROWSER=1 bash scripts/test.sh build
     ;;
   *)
     echo "usage: bash scripts/bootstrap.sh demo|test" >&2

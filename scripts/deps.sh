@@ -7,6 +7,7 @@ PACKAGES=(
   libceres-dev libsuitesparse-dev libeigen3-dev libfmt-dev libopencv-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-math-dev
   liborocos-kdl-dev
+  chromium
   python3 python3-numpy python3-scipy python3-sympy python3-matplotlib
   python3-nbconvert python3-ipykernel jupyter-nbconvert
 )

@@ -10,3 +10,18 @@ if(TARGET deflect)
   libfit_test(plot_cli_test cli_plot_test.cpp LIBS libfit::plot)
   add_dependencies(plot_cli_test deflect)
 endif()
+
+# The report of real fits in headless Chromium at 1280 px (issue 20):
+# screenshots and a PDF print kept in build/tests/artifacts/. Skipped (77)
+# only when chromium is missing and DEFLECT_REQUIRE_BROWSER / CI are unset;
+# bootstrap.sh test installs chromium and requires it. Not under sanitizers.
+if(TARGET deflect AND NOT LIBFIT_SANITIZE)
+  find_package(Python3 COMPONENTS Interpreter)
+  if(Python3_Interpreter_FOUND)
+    add_test(NAME ReportHtmlBrowser.Chromium1280
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/report_browser_test.py
+                     --deflect $<TARGET_FILE:deflect> --source ${PROJECT_SOURCE_DIR}
+                     --artifacts ${PROJECT_BINARY_DIR}/tests/artifacts)
+    set_tests_properties(ReportHtmlBrowser.Chromium1280 PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+  endif()
+endif()

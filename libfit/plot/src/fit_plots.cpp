@@ -94,7 +94,12 @@ RenderedPlot ResidualVsChannel(const FitPlotData& d, const ChannelData& ch, int 
                 "Vertical residual of each dwell group against " + ch.name +
                     (ch.model_variable ? " (a model variable)" : " (a channel the diagnosis flagged)") +
                     "; lines are binned means with a band of +- 2 standard errors, dwell groups as the units.",
-                0};
+                0,
+                ch.model_variable
+                    ? "Look for a flat final line inside its band around zero: a trend or a step that remains is "
+                      "an effect of " + ch.name + " the model does not hold."
+                    : "Look for the trend against " + ch.name + " in the baseline residual and a flat final line: "
+                      "the added effect took it up."};
   return Finish(fig, std::move(info));
 }
 
@@ -143,7 +148,9 @@ RenderedPlot Histogram(const FitPlotData& d, int w, int h) {
                 na ? "Distribution of the vertical residual per dwell group for the paper's baseline model and the "
                      "final model with the effects the diagnosis added."
                    : "Distribution of the vertical residual per dwell group of the fitted model.",
-                0};
+                0,
+                "Look for a narrow peak centred on zero; long tails or a second peak mean outliers or a machine state "
+                "the model does not know."};
   return Finish(fig, std::move(info));
 }
 
@@ -224,7 +231,9 @@ RenderedPlot Surface(const FitPlotData& d, const DzSurface& s, int w, int h) {
                 "Predicted sag dz(z, x) of the final model at theta = " + th +
                     " deg with its predicted uncertainty (2 sigma from the parameter covariance); dots are the "
                     "measured poses at this direction.",
-                0};
+                0,
+                "Look for a smooth surface with a narrow band where the dots are; a wide band marks poses the program "
+                "did not visit, where the compensation extrapolates."};
   return Finish(fig, std::move(info));
 }
 
@@ -291,7 +300,9 @@ RenderedPlot Stations(const FitPlotData& d, int w, int h) {
   PlotFile info{"registration_stations.png", title,
                 "Residuals of the joint registration per tracker station: rms of each tracker-frame component and the "
                 "3-D residual of every dwell group.",
-                0};
+                0,
+                "Look for every station at a similar level near the noise; one station well above the others "
+                "moved or was set up badly during its session."};
   return Finish(fig, std::move(info));
 }
 

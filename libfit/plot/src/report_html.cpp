@@ -2,98 +2,633 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <limits>
+#include <map>
 #include <set>
 
 #include "libfit/io/output_set.hpp"
 #include "libfit/plot/html.hpp"
+#include "libfit/plot/number_format.hpp"
 
 namespace libfit::plot {
 
 using nlohmann::json;
 
-std::string JsonCellText(const json& v) {
-  if (v.is_null()) return "-";
-  if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
-  if (v.is_number_integer()) return std::to_string(v.get<long long>());
-  if (v.is_number_unsigned()) return std::to_string(v.get<unsigned long long>());
-  if (v.is_number_float()) {
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) return "-";
-    char b[64];
-    std::snprintf(b, sizeof b, "%.6g", d);
-    return b;
-  }
-  if (v.is_string()) return v.get<std::string>();
-  if (v.is_array()) {
-    std::string s;
-    bool all_scalar = true;
-    for (const auto& e : v) all_scalar = all_scalar && !e.is_structured();
-    if (!all_scalar) return v.dump();
-    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + JsonCellText(v[i]);
-    return s;
-  }
-  return v.dump();
-}
-
 namespace {
 
-bool IsNumber(const json& v) { return v.is_number(); }
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Key/value rows of an object, nested objects flattened as "a: b".
-void Flatten(const json& obj, const std::string& prefix, std::vector<std::vector<std::string>>& rows) {
-  for (auto it = obj.begin(); it != obj.end(); ++it) {
-    const std::string key = prefix.empty() ? it.key() : prefix + ": " + it.key();
-    const json& v = it.value();
-    if (v.is_object()) {
-      Flatten(v, key, rows);
-    } else if (v.is_array() && !v.empty() && v.front().is_object()) {
-      rows.push_back({key, std::to_string(v.size()) + " entries (see below)"});
-    } else {
-      rows.push_back({key, JsonCellText(v)});
-    }
-  }
+std::string E(std::string_view s) { return HtmlEscape(s); }
+
+const json* Get(const json* o, const char* k) {
+  return o && o->is_object() && o->contains(k) ? &o->at(k) : nullptr;
+}
+const json* Get(const json& o, const char* k) { return Get(&o, k); }
+double Num(const json* o, const char* k) {
+  const json* v = Get(o, k);
+  return v && v->is_number() ? v->get<double>() : kNaN;
+}
+std::string Str(const json* o, const char* k) {
+  const json* v = Get(o, k);
+  return v && v->is_string() ? v->get<std::string>() : std::string();
+}
+long long Int(const json* o, const char* k, long long fallback = -1) {
+  const json* v = Get(o, k);
+  return v && v->is_number() ? v->get<long long>() : fallback;
+}
+bool Bool(const json* o, const char* k) {
+  const json* v = Get(o, k);
+  return v && v->is_boolean() && v->get<bool>();
 }
 
-// An array of objects as a table: columns = union of the objects' keys (first-seen order).
-void ArrayTable(HtmlDocument& doc, const json& arr, const std::string& caption,
-                const std::vector<std::string>& preferred = {}) {
-  std::vector<std::string> cols;
-  std::set<std::string> seen;
-  for (const auto& k : preferred)
-    for (const auto& e : arr)
-      if (e.is_object() && e.contains(k) && seen.insert(k).second) {
-        cols.push_back(k);
-        break;
-      }
-  for (const auto& e : arr) {
-    if (!e.is_object()) continue;
-    for (auto it = e.begin(); it != e.end(); ++it)
-      if (seen.insert(it.key()).second) cols.push_back(it.key());
-  }
-  std::vector<bool> numeric(cols.size(), true);
+// Trusted-markup table: cells are HTML already escaped by the caller.
+struct HtmlTable {
+  std::vector<std::string> header;
   std::vector<std::vector<std::string>> rows;
-  for (const auto& e : arr) {
-    std::vector<std::string> r;
-    for (std::size_t c = 0; c < cols.size(); ++c) {
-      const json* v = e.is_object() && e.contains(cols[c]) ? &e.at(cols[c]) : nullptr;
-      if (v && !v->is_null() && !IsNumber(*v)) numeric[c] = false;
-      r.push_back(v ? JsonCellText(*v) : "");
-    }
-    rows.push_back(std::move(r));
+  std::vector<bool> numeric;
+  std::vector<std::string> row_class;
+  std::string caption;
+  std::string id;
+};
+
+std::string Render(const HtmlTable& t) {
+  auto cls = [&](std::size_t c) { return c < t.numeric.size() && t.numeric[c] ? " class=\"num\"" : ""; };
+  std::string s = "<div class=\"table-wrap\"" + (t.id.empty() ? std::string() : " id=\"" + E(t.id) + "\"") + "><table>\n";
+  if (!t.caption.empty()) s += "<caption>" + E(t.caption) + "</caption>\n";
+  s += "<thead><tr>";
+  for (std::size_t c = 0; c < t.header.size(); ++c) s += std::string("<th") + cls(c) + ">" + E(t.header[c]) + "</th>";
+  s += "</tr></thead>\n<tbody>\n";
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    const std::string rc = r < t.row_class.size() && !t.row_class[r].empty() ? " class=\"" + t.row_class[r] + "\"" : "";
+    s += "<tr" + rc + ">";
+    for (std::size_t c = 0; c < t.rows[r].size(); ++c) s += std::string("<td") + cls(c) + ">" + t.rows[r][c] + "</td>";
+    s += "</tr>\n";
   }
-  doc.Table(cols, rows, caption, numeric);
+  return s + "</tbody></table></div>\n";
 }
 
-const json* Find(const json& j, const char* key) {
-  return j.is_object() && j.contains(key) ? &j.at(key) : nullptr;
+// ---- Any JSON value as tables: never JSON text ------------------------------
+// A cell holds a scalar, a list of scalars, or an object of scalars as
+// "key value; ..."; anything deeper becomes its own table below (path as
+// caption) down to kMaxDepth, then a pointer into REPORT.json.
+
+constexpr int kMaxDepth = 1;
+
+bool AllScalar(const json& a) {
+  for (const auto& e : a)
+    if (e.is_structured()) return false;
+  return true;
 }
 
-std::string Mm(const json* obj, const char* key) {
-  if (!obj || !obj->is_object() || !obj->contains(key) || !obj->at(key).is_number()) return "n/a";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.4f mm", obj->at(key).get<double>());
-  return b;
+bool Inline(const json& v) { return !v.is_structured() || (v.is_array() && AllScalar(v)) || (v.is_object() && AllScalar(v)); }
+
+std::string InlineHtml(const json& v, const std::string& key) {
+  if (v.is_object()) {
+    if (v.empty()) return "-";
+    std::string s;
+    for (auto it = v.begin(); it != v.end(); ++it)
+      s += (s.empty() ? "" : "; ") + E(it.key()) + " " + E(fmt::Json(it.value(), it.key()));
+    return s;
+  }
+  if (v.is_array() && v.empty()) return "none";
+  return E(fmt::Json(v, key));
+}
+
+void Tables(std::string& h, const std::string& path, const json& v, int depth);
+
+// A structured cell: a table below, or where REPORT.json has it.
+std::string Deeper(std::vector<std::pair<std::string, const json*>>& below, const std::string& path, const json& v,
+                   int depth) {
+  const std::string n = std::to_string(v.size()) + (v.is_array() ? " rows" : " values");
+  if (depth + 1 > kMaxDepth) return E(n + ", in REPORT.json at " + path);
+  below.emplace_back(path, &v);
+  return E(n + ", table " + path + " below");
+}
+
+void Tables(std::string& h, const std::string& path, const json& v, int depth) {
+  std::vector<std::pair<std::string, const json*>> below;
+  HtmlTable t;
+  t.caption = path;
+  if (v.is_object()) {
+    t.header = {"key", "value"};
+    for (auto it = v.begin(); it != v.end(); ++it)
+      t.rows.push_back({E(it.key()), Inline(it.value()) ? InlineHtml(it.value(), it.key())
+                                                        : Deeper(below, path + "." + it.key(), it.value(), depth)});
+  } else if (v.is_array() && !v.empty() && std::all_of(v.begin(), v.end(), [](const json& e) { return e.is_array() && AllScalar(e); })) {
+    std::size_t w = 0;
+    for (const auto& e : v) w = std::max(w, e.size());
+    t.header.push_back("row");
+    for (std::size_t c = 0; c < w; ++c) t.header.push_back(std::to_string(c));
+    t.numeric.assign(w + 1, true);
+    for (std::size_t r = 0; r < v.size(); ++r) {
+      std::vector<std::string> row{std::to_string(r)};
+      for (const auto& e : v[r]) row.push_back(E(fmt::Json(e, path)));
+      t.rows.push_back(std::move(row));
+    }
+  } else if (v.is_array()) {
+    std::set<std::string> seen;
+    for (const auto& e : v)
+      if (e.is_object())
+        for (auto it = e.begin(); it != e.end(); ++it)
+          if (seen.insert(it.key()).second) t.header.push_back(it.key());
+    if (t.header.empty()) t.header.push_back("value");
+    t.numeric.assign(t.header.size(), true);
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const json& e = v[i];
+      std::vector<std::string> r;
+      if (!e.is_object()) {
+        r.push_back(Inline(e) ? InlineHtml(e, path) : Deeper(below, path + "[" + std::to_string(i) + "]", e, depth));
+        r.resize(t.header.size());
+        t.numeric[0] = t.numeric[0] && e.is_number();
+      } else {
+        for (std::size_t c = 0; c < t.header.size(); ++c) {
+          const json* x = Get(e, t.header[c].c_str());
+          if (x && !x->is_number() && !x->is_null()) t.numeric[c] = false;
+          r.push_back(!x ? std::string()
+                         : Inline(*x) ? InlineHtml(*x, t.header[c])
+                                      : Deeper(below, path + "[" + std::to_string(i) + "]." + t.header[c], *x, depth));
+        }
+      }
+      t.rows.push_back(std::move(r));
+    }
+  }
+  h += Render(t);
+  for (const auto& [p, x] : below) Tables(h, p, *x, depth + 1);
+}
+
+// ---- Sentences -------------------------------------------------------------
+
+// `command` in a sentence (already escaped) as <code>.
+std::string Code(const std::string& html) {
+  std::string out;
+  bool open = false;
+  for (char c : html) {
+    if (c == '`') {
+      out += open ? "</code>" : "<code>";
+      open = !open;
+    } else {
+      out += c;
+    }
+  }
+  return open ? out + "</code>" : out;
+}
+
+std::string Plural(long long n, const char* one, const char* many) { return fmt::Count(n) + " " + (n == 1 ? one : many); }
+
+std::string RmsWithSe(double rms, double se) {
+  if (!std::isfinite(rms)) return "n/a";
+  std::string s = fmt::MmUnit(rms);
+  if (std::isfinite(se) && se > 0) s = fmt::Mm(rms) + " &plusmn; " + E(fmt::Se(se)) + " mm";
+  return s;
+}
+
+std::string EffectLine(const json& e) {
+  const json* c = Get(e, "contribution");
+  const bool comp = Bool(&e, "compensable");
+  std::string chans;
+  if (const json* ch = Get(e, "channels"); ch && ch->is_array())
+    for (const auto& x : *ch)
+      if (x.is_string()) chans += (chans.empty() ? "" : ", ") + x.get<std::string>();
+  std::string s = "<li><b>" + E(Str(&e, "name").empty() ? "unnamed effect" : Str(&e, "name")) + "</b>";
+  if (!chans.empty()) s += " (on " + E(chans) + ")";
+  s += comp ? " <span class=\"tag comp\">compensable, exported</span>"
+            : " <span class=\"tag nuis\">nuisance: fitted, not exported</span>";
+  const double before = Num(&e, "holdout_rms_before_mm"), after = Num(&e, "holdout_rms_after_mm");
+  std::vector<std::string> parts;
+  if (std::isfinite(Num(c, "rms_mm"))) {
+    std::string p = "size " + fmt::MmUnit(Num(c, "rms_mm")) + " rms, max " + fmt::MmUnit(Num(c, "max_abs_mm"));
+    if (std::isfinite(Num(c, "sigma_rms_mm"))) p += " (&plusmn; " + E(fmt::Se(Num(c, "sigma_rms_mm"))) + " mm)";
+    parts.push_back(p);
+  }
+  if (std::isfinite(before) && std::isfinite(after))
+    parts.push_back("hold-out rms " + fmt::Mm(before) + " &rarr; " + fmt::MmUnit(after) + " when added");
+  if (!parts.empty()) {
+    s += ": ";
+    for (std::size_t i = 0; i < parts.size(); ++i) s += (i ? "; " : "") + parts[i];
+    s += ".";
+  }
+  if (!Str(&e, "advice").empty()) s += " <i>Advice:</i> " + E(Str(&e, "advice"));
+  return s + "</li>\n";
+}
+
+void Summary(HtmlDocument& doc, const json& r) {
+  const json* v = Get(r, "verdict");
+  const json* unc = Get(r, "uncompensated");
+  const json* base = Get(r, "baseline");
+  const json* fin = Get(r, "final");
+  const json* noise = Get(r, "noise");
+  const json* effects = Get(r, "effects");
+  std::string h = "<section id=\"summary\">\n";
+
+  // What was fitted, one line.
+  {
+    std::string meta;
+    if (const json* in = Get(r, "inputs")) {
+      std::vector<std::string> logs;
+      if (in->is_array())
+        for (const auto& x : *in) {
+          if (x.is_string()) logs.push_back(x.get<std::string>());
+          if (!Str(&x, "path").empty())
+            logs.push_back(Str(&x, "path") + (Int(&x, "rows") >= 0 ? " (" + fmt::Count(Int(&x, "rows")) + " rows)" : ""));
+        }
+      if (const json* l = Get(in, "logs"); l && l->is_array())
+        for (const auto& x : *l)
+          if (x.is_string()) logs.push_back(x.get<std::string>());
+      for (std::size_t i = 0; i < logs.size(); ++i) meta += (i ? ", " : "Log ") + logs[i];
+    }
+    const json* s = Get(r, "samples");
+    if (s) {
+      if (!meta.empty()) meta += "; ";
+      meta += Plural(Int(s, "groups", 0), "dwell group", "dwell groups") + " from " +
+              Plural(Int(s, "stations", 0), "tracker station", "tracker stations");
+    }
+    if (!Str(fin, "name").empty()) meta += "; exported model " + Str(fin, "name");
+    if (!meta.empty()) h += "<p class=\"meta\">" + E(meta) + ".</p>\n";
+  }
+
+  // The verdict.
+  const std::string status = Str(v, "status");
+  h += "<div class=\"verdict " + E(status.empty() ? "none" : status) + "\" id=\"verdict\">\n<div class=\"status\">";
+  if (!v) {
+    h += "No verdict in this report";
+  } else if (!std::isfinite(Num(v, "ratio"))) {
+    h += "No verdict: the noise floor could not be estimated";
+  } else if (status == "explained") {
+    h += "Explained: what the model leaves is at the measurement noise";
+  } else {
+    h += "Unexplained structure remains";
+  }
+  h += "</div>\n";
+  if (v && std::isfinite(Num(v, "ratio"))) {
+    h += "<p>The fitted model leaves " + RmsWithSe(Num(v, "holdout_rms_mm"), Num(v, "holdout_rms_se_mm")) +
+         " rms on held-out data, <b>" + E(fmt::Ratio(Num(v, "ratio"))) +
+         " &times;</b> the noise floor of " + E(fmt::MmUnit(Num(v, "noise_floor_mm"))) + " (explained up to " +
+         E(fmt::General(Num(v, "factor"))) + " &times;).";
+    if (const json* cs = Get(v, "correlates"); cs && cs->is_array() && !cs->empty()) {
+      h += " What remains depends most on ";
+      for (std::size_t k = 0; k < cs->size(); ++k)
+        h += std::string(k ? ", " : "") + "<b>" + E(Str(&(*cs)[k], "channel")) + "</b> (" +
+             E(fmt::Percent(Num(&(*cs)[k], "variance_explained"))) + " of its variance)";
+      h += ".";
+    }
+    const long long out = Int(v, "outliers_excluded", 0), dw = Int(v, "downweighted_groups", 0);
+    if (out > 0) h += " " + E(Plural(out, "outlier dwell group", "outlier dwell groups")) + " left out.";
+    if (dw > 0 && out == 0)
+      h += " The robust loss down-weights " + E(fmt::Count(dw)) + " of " + E(fmt::Count(Int(v, "groups", 0))) +
+           " groups (" + E(fmt::Percent(Num(v, "downweighted_fraction"))) + "): misfit, not outliers.";
+    h += "</p>\n";
+  } else if (v) {
+    h += "<p>" + E(fmt::MmInText(Str(v, "message"))) + "</p>\n";
+  }
+  h += "</div>\n";
+
+  // Before and after the exported compensation.
+  const double ho = std::isfinite(Num(fin, "holdout_rms_mm")) ? Num(fin, "holdout_rms_mm") : Num(v, "exported_holdout_rms_mm");
+  const double ho_se = std::isfinite(Num(fin, "holdout_rms_se_mm")) ? Num(fin, "holdout_rms_se_mm")
+                                                                     : Num(v, "exported_holdout_rms_se_mm");
+  h += "<div class=\"figures\" id=\"before-after\">\n";
+  h += "<div class=\"figure-card\"><div class=\"label\">Before: uncompensated sag</div><div class=\"value\">" +
+       E(fmt::MmUnit(Num(unc, "rms_mm"))) + " rms</div><div class=\"sub\">max |error| " +
+       E(fmt::MmUnit(Num(unc, "max_abs_mm"))) + "</div></div>\n";
+  h += "<div class=\"figure-card\"><div class=\"label\">After: the exported compensation, held out</div>"
+       "<div class=\"value\">" + RmsWithSe(ho, ho_se) + " rms</div><div class=\"sub\">max |error| " +
+       E(fmt::MmUnit(Num(fin, "holdout_max_abs_mm"))) + " held out, " + E(fmt::MmUnit(Num(fin, "max_abs_mm"))) +
+       " in the fit; what <code>deflect check</code> should show on a fresh log</div></div>\n";
+  {
+    const double nf = std::isfinite(Num(v, "noise_floor_mm")) ? Num(v, "noise_floor_mm") : Num(noise, "floor_mm");
+    const double gain = Num(unc, "rms_mm") / ho;
+    h += "<div class=\"figure-card\"><div class=\"label\">Reduction and noise</div><div class=\"value\">" +
+         (std::isfinite(gain) && ho > 0 ? E(fmt::Ratio(gain)) + " &times; smaller" : std::string("n/a")) +
+         "</div><div class=\"sub\">noise floor " + E(fmt::MmUnit(nf)) + "; paper model alone " +
+         E(fmt::MmUnit(Num(base, "holdout_rms_mm"))) + " held out</div></div>\n";
+  }
+  h += "</div>\n";
+
+  // Effects found.
+  h += "<h2>Effects found beyond the paper's model</h2>\n";
+  if (!effects || !effects->is_array() || effects->empty()) {
+    h += "<p id=\"effects\">None: the paper's model (12 deltas) holds what the data show.</p>\n";
+  } else {
+    h += "<ul class=\"effects\" id=\"effects\">\n";
+    for (const auto& e : *effects) h += EffectLine(e);
+    h += "</ul>\n";
+  }
+
+  // Next step.
+  std::string next = Str(v, "next_step");
+  if (next.empty()) next = "no verdict in this report: check the fit's text output.";
+  h += "<div class=\"next-step\" id=\"next-step\"><b>Next step:</b> " + Code(E(fmt::MmInText(next))) + "</div>\n";
+  h += "</section>\n";
+  doc.Raw(h);
+}
+
+void Plots(HtmlDocument& doc, const std::vector<RenderedPlot>& plots) {
+  if (plots.empty()) return;
+  doc.BeginSection("plots", "Plots");
+  for (const auto& p : plots) {
+    doc.Heading(p.info.title, 3);
+    std::string cap;
+    if (!p.info.look_for.empty()) cap += "<b>" + E(p.info.look_for) + "</b>";
+    std::string what = p.info.caption;
+    if (p.info.skipped_points) what += " (" + fmt::Count(static_cast<long long>(p.info.skipped_points)) + " non-finite value(s) not drawn.)";
+    if (!what.empty()) cap += "<span class=\"what\">" + E(what) + "</span>";
+    doc.ImagePngHtml(p.png, p.info.title, cap);
+  }
+  doc.EndSection();
+}
+
+// Rows -> measured -> settled -> used, with what each step drops.
+void Samples(HtmlDocument& doc, const json& r, std::set<std::string>& done) {
+  const json* s = Get(r, "samples");
+  if (!s) return;
+  done.insert("samples");
+  doc.BeginSection("samples", "Sample accounting");
+  const json* bc = Get(s, "by_class");
+  auto cls = [&](const char* k) { return std::max<long long>(0, Int(bc, k, 0)); };
+  const long long total = Int(s, "total", 0), nomeas = cls("no_measurement"), relock = cls("relock"),
+                  dynamic = cls("dynamic"), used = Int(s, "used", 0), trimmed = Int(s, "trimmed", 0),
+                  small = Int(s, "small_groups", 0);
+  const long long measured = total - nomeas, settled = bc && bc->contains("settled") ? cls("settled") : measured - relock - dynamic;
+  std::string h = "<ol class=\"flow\" id=\"sample-flow\">\n";
+  auto stage = [&](const char* name, long long n, const std::string& sub) {
+    h += "<li class=\"stage\"><div class=\"label\">" + E(name) + "</div><div class=\"value\">" + E(fmt::Count(n)) +
+         "</div>" + (sub.empty() ? "" : "<div class=\"sub\">" + E(sub) + "</div>") + "</li>\n";
+  };
+  auto drop = [&](const std::vector<std::pair<long long, std::string>>& why) {
+    std::string t;
+    for (const auto& [n, w] : why)
+      if (n != 0) t += (t.empty() ? "" : "<br>") + ("&minus;" + E(fmt::Count(n)) + " " + E(w));
+    h += "<li class=\"drop\">" + (t.empty() ? std::string("none dropped") : t) + "</li>\n";
+  };
+  stage("rows in the log", total, "");
+  drop({{nomeas, "without a tracker measurement (beam break, direction a station cannot see)"}});
+  stage("measured", measured, "");
+  drop({{relock, "right after a beam break (re-lock)"}, {dynamic, "moving, or ringing within the settle window"}});
+  stage("settled", settled, "");
+  const long long other = settled - used - trimmed - small;
+  drop({{trimmed, "outliers trimmed within their dwell group"},
+        {small, "in dwell groups with too few samples"},
+        {other, "not in any dwell group"}});
+  stage("used", used, "in " + Plural(Int(s, "groups", 0), "dwell group", "dwell groups"));
+  h += "</ol>\n";
+  std::string more = Plural(Int(s, "stations", 0), "tracker station", "tracker stations") + ", " +
+                     Plural(Int(s, "sessions", 0), "log", "logs") + ".";
+  if (Int(s, "downweighted_groups", 0) > 0)
+    more += " The robust loss down-weights " + Plural(Int(s, "downweighted_groups", 0), "dwell group", "dwell groups") + ".";
+  h += "<p>" + E(more) + "</p>\n";
+  // Classes this report does not know, so no count is hidden.
+  if (bc && bc->is_object())
+    for (auto it = bc->begin(); it != bc->end(); ++it)
+      if (!std::set<std::string>{"settled", "no_measurement", "relock", "dynamic"}.count(it.key()))
+        h += "<p>Other sample class " + E(it.key()) + ": " + E(fmt::Json(it.value())) + ".</p>\n";
+  if (const json* w = Get(s, "warnings"); w && w->is_array() && !w->empty()) {
+    h += "<p><b>Warnings:</b></p><ul>";
+    for (const auto& x : *w) h += "<li>" + E(fmt::Json(x)) + "</li>";
+    h += "</ul>\n";
+  }
+  if (const json* tb = Get(s, "time_base"); tb && tb->is_array() && !tb->empty()) {
+    HtmlTable t;
+    t.caption = "How each log's rows were classified";
+    t.header = {"log", "sample rate (Hz)", "settle window (s)", "settle basis", "ring-down needs (s)", "beam breaks",
+                "motion segments", "time gaps"};
+    t.numeric = {false, true, true, false, true, true, true, true};
+    for (const auto& x : *tb) {
+      const json* st = Get(x, "settle");
+      t.rows.push_back({E(Str(&x, "log")), E(fmt::General(Num(&x, "rate_hz"))), E(fmt::Fixed(Num(&x, "settle_s"), 2)),
+                        E(Str(st, "basis")), E(fmt::Fixed(Num(st, "needed_s"), 2)),
+                        E(fmt::Json(Get(x, "beam_breaks") ? x["beam_breaks"] : json()))
+                        , E(fmt::Json(Get(x, "motion_segments") ? x["motion_segments"] : json())),
+                        E(fmt::Json(Get(x, "time_gaps") ? x["time_gaps"] : json()))});
+    }
+    h += Render(t);
+  }
+  doc.Raw(h);
+  doc.EndSection();
+}
+
+void Registration(HtmlDocument& doc, const json& r) {
+  const json* fin = Get(r, "final");
+  const json* reg = Get(fin, "registration");
+  if (!reg || !reg->is_array() || reg->empty()) return;
+  doc.BeginSection("registration", "Registration per tracker station");
+  HtmlTable t;
+  t.header = {"station", "leveled", "groups", "3-D residual rms (mm)", "max (mm)", "centre c x (mm)", "c y (mm)",
+              "c z (mm)", "rotation (deg)", "noise floor (mm)"};
+  t.numeric = {false, false, true, true, true, true, true, true, true, true};
+  std::map<std::string, double> floor;
+  if (const json* ns = Get(Get(r, "noise"), "stations"); ns && ns->is_array())
+    for (const auto& x : *ns) floor[Str(&x, "station")] = Num(&x, "floor_mm");
+  for (const auto& st : *reg) {
+    const json* res = Get(st, "residual_3d");
+    const json* c = Get(st, "c_mm");
+    auto ci = [&](std::size_t k) {
+      return c && c->is_array() && c->size() > k && (*c)[k].is_number() ? fmt::Mm((*c)[k].get<double>()) : "n/a";
+    };
+    const std::string name = Str(&st, "station");
+    t.rows.push_back({E(name), Bool(&st, "leveled") ? "yes" : "no", E(fmt::Count(Int(res, "n", 0))),
+                      E(fmt::Mm(Num(res, "rms_mm"))), E(fmt::Mm(Num(res, "max_abs_mm"))), E(ci(0)), E(ci(1)), E(ci(2)),
+                      E(fmt::Fixed(Num(&st, "rotation_angle_deg"), 4)),
+                      E(floor.count(name) ? fmt::Mm(floor[name]) : std::string("n/a"))});
+  }
+  std::string h = Render(t);
+  h += "<p>Tracker pose P_tracker = R (P &minus; c): c is the robot-frame point at the tracker origin, the rotation is "
+       "R's angle about its axis.</p>\n";
+  if (const json* tilt = Get(fin, "robot_tilt")) {
+    h += "<p>Robot tilt from gravity (leveled stations): rise " +
+         E(fmt::ValueAtSe(Num(tilt, "slope_x_mm_per_m"), Num(tilt, "slope_x_std_mm_per_m"), 3)) + " &plusmn; " +
+         E(fmt::Se(Num(tilt, "slope_x_std_mm_per_m"))) + " mm/m along robot +X, " +
+         E(fmt::ValueAtSe(Num(tilt, "slope_y_mm_per_m"), Num(tilt, "slope_y_std_mm_per_m"), 3)) + " &plusmn; " +
+         E(fmt::Se(Num(tilt, "slope_y_std_mm_per_m"))) + " mm/m along +Y.</p>\n";
+  }
+  doc.Raw(h);
+  doc.EndSection();
+}
+
+// True when a parameter takes part in a null direction of the fit.
+bool InNullDirection(const std::string& name, const json* obs) {
+  const json* ni = Get(obs, "non_identifiable");
+  if (!ni || !ni->is_array()) return false;
+  for (const auto& x : *ni) {
+    if (!x.is_string()) continue;
+    const std::string s = x.get<std::string>();
+    for (std::size_t p = s.find(name); p != std::string::npos; p = s.find(name, p + 1)) {
+      const bool left = p == 0 || s[p - 1] == ' ';
+      const bool right = p + name.size() == s.size() || s[p + name.size()] == ' ';
+      if (left && right) return true;
+    }
+  }
+  return false;
+}
+
+std::string EstimatesTable(const json& est, const json* obs, bool* any_null) {
+  HtmlTable t;
+  t.header = {"parameter", "value", "standard error", "note"};
+  t.numeric = {false, true, true, false};
+  // The model's parameters first, the station poses after.
+  for (int pass = 0; pass < 2; ++pass)
+    for (const auto& e : est) {
+      const std::string n = Str(&e, "name");
+      if ((n.rfind("station[", 0) == 0) != (pass == 1)) continue;
+      const double val = Num(&e, "value"), se = Num(&e, "std_error");
+      std::string note;
+      if (InNullDirection(n, obs)) note = "null direction: not identified by these data";
+      else if (!std::isfinite(se)) note = "no standard error";
+      if (!note.empty()) *any_null = true;
+      const bool mm = n.size() >= 3 && n.compare(n.size() - 3, 3, "_mm") == 0;
+      t.rows.push_back({E(n), E(fmt::ValueAtSe(val, se, mm ? 3 : 15)), E(fmt::Se(se)), E(note)});
+      t.row_class.push_back(note.empty() ? "" : "null");
+    }
+  return Render(t);
+}
+
+void Estimates(HtmlDocument& doc, const json& r) {
+  const json* base = Get(r, "baseline");
+  const json* fin = Get(r, "final");
+  const json* fe = Get(fin, "estimates");
+  const json* be = Get(base, "estimates");
+  if (!fe && !be) return;
+  doc.BeginSection("estimates", "Estimates with standard errors");
+  std::string h;
+  auto block = [&](const char* title, const json* fit, const json* est) {
+    if (!est || !est->is_array()) return;
+    const json* obs = Get(fit, "observability");
+    h += "<h3>" + E(title) + "</h3>\n";
+    if (obs) {
+      h += "<p>Rank " + E(fmt::Json(Get(obs, "rank") ? (*obs)["rank"] : json())) + " of " +
+           E(fmt::Json(Get(obs, "parameters") ? (*obs)["parameters"] : json())) + " parameters, condition number " +
+           E(fmt::General(Num(obs, "condition_number"))) + ".</p>\n";
+      if (const json* ni = Get(obs, "non_identifiable"); ni && ni->is_array() && !ni->empty()) {
+        h += "<p>Not identified by these data:</p><ul>";
+        for (const auto& x : *ni) h += "<li>" + E(fmt::Json(x)) + "</li>";
+        h += "</ul>\n";
+      }
+    }
+    bool any = false;
+    h += EstimatesTable(*est, obs, &any);
+  };
+  if (fe && be && *fe == *be) {
+    block("Exported model (= the paper's baseline)", fin, fe);
+  } else {
+    block(("Exported model" + (Str(fin, "name").empty() ? std::string() : " (" + Str(fin, "name") + ")")).c_str(), fin, fe);
+    block("Baseline: the paper's model", base, be);
+  }
+  // The baseline's 12 deltas on the paper's grid.
+  if (const json* d = Get(base, "delta_mm"); d && d->is_array() && d->size() == 3) {
+    HtmlTable t;
+    t.caption = "Baseline deltas (mm, value \u00b1 standard error) on the paper's grid";
+    t.header = {"z level", "theta -90 deg", "theta 0 deg", "theta 90 deg", "theta 180 deg"};
+    t.numeric = {false, true, true, true, true};
+    const char* z[3] = {"z = 0", "z = z_m / 2", "z = z_m"};
+    for (std::size_t i = 0; i < 3; ++i) {
+      std::vector<std::string> row{z[i]};
+      for (std::size_t k = 0; k < 4; ++k) {
+        const json* c = (*d)[i].is_array() && (*d)[i].size() > k ? &(*d)[i][k] : nullptr;
+        const double val = Num(c, "value_mm"), se = Num(c, "std_error_mm");
+        row.push_back(E(fmt::ValueAtSe(val, se, 3)) + " &plusmn; " + E(fmt::Se(se)));
+      }
+      t.rows.push_back(std::move(row));
+    }
+    h += Render(t);
+  }
+  doc.Raw(h);
+  doc.EndSection();
+}
+
+void ModelSelection(HtmlDocument& doc, const json& r) {
+  const json* ms = Get(r, "model_selection");
+  const json* cands = Get(ms, "candidates");
+  if (!cands || !cands->is_array() || cands->empty()) return;
+  doc.BeginSection("model-selection", "Model selection");
+  std::string h;
+  if (!Str(ms, "criterion").empty()) h += "<p>Criterion: " + E(Str(ms, "criterion")) + ".</p>\n";
+  HtmlTable t;
+  t.header = {"candidate", "coefficients", "hold-out rms (mm)", "\u00b1 s.e. (mm)", "hold-out max (mm)", "fit rms (mm)",
+              "notes"};
+  t.numeric = {false, true, true, true, true, true, false};
+  const std::string chosen = Str(ms, "chosen");
+  for (const auto& c : *cands) {
+    const std::string n = Str(&c, "name");
+    std::string notes;
+    if (!Bool(&c, "usable")) notes += "not usable. ";
+    if (Int(&c, "unidentifiable_folds", 0) > 0)
+      notes += Plural(Int(&c, "unidentifiable_folds", 0), "fold", "folds") + " not identifiable. ";
+    if (const json* ns = Get(c, "notes"); ns && ns->is_array())
+      for (const auto& x : *ns) notes += fmt::MmInText(fmt::Json(x)) + " ";
+    t.rows.push_back({E(n) + (n == chosen ? " (chosen)" : ""), E(fmt::Json(Get(c, "coefficients") ? c["coefficients"] : json())),
+                      E(fmt::Mm(Num(&c, "holdout_rms_mm"))), E(fmt::Se(Num(&c, "holdout_rms_se_mm"))),
+                      E(fmt::Mm(Num(&c, "holdout_max_abs_mm"))), E(fmt::Mm(Num(&c, "rms_mm"))), E(notes)});
+    t.row_class.push_back(n == chosen ? "chosen" : "");
+  }
+  h += Render(t);
+  if (std::isfinite(Num(ms, "between_directions_rms_mm")))
+    h += "<p>Between directions (theta folds): " + E(fmt::MmUnit(Num(ms, "between_directions_rms_mm"))) + " rms.</p>\n";
+  doc.Raw(h);
+  doc.EndSection();
+}
+
+void Errors(HtmlDocument& doc, const json& r) {
+  const json* unc = Get(r, "uncompensated");
+  const json* base = Get(r, "baseline");
+  const json* fin = Get(r, "final");
+  const json* fitted = Get(fin, "fitted");
+  doc.BeginSection("errors", "Vertical error at every stage");
+  HtmlTable t;
+  t.header = {"stage", "rms (mm)", "max |error| (mm)", "hold-out rms (mm)", "\u00b1 s.e. (mm)", "hold-out max (mm)"};
+  t.numeric = {false, true, true, true, true, true};
+  auto row = [&](const std::string& name, const json* o, const json* holdout_src) {
+    if (!o) return;
+    t.rows.push_back({E(name), E(fmt::Mm(Num(o, "rms_mm"))), E(fmt::Mm(Num(o, "max_abs_mm"))),
+                      E(fmt::Mm(Num(holdout_src, "holdout_rms_mm"))), E(fmt::Se(Num(holdout_src, "holdout_rms_se_mm"))),
+                      E(fmt::Mm(Num(holdout_src, "holdout_max_abs_mm")))});
+  };
+  row("uncompensated (measured sag)", unc, nullptr);
+  row("paper's model (baseline)", base, base);
+  row("exported compensation (nuisance terms not applied)", fin, fin);
+  if (fitted) row("fitted model with its nuisance terms", fitted, fitted);
+  std::string h = Render(t);
+  if (const json* e9 = Get(fin, "eq9_second_order"); e9 && std::isfinite(Num(e9, "max_abs_mm")))
+    h += "<p>The paper's Eq. 9 (z' = z_r + dz(z_r), <code>--eq9</code>) with the sag fitted at the motor z would "
+         "leave max " + E(fmt::MmUnit(Num(e9, "max_abs_mm"))) + " (rms " + E(fmt::MmUnit(Num(e9, "rms_mm"))) +
+         ") at these poses; the default exact inverse removes it.</p>\n";
+  if (std::isfinite(Num(fin, "predicted_check_rms_mm")))
+    h += "<p><code>deflect check</code> on a fresh log of the same program should show about " +
+         RmsWithSe(Num(fin, "predicted_check_rms_mm"), Num(fin, "predicted_check_rms_se_mm")) + " rms.</p>\n";
+  doc.Raw(h);
+  doc.EndSection();
+}
+
+void FitDetails(HtmlDocument& doc, const json& r) {
+  const json* fin = Get(r, "final");
+  const json* sol = Get(fin, "solver");
+  doc.BeginSection("fit-details", "Fit details");
+  std::string h;
+  if (sol)
+    h += "<p>Solver: " + E(Str(sol, "termination")) + " after " + E(fmt::Count(Int(sol, "iterations", 0))) +
+         " iterations (" + E(fmt::Fixed(Num(sol, "time_s"), 2)) + " s); reduced chi&sup2; " +
+         E(fmt::General(Num(sol, "reduced_chi2"))) + "; covariance by " + E(Str(sol, "covariance_algorithm")) + ".</p>\n";
+  if (const json* st = Get(r, "strokes"))
+    h += "<p>Strokes: x_max " + E(fmt::Fixed(Num(st, "x_max_mm"), 1)) + " mm, z_max " +
+         E(fmt::Fixed(Num(st, "z_max_mm"), 1)) + " mm.</p>\n";
+  auto list = [&](const std::string& title, const json* a) {
+    if (!a || !a->is_array() || a->empty()) return;
+    h += "<p><b>" + E(title) + "</b></p><ul>";
+    for (const auto& x : *a) h += "<li>" + E(fmt::MmInText(fmt::Json(x))) + "</li>";
+    h += "</ul>\n";
+  };
+  list("Warnings", Get(r, "warnings"));
+  list("Baseline notes", Get(Get(r, "baseline"), "notes"));
+  list("Exported model notes", Get(fin, "notes"));
+  if (const json* c = Get(fin, "correlations"); c)
+    if (const json* sp = Get(c, "strong_pairs"); sp && sp->is_array() && !sp->empty()) {
+      HtmlTable t;
+      t.caption = "Strongly correlated parameters (|rho| >= 0.9)";
+      t.header = {"parameter", "with", "rho"};
+      t.numeric = {false, false, true};
+      for (const auto& x : *sp) t.rows.push_back({E(Str(&x, "a")), E(Str(&x, "b")), E(fmt::Fixed(Num(&x, "rho"), 3))});
+      h += Render(t);
+    }
+  doc.Raw(h);
+  doc.EndSection();
 }
 
 }  // namespace
@@ -101,136 +636,42 @@ std::string Mm(const json* obj, const char* key) {
 std::string RenderFitReportHtml(const json& report, const std::string& text_report, const std::vector<RenderedPlot>& plots,
                                 const std::string& title) {
   HtmlDocument doc(title);
-  std::set<std::string> done{"format"};
-  const json* unc = Find(report, "uncompensated");
-  const json* base = Find(report, "baseline");
-  const json* fin = Find(report, "final");
-  const json* effects = Find(report, "effects");
+  std::set<std::string> done{"verdict", "uncompensated", "effects", "baseline", "final", "model_selection", "strokes",
+                             "warnings"};
+  Summary(doc, report);
+  Plots(doc, plots);
+  Samples(doc, report, done);
+  Registration(doc, report);
+  Estimates(doc, report);
+  ModelSelection(doc, report);
+  Errors(doc, report);
+  FitDetails(doc, report);
 
-  // Key figures in one sentence each.
-  doc.Heading("Summary");
-  std::string model = base && base->contains("model") ? JsonCellText(base->at("model")) : "paper";
-  doc.Paragraph("Uncompensated error: rms " + Mm(unc, "rms_mm") + ", max |error| " + Mm(unc, "max_abs_mm") + ".");
-  doc.Paragraph("Baseline (" + model + " model, least squares): hold-out rms " + Mm(base, "holdout_rms_mm") + ".");
-  const std::size_t n_eff = effects && effects->is_array() ? effects->size() : 0;
-  doc.Paragraph("Final model: hold-out rms " + Mm(fin, "holdout_rms_mm") + ", rms " + Mm(fin, "rms_mm") +
-                ", max |residual| " + Mm(fin, "max_abs_mm") + "; " +
-                (n_eff == 0 ? std::string("no effect added beyond the baseline.")
-                            : std::to_string(n_eff) + " effect(s) added by the diagnosis."));
-  const json* diag = Find(report, "diagnosis");
-  if (diag && diag->is_object() && diag->contains("status"))
-    doc.Paragraph("Residual diagnosis: " + JsonCellText(diag->at("status")) + ".");
-  if (const json* f = Find(report, "format")) doc.Paragraph("Report format: " + JsonCellText(*f) + ".");
-
-  // Errors side by side.
-  {
-    const std::vector<std::pair<std::string, const json*>> stages{{"uncompensated", unc}, {"baseline", base}, {"final", fin}};
-    std::vector<std::string> cols;
-    std::set<std::string> seen;
-    for (const char* k : {"rms_mm", "max_abs_mm", "holdout_rms_mm", "holdout_max_mm"})
-      for (const auto& [n, o] : stages)
-        if (o && o->is_object() && o->contains(k) && seen.insert(k).second) cols.push_back(k);
-    for (const auto& [n, o] : stages)
-      if (o && o->is_object())
-        for (auto it = o->begin(); it != o->end(); ++it)
-          if (it.value().is_number() && seen.insert(it.key()).second) cols.push_back(it.key());
-    std::vector<std::vector<std::string>> rows;
-    for (const auto& [n, o] : stages) {
-      std::vector<std::string> r{n};
-      for (const auto& c : cols) r.push_back(o && o->is_object() && o->contains(c) ? JsonCellText(o->at(c)) : "");
-      rows.push_back(std::move(r));
-    }
-    std::vector<std::string> header{"stage"};
-    header.insert(header.end(), cols.begin(), cols.end());
-    std::vector<bool> numeric(header.size(), true);
-    numeric[0] = false;
-    doc.Heading("Errors: uncompensated, baseline, final");
-    doc.Table(header, rows, "", numeric);
-    done.insert({"uncompensated", "baseline", "final"});
-  }
-
-  doc.Heading("Effects added by the residual diagnosis");
-  if (n_eff == 0) {
-    doc.Paragraph("None added.");
-  } else {
-    ArrayTable(doc, *effects, "in the order added",
-               {"name", "channels", "compensable", "holdout_rms_before_mm", "holdout_rms_after_mm"});
-  }
-  done.insert("effects");
-
-  if (const json* s = Find(report, "samples")) {
-    std::vector<std::vector<std::string>> rows;
-    Flatten(*s, "", rows);
-    doc.Heading("Samples");
-    doc.Table({"count", "value"}, rows, "", {false, true});
-    done.insert("samples");
-  }
-
-  // Estimates with standard errors, wherever the report keeps them.
-  {
-    std::vector<std::pair<std::string, const json*>> found;
-    if (const json* e = Find(report, "estimates")) {
-      found.emplace_back("final fit", e);
-      done.insert("estimates");
-    }
-    for (const auto& [n, o] : std::vector<std::pair<std::string, const json*>>{{"baseline", base}, {"final", fin}})
-      if (const json* e = o ? Find(*o, "estimates") : nullptr) found.emplace_back(n + " fit", e);
-    // The same table twice (final = baseline) is shown once.
-    if (found.size() == 2 && *found[0].second == *found[1].second) {
-      found.pop_back();
-      found[0].first = "baseline = final fit";
-    }
-    for (const auto& [n, e] : found) {
-      doc.Heading("Estimates with standard errors (" + n + ")");
-      if (e->is_array())
-        ArrayTable(doc, *e, "", {"name", "value", "std_error"});
-      else if (e->is_object()) {
-        std::vector<std::vector<std::string>> rows;
-        Flatten(*e, "", rows);
-        doc.Table({"parameter", "value"}, rows, "", {false, true});
+  // Everything else of REPORT.json as tables, so nothing the fit reports is
+  // hidden; then the text report.
+  std::vector<std::string> rest;
+  for (auto it = report.begin(); report.is_object() && it != report.end(); ++it)
+    if (!done.count(it.key())) rest.push_back(it.key());
+  if (!rest.empty()) {
+    doc.BeginSection("appendix", "Appendix: other values of REPORT.json");
+    std::string h, scalars;
+    HtmlTable t;
+    t.header = {"key", "value"};
+    for (const auto& k : rest)
+      if (Inline(report.at(k))) t.rows.push_back({E(k), InlineHtml(report.at(k), k)});
+    if (!t.rows.empty()) h += Render(t);
+    for (const auto& k : rest)
+      if (!Inline(report.at(k))) {
+        h += "<h3>" + E(k) + "</h3>\n";
+        Tables(h, k, report.at(k), 0);
       }
-    }
+    doc.Raw(h);
+    doc.EndSection();
   }
-
-  if (!plots.empty()) {
-    doc.Heading("Plots");
-    for (const auto& p : plots) {
-      doc.Heading(p.info.title, 3);
-      std::string cap = p.info.caption;
-      if (p.info.skipped_points) cap += " (" + std::to_string(p.info.skipped_points) + " non-finite value(s) not drawn.)";
-      doc.ImagePng(p.png, p.info.title, cap);
-    }
-  }
-
   if (!text_report.empty()) {
-    doc.Heading("Text report");
+    doc.BeginSection("text-report", "Text report");
     doc.Preformatted(text_report);
-  }
-
-  // Everything else of REPORT.json, so nothing the fit reports is hidden.
-  bool heading = false;
-  for (auto it = report.begin(); report.is_object() && it != report.end(); ++it) {
-    if (done.count(it.key())) continue;
-    if (!heading) {
-      doc.Heading("Details");
-      heading = true;
-    }
-    const json& v = it.value();
-    if (v.is_array() && !v.empty() && v.front().is_object()) {
-      doc.Heading(it.key(), 3);
-      ArrayTable(doc, v, "");
-    } else if (v.is_object()) {
-      doc.Heading(it.key(), 3);
-      std::vector<std::vector<std::string>> rows;
-      Flatten(v, "", rows);
-      doc.Table({"key", "value"}, rows);
-      // Arrays of objects inside (e.g. registration per station) as their own tables.
-      for (auto jt = v.begin(); jt != v.end(); ++jt)
-        if (jt.value().is_array() && !jt.value().empty() && jt.value().front().is_object())
-          ArrayTable(doc, jt.value(), it.key() + ": " + jt.key());
-    } else {
-      doc.Table({"key", "value"}, {{it.key(), JsonCellText(v)}});
-    }
+    doc.EndSection();
   }
   return doc.Render();
 }

@@ -48,6 +48,7 @@ struct PlotFile {
   std::string title;
   std::string caption;  // one or two sentences for the HTML report
   std::size_t skipped_points = 0;  // non-finite inputs not drawn
+  std::string look_for;  // one line: what the engineer should look for in it
 };
 
 // Renders every plot into figures of width x height. Figures are returned, not

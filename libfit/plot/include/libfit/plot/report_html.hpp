@@ -12,10 +12,14 @@
 
 namespace libfit::plot {
 
-// Sections: key figures, errors side by side (uncompensated / baseline /
-// final), effects added, samples, estimates with standard errors (any
-// "estimates" array at the top level or in baseline/final), the plots with
-// captions, the text report, then every other REPORT.json key as tables.
+// Laid out for a person (issue 20). First screen: the
+// verdict, before / after the exported compensation, the effects found (one
+// line each), the next step. Then the plots (each with what to look for), the
+// sample accounting as a flow, registration per station, estimates with
+// standard errors (null directions marked), model selection, the errors at
+// every stage, fit details, every other REPORT.json key as tables (never JSON
+// text), the text report (docs/field_procedure.md). Numbers through
+// number_format.hpp.
 std::string RenderFitReportHtml(const nlohmann::json& report, const std::string& text_report,
                                 const std::vector<RenderedPlot>& plots,
                                 const std::string& title = "Static deflection calibration report");
@@ -24,8 +28,5 @@ std::string RenderFitReportHtml(const nlohmann::json& report, const std::string&
 void WriteFitReportHtml(const std::string& path, const nlohmann::json& report, const std::string& text_report,
                         const std::vector<RenderedPlot>& plots,
                         const std::string& title = "Static deflection calibration report");
-
-// A JSON scalar as table text: integers as such, reals with 6 significant digits.
-std::string JsonCellText(const nlohmann::json& v);
 
 }  // namespace libfit::plot
