@@ -143,6 +143,14 @@ json SampleReport() {
                                        {"name": "paper+x3", "coefficients": 13, "usable": true,
                                         "holdout_rms_mm": 0.0123, "holdout_rms_se_mm": 0.0008, "rms_mm": 0.011,
                                         "notes": []}]},
+    "diagnosis": {"stop_reason": "no candidate explains the residual significantly",
+                  "rounds": [{"round": 1, "holdout_rms_mm": 0.0456, "result": "added 'x^3 bending'",
+                              "holdouts": [{"name": "x^3 bending", "holdout_rms_mm": 0.01234, "explained_rms_mm": 0.04,
+                                            "relative_improvement": 0.73, "z": 8.25, "accepted": true,
+                                            "unidentifiable_folds": 0},
+                                           {"name": "rail error along T", "holdout_rms_mm": 0.0450, "accepted": false,
+                                            "explained_rms_mm": 0.001, "relative_improvement": 0.01, "z": 0.4,
+                                            "unidentifiable_folds": 2}]}]},
     "solver_extra": {"termination": "CONVERGENCE", "nested": [{"a": 1, "b": {"c": 0.123456789}}],
                      "deeper": {"x": [{"y": [{"z": 1}]}]}}
   })J");
@@ -260,6 +268,13 @@ TEST(FitReportHtml, EstimatesMarkNullDirectionsAndSelectionMarksChosen) {
   const std::string sel = Between(html, "<section id=\"model-selection\">", "</section>");
   EXPECT_NE(sel.find("<tr class=\"chosen\"><td>paper+x3 (chosen)</td>"), std::string::npos);
   EXPECT_EQ(sel.find("<tr class=\"chosen\"><td>paper<"), std::string::npos);
+  // The diagnosis' rounds: what each held out, the one added.
+  EXPECT_NE(sel.find("Round 1: hold-out rms 0.046 mm before; added &#39;x^3 bending&#39;"), std::string::npos);
+  EXPECT_NE(sel.find("<tr class=\"chosen\"><td>x^3 bending (added)</td><td class=\"num\">0.012</td>"
+                     "<td class=\"num\">0.040</td><td class=\"num\">73 %</td><td class=\"num\">8.2</td>"),
+            std::string::npos);
+  EXPECT_NE(sel.find("<tr><td>rail error along T</td><td class=\"num\">0.045</td>"), std::string::npos);
+  EXPECT_NE(sel.find("Stopped: no candidate explains"), std::string::npos);
   // Unknown nested values become tables, at the rules' digits.
   const std::string app = Between(html, "<section id=\"appendix\">", "</section>");
   EXPECT_NE(app.find("solver_extra"), std::string::npos);

@@ -534,10 +534,50 @@ void Estimates(HtmlDocument& doc, const json& r) {
   doc.EndSection();
 }
 
+// The diagnosis' rounds: the candidates each round held out, the one added.
+std::string DiagnosisRounds(const json& r) {
+  const json* d = Get(r, "diagnosis");
+  const json* rounds = Get(d, "rounds");
+  if (!rounds || !rounds->is_array() || rounds->empty()) return {};
+  std::string h;
+  if (const std::string sel = Str(Get(d, "method"), "selection"); !sel.empty())
+    h += "<p>The residual diagnosis adds one effect per round. Selection: " + E(sel) + ".</p>\n";
+  for (const auto& rd : *rounds) {
+    h += "<h3>Round " + E(fmt::Json(Get(rd, "round") ? rd["round"] : json())) + ": hold-out rms " +
+         E(fmt::MmUnit(Num(&rd, "holdout_rms_mm"))) + " before; " + E(fmt::MmInText(Str(&rd, "result"))) + "</h3>\n";
+    const json* hs = Get(rd, "holdouts");
+    if (!hs || !hs->is_array() || hs->empty()) continue;
+    HtmlTable t;
+    t.header = {"candidate", "hold-out rms after (mm)", "explains (mm)", "improvement", "z", "accepted",
+                "unidentifiable folds"};
+    t.numeric = {false, true, true, true, true, false, true};
+    const std::string result = Str(&rd, "result");
+    for (const auto& c : *hs) {
+      const std::string n = Str(&c, "name");
+      const bool added = result.rfind("added '" + n + "'", 0) == 0;
+      t.rows.push_back({E(n) + (added ? " (added)" : ""), E(fmt::Mm(Num(&c, "holdout_rms_mm"))),
+                        E(fmt::Mm(Num(&c, "explained_rms_mm"))), E(fmt::Percent(Num(&c, "relative_improvement"))),
+                        E(fmt::Ratio(Num(&c, "z"))), Bool(&c, "accepted") ? "yes" : "no",
+                        E(fmt::Count(Int(&c, "unidentifiable_folds", 0)))});
+      t.row_class.push_back(added ? "chosen" : "");
+    }
+    h += Render(t);
+  }
+  if (!Str(d, "stop_reason").empty()) h += "<p>Stopped: " + E(Str(d, "stop_reason")) + ".</p>\n";
+  return h;
+}
+
 void ModelSelection(HtmlDocument& doc, const json& r) {
   const json* ms = Get(r, "model_selection");
   const json* cands = Get(ms, "candidates");
-  if (!cands || !cands->is_array() || cands->empty()) return;
+  if (!cands || !cands->is_array() || cands->empty()) {
+    const std::string rounds = DiagnosisRounds(r);
+    if (rounds.empty()) return;
+    doc.BeginSection("model-selection", "Model selection");
+    doc.Raw(rounds);
+    doc.EndSection();
+    return;
+  }
   doc.BeginSection("model-selection", "Model selection");
   std::string h;
   if (!Str(ms, "criterion").empty()) h += "<p>Criterion: " + E(Str(ms, "criterion")) + ".</p>\n";
@@ -560,6 +600,7 @@ void ModelSelection(HtmlDocument& doc, const json& r) {
     t.row_class.push_back(n == chosen ? "chosen" : "");
   }
   h += Render(t);
+  h += DiagnosisRounds(r);
   if (std::isfinite(Num(ms, "between_directions_rms_mm")))
     h += "<p>Between directions (theta folds): " + E(fmt::MmUnit(Num(ms, "between_directions_rms_mm"))) + " rms.</p>\n";
   doc.Raw(h);
