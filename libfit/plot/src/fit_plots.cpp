@@ -10,6 +10,7 @@
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/plot/labels.hpp"
+#include "libfit/plot/number_format.hpp"
 #include "libfit/plot/profile.hpp"
 
 namespace libfit::plot {
@@ -87,8 +88,8 @@ RenderedPlot ResidualVsChannel(const FitPlotData& d, const ChannelData& ch, int 
   ax.set_ylabel("vertical residual, measured - model (mm)");
   std::size_t n = 0;
   const double rb = Rms(d.residual_before_mm, &n);
-  std::string note = "groups: " + std::to_string(n) + "\nbaseline rms " + Fmt("%.4f", rb) + " mm";
-  if (has_after) note += "\nfinal rms " + Fmt("%.4f", Rms(d.residual_after_mm)) + " mm";
+  std::string note = "groups: " + std::to_string(n) + "\nbaseline rms " + fmt::Mm(rb) + " mm";
+  if (has_after) note += "\nfinal rms " + fmt::Mm(Rms(d.residual_after_mm)) + " mm";
   ax.note(note);
   PlotFile info{"residual_" + SafeFileName(ch.name) + ".png", title,
                 "Vertical residual of each dwell group against " + ch.name +
@@ -132,10 +133,10 @@ RenderedPlot Histogram(const FitPlotData& d, int w, int h) {
   sb.color = kBefore;
   Style sa;
   sa.color = kAfter;
-  const HistogramCounts hb = ax.histogram(d.residual_before_mm, bins, lo, hi, "baseline (paper), rms " + Fmt("%.4f", rb) + " mm", sb);
+  const HistogramCounts hb = ax.histogram(d.residual_before_mm, bins, lo, hi, "baseline (paper), rms " + fmt::Mm(rb) + " mm", sb);
   std::size_t out = hb.below + hb.above;
   if (na) {
-    const HistogramCounts ha = ax.histogram(d.residual_after_mm, bins, lo, hi, "final, rms " + Fmt("%.4f", ra) + " mm", sa);
+    const HistogramCounts ha = ax.histogram(d.residual_after_mm, bins, lo, hi, "final, rms " + fmt::Mm(ra) + " mm", sa);
     out += ha.below + ha.above;
   }
   ax.vline(0.0, Style{.color = Color{90, 90, 90}, .line_width_px = 1, .dashed = true});

@@ -54,7 +54,7 @@ struct HtmlTable {
 std::string Render(const HtmlTable& t) {
   auto cls = [&](std::size_t c) { return c < t.numeric.size() && t.numeric[c] ? " class=\"num\"" : ""; };
   std::string s = "<div class=\"table-wrap\"" + (t.id.empty() ? std::string() : " id=\"" + E(t.id) + "\"") + "><table>\n";
-  if (!t.caption.empty()) s += "<caption>" + E(t.caption) + "</caption>\n";
+  if (!t.caption.empty()) s = "<div class=\"caption\">" + E(t.caption) + "</div>\n" + s;
   s += "<thead><tr>";
   for (std::size_t c = 0; c < t.header.size(); ++c) s += std::string("<th") + cls(c) + ">" + E(t.header[c]) + "</th>";
   s += "</tr></thead>\n<tbody>\n";
