@@ -132,7 +132,9 @@ json SampleReport() {
               "registration": [{"station": "a.csv#0", "leveled": false, "c_mm": [1000.12345, -2.5, 3],
                                 "rotation_angle_deg": 0.3123456, "residual_3d": {"n": 170, "rms_mm": 0.0041234,
                                 "max_abs_mm": 0.02}}],
-              "solver": {"termination": "CONVERGENCE", "iterations": 7}},
+              "solver": {"termination": "CONVERGENCE", "iterations": 7},
+              "correlations": {"strong_pairs": [{"a": "r0_mm", "b": "e_mm", "rho": -0.95},
+                                                {"a": "r0_mm", "b": "x3[0]", "rho": 0.912345}]}},
     "verdict": {"status": "explained", "noise_floor_mm": 0.0094, "holdout_rms_mm": 0.0119, "holdout_rms_se_mm": 0.0008,
                 "ratio": 1.266, "factor": 2.0, "groups": 341, "downweighted_groups": 3, "outliers_excluded": 3,
                 "correlates": [], "message": "explained: 0.0119 mm held out, 1.27 times the noise floor (0.0094 mm)",
@@ -275,6 +277,9 @@ TEST(FitReportHtml, EstimatesMarkNullDirectionsAndSelectionMarksChosen) {
             std::string::npos);
   EXPECT_NE(sel.find("<tr><td>rail error along T</td><td class=\"num\">0.045</td>"), std::string::npos);
   EXPECT_NE(sel.find("Stopped: no candidate explains"), std::string::npos);
+  // Correlated pairs: one row per parameter.
+  EXPECT_NE(html.find("<td>r0_mm</td><td>e_mm (-0.950), x3[0] (0.912)</td>"), std::string::npos);
+  EXPECT_NE(html.find("(|rho| &gt;= 0.9): 2 pairs"), std::string::npos);
   // Unknown nested values become tables, at the rules' digits.
   const std::string app = Between(html, "<section id=\"appendix\">", "</section>");
   EXPECT_NE(app.find("solver_extra"), std::string::npos);

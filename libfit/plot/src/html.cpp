@@ -117,7 +117,7 @@ std::string HtmlDocument::Render() const {
       ".table-wrap{max-width:100%;overflow-x:auto;margin:8px 0 16px 0}"
       "table{border-collapse:collapse;font-size:0.92em}"
       "caption,.caption{text-align:left;font-weight:bold;padding:4px 0}.caption{margin-top:8px}"
-      "th,td{border:1px solid #d0d0d0;padding:3px 8px;text-align:left;vertical-align:top;overflow-wrap:break-word}"
+      "th,td{border:1px solid #d0d0d0;padding:3px 8px;text-align:left;vertical-align:top}td{overflow-wrap:anywhere}"
       "th{background:#f0f3f7}tr:nth-child(even) td{background:#fafafa}"
       "td.num,th.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}"
       "tr.chosen td{background:#e8f3e8;font-weight:bold}"

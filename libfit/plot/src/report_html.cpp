@@ -659,15 +659,21 @@ void FitDetails(HtmlDocument& doc, const json& r) {
   list("Warnings", Get(r, "warnings"));
   list("Baseline notes", Get(Get(r, "baseline"), "notes"));
   list("Exported model notes", Get(fin, "notes"));
-  if (const json* c = Get(fin, "correlations"); c)
-    if (const json* sp = Get(c, "strong_pairs"); sp && sp->is_array() && !sp->empty()) {
-      HtmlTable t;
-      t.caption = "Strongly correlated parameters (|rho| >= 0.9)";
-      t.header = {"parameter", "with", "rho"};
-      t.numeric = {false, false, true};
-      for (const auto& x : *sp) t.rows.push_back({E(Str(&x, "a")), E(Str(&x, "b")), E(fmt::Fixed(Num(&x, "rho"), 3))});
-      h += Render(t);
+  // Strongly correlated pairs, one row per parameter.
+  if (const json* sp = Get(Get(fin, "correlations"), "strong_pairs"); sp && sp->is_array() && !sp->empty()) {
+    std::vector<std::pair<std::string, std::string>> rows;
+    for (const auto& x : *sp) {
+      const std::string a = Str(&x, "a"), b = Str(&x, "b") + " (" + fmt::Fixed(Num(&x, "rho"), 3) + ")";
+      auto it = std::find_if(rows.begin(), rows.end(), [&](const auto& r) { return r.first == a; });
+      if (it == rows.end()) rows.emplace_back(a, b);
+      else it->second += ", " + b;
     }
+    HtmlTable t;
+    t.caption = "Strongly correlated parameters (|rho| >= 0.9): " + fmt::Count(static_cast<long long>(sp->size())) + " pairs";
+    t.header = {"parameter", "correlated with (rho)"};
+    for (const auto& [a, b] : rows) t.rows.push_back({E(a), E(b)});
+    h += Render(t);
+  }
   doc.Raw(h);
   doc.EndSection();
 }
