@@ -249,7 +249,8 @@ def summary(recs):
     misses = [r for r in recs if r.get("known_miss")]
     recs = [r for r in recs if not r.get("known_miss")]
     clean = [r for r in recs if r["scenario"] == "clean" and "error" not in r]
-    eff = [r for r in recs if r["expected_channels"] and "error" not in r]
+    # Runs expected "unexplained" (an effect outside every candidate family) are scored by their verdict only.
+    eff = [r for r in recs if r["expected_channels"] and "error" not in r and r["expected_verdict"] == "explained"]
     refused = [r for r in recs if r["expected_verdict"] == "refused"]
     s = {"runs": len(recs), "errors": sum(1 for r in recs if "error" in r and r["expected_verdict"] != "refused")}
     if clean:

@@ -39,3 +39,15 @@ if(NOT LIBFIT_SANITIZE)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
 endif()
+
+# The closed loop on logs it was not written from: one seed per scenario of
+# both generators (scripts/validate_loop.py --quick; the full table is
+# docs/validation.md) against the targets, the known misses of
+# tests/blind/known_misses.txt reported but not counted. About 60 fits; not
+# under sanitizers.
+if(NOT LIBFIT_SANITIZE)
+  add_test(NAME Validation.QuickLoopMeetsTargets
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/validate_loop.py --quick --check
+                   --deflect $<TARGET_FILE:deflect> --known-misses ${PROJECT_SOURCE_DIR}/tests/blind/known_misses.txt)
+  set_tests_properties(Validation.QuickLoopMeetsTargets PROPERTIES TIMEOUT 1800)
+endif()

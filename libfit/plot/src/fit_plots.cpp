@@ -10,6 +10,7 @@
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/plot/labels.hpp"
+#include "libfit/plot/number_format.hpp"
 #include "libfit/plot/profile.hpp"
 
 namespace libfit::plot {
@@ -87,14 +88,19 @@ RenderedPlot ResidualVsChannel(const FitPlotData& d, const ChannelData& ch, int 
   ax.set_ylabel("vertical residual, measured - model (mm)");
   std::size_t n = 0;
   const double rb = Rms(d.residual_before_mm, &n);
-  std::string note = "groups: " + std::to_string(n) + "\nbaseline rms " + Fmt("%.4f", rb) + " mm";
-  if (has_after) note += "\nfinal rms " + Fmt("%.4f", Rms(d.residual_after_mm)) + " mm";
+  std::string note = "groups: " + std::to_string(n) + "\nbaseline rms " + fmt::Mm(rb) + " mm";
+  if (has_after) note += "\nfinal rms " + fmt::Mm(Rms(d.residual_after_mm)) + " mm";
   ax.note(note);
   PlotFile info{"residual_" + SafeFileName(ch.name) + ".png", title,
                 "Vertical residual of each dwell group against " + ch.name +
                     (ch.model_variable ? " (a model variable)" : " (a channel the diagnosis flagged)") +
                     "; lines are binned means with a band of +- 2 standard errors, dwell groups as the units.",
-                0};
+                0,
+                ch.model_variable
+                    ? "Look for a flat final line inside its band around zero: a trend or a step that remains is "
+                      "an effect of " + ch.name + " the model does not hold."
+                    : "Look for the trend against " + ch.name + " in the baseline residual and a flat final line: "
+                      "the added effect took it up."};
   return Finish(fig, std::move(info));
 }
 
@@ -127,10 +133,10 @@ RenderedPlot Histogram(const FitPlotData& d, int w, int h) {
   sb.color = kBefore;
   Style sa;
   sa.color = kAfter;
-  const HistogramCounts hb = ax.histogram(d.residual_before_mm, bins, lo, hi, "baseline (paper), rms " + Fmt("%.4f", rb) + " mm", sb);
+  const HistogramCounts hb = ax.histogram(d.residual_before_mm, bins, lo, hi, "baseline (paper), rms " + fmt::Mm(rb) + " mm", sb);
   std::size_t out = hb.below + hb.above;
   if (na) {
-    const HistogramCounts ha = ax.histogram(d.residual_after_mm, bins, lo, hi, "final, rms " + Fmt("%.4f", ra) + " mm", sa);
+    const HistogramCounts ha = ax.histogram(d.residual_after_mm, bins, lo, hi, "final, rms " + fmt::Mm(ra) + " mm", sa);
     out += ha.below + ha.above;
   }
   ax.vline(0.0, Style{.color = Color{90, 90, 90}, .line_width_px = 1, .dashed = true});
@@ -143,7 +149,9 @@ RenderedPlot Histogram(const FitPlotData& d, int w, int h) {
                 na ? "Distribution of the vertical residual per dwell group for the paper's baseline model and the "
                      "final model with the effects the diagnosis added."
                    : "Distribution of the vertical residual per dwell group of the fitted model.",
-                0};
+                0,
+                "Look for a narrow peak centred on zero; long tails or a second peak mean outliers or a machine state "
+                "the model does not know."};
   return Finish(fig, std::move(info));
 }
 
@@ -224,7 +232,9 @@ RenderedPlot Surface(const FitPlotData& d, const DzSurface& s, int w, int h) {
                 "Predicted sag dz(z, x) of the final model at theta = " + th +
                     " deg with its predicted uncertainty (2 sigma from the parameter covariance); dots are the "
                     "measured poses at this direction.",
-                0};
+                0,
+                "Look for a smooth surface with a narrow band where the dots are; a wide band marks poses the program "
+                "did not visit, where the compensation extrapolates."};
   return Finish(fig, std::move(info));
 }
 
@@ -291,7 +301,9 @@ RenderedPlot Stations(const FitPlotData& d, int w, int h) {
   PlotFile info{"registration_stations.png", title,
                 "Residuals of the joint registration per tracker station: rms of each tracker-frame component and the "
                 "3-D residual of every dwell group.",
-                0};
+                0,
+                "Look for every station at a similar level near the noise; one station well above the others "
+                "moved or was set up badly during its session."};
   return Finish(fig, std::move(info));
 }
 
