@@ -359,7 +359,10 @@ def main():
             if s.get("after_max_worst_mm", 0) > TARGETS["after_worst_mm"]:
                 bad.append(f"{g}: worst truth error after {s['after_max_worst_mm']:.4f} mm")
         for r in recs:
-            if r.get("known_miss") and r.get("found") and not r.get("wrong") and "error" not in r:
+            a = r.get("after") if isinstance(r.get("after"), dict) else {}
+            if (r.get("known_miss") and r.get("found") and not r.get("wrong") and "error" not in r and
+                    r.get("verdict") == r["expected_verdict"] and
+                    (a.get("work_max_mm") or 1e9) <= TARGETS["after_worst_mm"]):
                 print(f"note: {r['generator']}/{r['scenario']} seed {r['seed']} is listed as a known miss but was "
                       "found: remove it from the list", file=sys.stderr)
         if bad:

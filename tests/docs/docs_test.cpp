@@ -289,7 +289,8 @@ std::vector<std::pair<int, std::string>> FencedDeflectLines(const std::string& m
       while (!t.empty() && t.back() == ' ') t.pop_back();
       std::string next = lines[++i];
       const std::size_t n = next.find_first_not_of(' ');
-      t += " " + (n == std::string::npos ? std::string() : next.substr(n));
+      t += ' ';
+      if (n != std::string::npos) t += next.substr(n);
     }
     const std::size_t hash = t.find(" #");
     if (hash != std::string::npos) t = t.substr(0, hash);
@@ -419,9 +420,13 @@ TEST_P(DocCommands, Run) {
   const auto cmds = RunnableCommands(page, nullptr);
   int ran = 0;
   for (const auto& c : cmds) {
-    std::string cmd = "cd " + Quote(dir.string()) + " && " + Quote(kDeflect);
+    std::string cmd = "cd ";
+    cmd += Quote(dir.string());
+    cmd += " && ";
+    cmd += Quote(kDeflect);
     for (const auto& a : c.args) {
-      cmd += " " + Quote(a);
+      cmd += ' ';
+      cmd += Quote(a);
       if (a.find('/') != std::string::npos && a[0] != '/') fs::create_directories((dir / a).parent_path());
     }
     const std::string log = (dir / "last_stderr.txt").string();

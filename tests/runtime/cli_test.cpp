@@ -312,7 +312,7 @@ TEST_F(Cli, ExportedHeaderEvaluatesCorrectedSag) {
   ASSERT_EQ(Run("export comp.json --format c-header --out legacy.h"), 0);
   const std::string h = ReadAll(dir_ + "/legacy.h");
   EXPECT_NE(h.find("a1 = 4(8 d1 - 9 d2 + 8 d3 - 7 d4) / (9 pi^6)"), std::string::npos);
-  EXPECT_NE(h.find("WARNING: the paper prints a1 wrongly"), std::string::npos);
+  EXPECT_NE(h.find("The a1 printed in the paper"), std::string::npos);
   const double poses[][3] = {{0, 1500, -90}, {700, 1200, 0}, {1400, 900, 45}, {300, 1500, 135}, {1000, 600, 180},
                              {200, 1400, -135}, {1200, 1500, 270}, {600, 1000, -200}};
   std::string prog = "#include <stdio.h>\n#include \"legacy.h\"\nint main(void) {\n";

@@ -67,7 +67,10 @@ std::string ValueAtSe(double value, double se, int max_decimals) {
 
 std::string Ratio(double v) {
   if (!std::isfinite(v)) return kNa;
-  return v < 0 ? "-" + Se(-v) : Se(v);
+  if (v >= 0) return Se(v);
+  std::string s = Se(-v);  // insert, not "-" + std::string&& (a GCC 12 -Wrestrict false positive)
+  s.insert(s.begin(), '-');
+  return s;
 }
 
 std::string Count(long long n) {

@@ -209,7 +209,9 @@ std::string LegacyCHeader(const CompFile& f) {
   s += " * deflect_sextic[i][k]: a_1..a_7 of f_i(theta) = sum a_k theta^(7-k), theta in rad\n";
   s += " * wrapped to [-pi, pi), from the CORRECTED closed form. The a1 printed in the paper\n";
   s += " * (Eq. 6 and 17) is wrong: a controller built to the printed formula computes another\n";
-  s += " * sag. Use these coefficients or deflect_dz_mm() below, not the printed a1.\n *\n";
+  s += " * sag. Use these coefficients or deflect_dz_mm() below, not the printed a1:\n";
+  s += " *   a1 = 4(8 d1 - 9 d2 + 8 d3 - 7 d4) / (9 pi^6), d1..d4 = deflect_delta_mm[i][0..3];\n";
+  s += " *   printed: 4(-7 d1 + 8 d2 - 9 d3 + 8 d4) / (9 pi^5) (Eq. 6), the same over 9 pi^6 (Eq. 17).\n *\n";
   s += " * dz is the sag at the motor z. Commands for a target z_r, and where the fork lands:\n";
   s += " *   deflect_z_cmd_mm()     z' with z' - dz(z') = z_r (closed-form root; the default of\n";
   s += " *                          deflect compensate and the runtime);\n";
