@@ -48,7 +48,10 @@ def run(cmd, timeout=300):
 def scenarios(gen):
     """(name, expected channels, allowed extra channels, expected verdict, extra fit flags)."""
     if gen == "independent":
-        return [(k, v, ALSO.get(k, []), "explained", []) for k, v in INDEPENDENT.items()]
+        # backlash: the direction of the last x move is not a controller input unless --motion-inputs,
+        # so the exported compensation leaves it and the verdict must say so.
+        return [(k, v, ALSO.get(k, []), "unexplained" if k == "backlash" else "explained", [])
+                for k, v in INDEPENDENT.items()]
     s = json.load(open(os.path.join(BLIND, "scenarios.json")))["scenarios"]
     out = []
     for x in s:
@@ -249,8 +252,11 @@ def summary(recs):
     misses = [r for r in recs if r.get("known_miss")]
     recs = [r for r in recs if not r.get("known_miss")]
     clean = [r for r in recs if r["scenario"] == "clean" and "error" not in r]
-    # Runs expected "unexplained" (an effect outside every candidate family) are scored by their verdict only.
-    eff = [r for r in recs if r["expected_channels"] and "error" not in r and r["expected_verdict"] == "explained"]
+    # A blind run expected "unexplained" holds an effect outside every candidate family: scored by its
+    # verdict only. The independent backlash is expected "unexplained" because its channel (the direction
+    # of the last x move) is not exported without --motion-inputs: it must still be found.
+    eff = [r for r in recs if r["expected_channels"] and "error" not in r and
+           (r["expected_verdict"] == "explained" or r["generator"] == "independent")]
     refused = [r for r in recs if r["expected_verdict"] == "refused"]
     s = {"runs": len(recs), "errors": sum(1 for r in recs if "error" in r and r["expected_verdict"] != "refused")}
     if clean:

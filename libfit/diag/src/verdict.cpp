@@ -92,6 +92,29 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   v.exported_holdout_rms_mm = v.exported_holdout.rms_mm;
   v.exported_holdout_rms_se_mm = v.exported_holdout.rms_se_mm;
 
+  // A nuisance effect that recurs in operation (it depends on something
+  // other than the session's time or the tracker station: the direction of
+  // the last move, a rate, a sensor the controller lacks) stays in the robot
+  // after compensation: the data are explained, the exported compensation is
+  // not, so the status follows what the compensation leaves.
+  const auto& vars = m.fit.model.variables();
+  for (const auto& blk : m.fit.model.blocks()) {
+    if (blk.compensable) continue;
+    bool recurs = false, beyond_axes = false;
+    for (const auto& f : blk.factors) {
+      if (f.variable <= model::kSlotTheta) continue;
+      beyond_axes = true;
+      const std::string& name = vars[static_cast<std::size_t>(f.variable)];
+      if (name != "t_s" && name != "station") recurs = true;
+    }
+    if (!beyond_axes) recurs = true;  // a shape in z, x, theta alone is the robot's
+    if (recurs) v.uncompensated_effects.push_back(blk.name);
+  }
+  const double exported_ratio = noise.floor_mm > 0 ? v.exported_holdout_rms_mm / noise.floor_mm : kNaN;
+  const bool only_with_nuisance =
+      v.explained && !v.uncompensated_effects.empty() && !(exported_ratio <= o.explained_factor);
+  if (only_with_nuisance) v.explained = false;
+
   // What the remaining residual depends on.
   if (static_cast<int>(m.holdout.vertical_mm.size()) == p.num_groups()) {
     std::vector<ResidualProfile> prof = ProfileAll(p, m.holdout.vertical_mm, o.profile);
@@ -107,6 +130,14 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   char b[512];
   if (!std::isfinite(v.ratio)) {
     v.message = "no verdict: the noise floor could not be estimated (no dwell group has two samples)";
+  } else if (only_with_nuisance) {
+    std::snprintf(b, sizeof b,
+                  "explained only with terms the compensation does not apply: the exported compensation leaves %s "
+                  "held out, %.1f times the noise floor (%s), from ",
+                  Mm(v.exported_holdout_rms_mm).c_str(), exported_ratio, Mm(v.noise_floor_mm).c_str());
+    v.message = b;
+    for (std::size_t k = 0; k < v.uncompensated_effects.size(); ++k)
+      v.message += (k ? ", " : "") + std::string("'") + v.uncompensated_effects[k] + "'";
   } else if (v.explained) {
     std::snprintf(b, sizeof b, "explained: %s held out, %.2f times the noise floor (%s)", Mm(v.holdout_rms_mm).c_str(),
                   v.ratio, Mm(v.noise_floor_mm).c_str());
@@ -124,7 +155,7 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
       }
     }
   }
-  if (v.outliers_excluded > 0) {
+  if (v.outliers_excluded > 0 && !only_with_nuisance) {
     std::snprintf(b, sizeof b, " (%d outlier group%s left out)", v.outliers_excluded, v.outliers_excluded > 1 ? "s" : "");
     v.message += b;
   }
@@ -140,6 +171,10 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
       v.next_step += b;
       for (const auto& a : advice) v.next_step += "; " + a;
     }
+  } else if (only_with_nuisance) {
+    v.next_step = "give the controller what these effects depend on and refit with it (a direction or rate channel: "
+                  "deflect fit --motion-inputs), or remove their cause";
+    for (const auto& a : advice) v.next_step += "; " + a;
   } else if (std::isfinite(v.ratio)) {
     v.next_step = "the compensation holds only what the model holds: look at the residual against " +
                   (v.correlates.empty() ? std::string("each channel") : v.correlates.front().channel) +
@@ -162,6 +197,7 @@ nlohmann::json ToJson(const Verdict& v) {
           {"ratio", Num(v.ratio)},
           {"factor", v.factor},
           {"exported_holdout_rms_mm", Num(v.exported_holdout_rms_mm)},
+          {"uncompensated_effects", v.uncompensated_effects},
           {"exported_holdout_rms_se_mm", Num(v.exported_holdout_rms_se_mm)},
           {"groups", v.groups},
           {"downweighted_groups", v.downweighted_groups},

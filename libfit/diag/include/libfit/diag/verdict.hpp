@@ -27,7 +27,8 @@
 namespace libfit::diag {
 
 struct VerdictOptions {
-  double explained_factor = 2.0;            // explained when hold-out rms <= factor * noise floor
+  double explained_factor = 2.0;            // explained when hold-out rms <= factor * noise floor (and the
+                                            // exported one, when a nuisance effect recurs in operation)
   double max_downweighted_fraction = 0.05;  // beyond: the verdict says the robust loss absorbs misfit
   int max_correlates = 3;
   double correlate_p_max = 1e-3;            // a channel the residual depends on (binned ANOVA, groups as units)
@@ -51,6 +52,9 @@ struct Verdict {
   double factor = 0.0;
   // What the exported compensation leaves (nuisance terms not compensated).
   double exported_holdout_rms_mm = 0.0, exported_holdout_rms_se_mm = 0.0;
+  // Nuisance effects that recur in operation (not time, not the station):
+  // with any, `explained` also needs the exported hold-out within the factor.
+  std::vector<std::string> uncompensated_effects;
   int groups = 0, downweighted_groups = 0;
   double downweighted_fraction = 0.0;
   int outliers_excluded = 0;  // down-weighted groups left out of holdout_rms_mm (when few)
