@@ -212,7 +212,15 @@ def markdown(recs, title):
 
 def document(res, gens, known, argv):
     """The head of docs/validation.md: how it was made, the targets, the summary per generator."""
-    args = " ".join(a for a in argv if not a.startswith("/"))
+    keep, skip = [], False
+    for a in argv:  # the command without this machine's paths (--deflect, --json, --markdown)
+        if skip:
+            skip = False
+        elif a in ("--deflect", "--json", "--markdown"):
+            skip = True
+        elif not a.startswith(("--deflect=", "--json=", "--markdown=")):
+            keep.append(a)
+    args = " ".join(keep + ["--markdown", "docs/validation.md"])
     out = ["# Validation of the closed loop on logs it was not written from", "",
            "Written by `scripts/validate_loop.py` (do not edit by hand):", "",
            f"    /usr/bin/python3 scripts/validate_loop.py {args}", "",
