@@ -5,7 +5,8 @@
 // --refuse / --max-dz-mm say otherwise.
 //
 // Inverse (default): input z_mm, x_mm, theta_deg and every channel the model
-// needs; output = input columns verbatim + dz_mm + z_cmd_mm (= z_mm + dz_mm).
+// needs; output = input columns verbatim + dz_mm (the fitted sag at the row's
+// z) + z_cmd_mm (the command: z' - dz(z') = z_mm by default, z_mm + dz_mm with --eq9).
 // --forward: input z_cmd_mm instead of z_mm; output adds z_mm and dz_mm.
 #include <charconv>
 #include <iostream>
@@ -54,6 +55,14 @@ int Run(const Args& a) {
   rt::Compensator comp;
   rt::LoadError le;
   if (comp.LoadPath(a.comp, options, &le) != rt::LoadStatus::kOk)
+    throw InputError(a.comp, le.line, le.column, le.message);
+  // dz_mm is the fitted sag dz(z, x, theta, ...) at the row's z, the model
+  // itself; under the default exact inverse the command adds dz(z') instead,
+  // so z_cmd_mm - z_mm = dz(z_cmd_mm). Eq. 9 evaluates dz at z: the same pass.
+  rt::CompensatorOptions at_z_options = options;
+  at_z_options.eq9 = true;
+  rt::Compensator at_z;
+  if (!a.forward && !a.eq9 && at_z.Load(comp.file(), at_z_options, &le) != rt::LoadStatus::kOk)
     throw InputError(a.comp, le.line, le.column, le.message);
 
   const libfit::io::Table t = libfit::io::Table::Read(a.in.empty() ? "-" : a.in);
@@ -106,6 +115,13 @@ int Run(const Args& a) {
       flags = f.flags;
       v1 = f.dz_mm;
       v2 = f.z_cmd_mm;
+      if (!a.eq9 && static_cast<int>(st) >= 0) {
+        at_z.Reset();
+        const rt::InverseResult m = at_z.Inverse(z, x, th, ch.data());
+        if (static_cast<int>(m.status) < 0)
+          throw InputError(t.name(), t.Line(r), 0, std::string("compensation failed: ") + rt::ToString(m.status));
+        v1 = m.dz_mm;
+      }
     }
     if (st == rt::Status::kRefused)
       throw InputError(t.name(), t.Line(r), 0, "pose outside the compensation envelope (--refuse)");

@@ -132,9 +132,9 @@ std::vector<double> CompensateCli(const Csv& traj, double radial_offset_mm, cons
             0)
       << err;
   const Csv c = ReadCsv(out);
-  std::vector<double> dz;
-  const int k = c.Col("dz_mm");
-  for (const auto& r : c.rows) dz.push_back(r[k]);
+  std::vector<double> dz;  // the applied correction z_cmd - z_r (compensate's dz_mm is dz at z_r)
+  const int kc = c.Col("z_cmd_mm"), kz = c.Col("z_mm");
+  for (const auto& r : c.rows) dz.push_back(r[kc] - r[kz]);
   return dz;
 }
 

@@ -111,12 +111,13 @@ TEST_F(Cli, CompensatePrintsWhatTheRuntimeComputes) {
     EXPECT_EQ(row[5], "row" + std::to_string(r));  // passed through verbatim
     c.Reset();
     const InverseResult inv = c.Inverse(z, x, th, ch);
-    EXPECT_EQ(std::stod(row[6]), inv.dz_mm);  // shortest round-trip text: exact
-    EXPECT_EQ(std::stod(row[7]), inv.z_cmd_mm);
-    // The default, exact inverse: dz is the fitter's model at z' = z_cmd, and z' - dz(z') = z.
-    const double in[6] = {std::stod(row[7]), x, th, ch[0], 0.0, ch[1]};  // fitter's slots: payload, station, arm
+    EXPECT_EQ(std::stod(row[7]), inv.z_cmd_mm);  // shortest round-trip text: exact
+    // dz_mm is the fitter's model at the row's z; the default, exact command
+    // satisfies z' - dz(z') = z.
+    const double in[6] = {z, x, th, ch[0], 0.0, ch[1]};  // fitter's slots: payload, station, arm
     EXPECT_NEAR(std::stod(row[6]), f.model.EvaluateCompensable(in), 1e-9);
-    EXPECT_NEAR(std::stod(row[7]) - std::stod(row[6]), z, 1e-9);
+    const double at_cmd[6] = {inv.z_cmd_mm, x, th, ch[0], 0.0, ch[1]};
+    EXPECT_NEAR(inv.z_cmd_mm - f.model.EvaluateCompensable(at_cmd), z, 1e-9);
   }
   // stdin/stdout give the same bytes.
   ASSERT_EQ(Run("compensate comp.json < poses.csv > out2.csv"), 0);
