@@ -44,8 +44,8 @@ endif()
 # both generators (scripts/validate_loop.py --quick; the full table is
 # docs/validation.md) against the targets, the known misses of
 # tests/blind/known_misses.txt reported but not counted. About 60 fits; not
-# under sanitizers.
-if(NOT LIBFIT_SANITIZE)
+# under sanitizers; needs the toolkit (not in the real-time-only build).
+if(LIBFIT_BUILD_APPS AND NOT LIBFIT_SANITIZE)
   add_test(NAME Validation.QuickLoopMeetsTargets
            COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/validate_loop.py --quick --check
                    --deflect $<TARGET_FILE:deflect> --known-misses ${PROJECT_SOURCE_DIR}/tests/blind/known_misses.txt)
