@@ -122,8 +122,15 @@ std::size_t JsonLocator::FindDuplicateKey(std::string* key, std::size_t* first) 
       if (!open.empty() && open.back().object && open.back().expect_key) {
         open.back().expect_key = false;
         std::string k = raw;
-        if (std::memchr(t_.data() + start, '\\', i - start) != nullptr)  // escapes: decode as the parser does
-          k = nlohmann::json::parse(t_.substr(start, i - start)).get<std::string>();
+        if (std::memchr(t_.data() + start, '\\', i - start) != nullptr) {  // escapes: decode as the parser does
+          // Past the document's end (the parser stops at a NUL) the scan can
+          // meet text that is no string: keep the raw bytes there.
+          try {
+            k = nlohmann::json::parse(t_.substr(start, i - start)).get<std::string>();
+          } catch (const nlohmann::json::exception&) {
+            k = raw;
+          }
+        }
         const auto [it, fresh] = open.back().keys.emplace(k, start);
         if (!fresh) {
           *key = k;

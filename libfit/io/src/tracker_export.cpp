@@ -422,7 +422,11 @@ class ExportParser {
     first_data_ = 1;
     for (const Cell& cell : h.cells) {
       const std::string src(Trim(cell.text));
-      auto [nm, unit] = NameUnit(cell.text);
+      // Not a structured binding: the lambda below captures unit (clang 14
+      // does not capture bindings).
+      const auto name_unit = NameUnit(cell.text);
+      const auto& nm = name_unit.first;
+      const auto& unit = name_unit.second;
       const std::string key = Lower(nm);
       Column c;
       c.source = src;
