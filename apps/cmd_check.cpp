@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "libfit/fit/check.hpp"
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
@@ -95,9 +96,6 @@ int Run(const Args& a) {
   bool verification = false;
   for (const auto& g : problem.groups) verification = verification || g.comp_mm != 0.0;
   fit::SetSolverLogging(false);
-  fit::FitOptions fo;
-  fo.fit_model = false;
-  fo.compute_covariance = false;
   libfit::model::Model model = cf.model;
   if (verification) {
     // Target height z_r = z_mm - comp_mm; nothing left to predict.
@@ -109,7 +107,8 @@ int Run(const Args& a) {
     }
     model = libfit::model::Model({"z_mm", "x_mm", "theta_deg"});
   }
-  const fit::FitResult r = fit::Fit(problem, model, fo);
+  const fit::CheckResult cr = fit::CheckModel(problem, model);
+  const fit::FitResult& r = cr.registration;
   if (!r.summary.usable) throw io::InputError(log_name, 0, 0, "registration failed: " + r.summary.message);
   std::vector<double> vert, unc;
   for (const auto& g : r.residuals)
@@ -117,7 +116,8 @@ int Run(const Args& a) {
       vert.push_back(g.vertical_mm);
       unc.push_back(g.measured_sag_mm);
     }
-  const auto stats = fit::ResidualStats(vert);
+  auto stats = fit::ResidualStats(vert);
+  stats["rms_se_mm"] = std::isfinite(cr.rms_se_mm) ? nlohmann::json(cr.rms_se_mm) : nlohmann::json();
   const double rms = stats["rms_mm"].get<double>(), mx = stats["max_abs_mm"].get<double>();
   const bool rms_ok = rms <= a.max_rms_mm, abs_ok = mx <= a.max_abs_mm;
   std::printf("check %s against %s (%s)\n", a.comp.c_str(), log_name.c_str(),
@@ -129,7 +129,7 @@ int Run(const Args& a) {
     std::printf("  uncompensated vertical error: rms %.4f mm, max |.| %.4f mm\n", u["rms_mm"].get<double>(),
                 u["max_abs_mm"].get<double>());
   }
-  std::printf("  residual vertical error:      rms %.4f mm, max |.| %.4f mm, p95 |.| %.4f mm\n", rms, mx,
+  std::printf("  residual vertical error:      rms %.4f mm (+- %.4f), max |.| %.4f mm, p95 |.| %.4f mm\n", rms, cr.rms_se_mm, mx,
               stats["p95_abs_mm"].get<double>());
   if (std::isfinite(a.max_rms_mm)) std::printf("  gate rms <= %.4f mm: %s\n", a.max_rms_mm, rms_ok ? "pass" : "FAIL");
   if (std::isfinite(a.max_abs_mm)) std::printf("  gate max <= %.4f mm: %s\n", a.max_abs_mm, abs_ok ? "pass" : "FAIL");

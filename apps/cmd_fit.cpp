@@ -222,8 +222,6 @@ int Run(const Args& a) {
   ri.noise = &noise;
   ri.verdict = libfit::diag::ToJson(verdict);
   ri.exported_holdout = &verdict.exported_holdout;
-  const json report = fit::BuildReport(ri);
-
   // Compensation file through the one writer.
   libfit::runtime::CompFile cf;
   cf.model = ri.final_fit.fit.model;
@@ -257,6 +255,23 @@ int Run(const Args& a) {
   prov.fit_summary.Set("groups", ri.final_fit.fit.summary.groups);
   prov.fit_summary.Set("samples_used", static_cast<long>(problem.counts.used));
 
+  std::string comp_text;
+  try {
+    comp_text = libfit::runtime::SerializeCompFile(cf);
+  } catch (const std::invalid_argument& e) {
+    throw io::InputError(a.out, 0, 0, std::string("compensation file not written: ") + e.what());
+  }
+  // The check a fresh log of this program will show: `deflect check` on the
+  // calibration log with the file as written, plus the fit's optimism.
+  libfit::runtime::CompFile written;
+  std::string load_error;
+  if (libfit::runtime::LoadCompFile(comp_text, &written, &load_error) != libfit::runtime::LoadStatus::kOk)
+    throw io::InputError(a.out, 0, 0, "compensation file not written: it does not load back: " + load_error);
+  const fit::CheckPrediction predicted =
+      fit::PredictCheck(problem, written.model, ri.final_fit.fit, ri.final_fit.holdout.vertical_mm);
+  ri.predicted_check = &predicted;
+  const json report = fit::BuildReport(ri);
+
   // Plots and HTML report: rendered and staged with the other outputs.
   std::unique_ptr<libfit::plot::FitVisuals> visuals;
   if (!a.plots_dir.empty() || !a.html.empty()) {
@@ -276,12 +291,6 @@ int Run(const Args& a) {
   }
 
   // COMP, REPORT, plots, HTML and the text report: all complete, then renamed.
-  std::string comp_text;
-  try {
-    comp_text = libfit::runtime::SerializeCompFile(cf);
-  } catch (const std::invalid_argument& e) {
-    throw io::InputError(a.out, 0, 0, std::string("compensation file not written: ") + e.what());
-  }
   for (const auto& w : problem.warnings) std::cerr << "deflect: warning: " << w << "\n";
   outputs.Add(a.out) << comp_text;
   outputs.Add(a.report) << report.dump(1) << "\n";

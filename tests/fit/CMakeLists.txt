@@ -9,3 +9,8 @@ libfit_test(fit_diff_cli_test diff_cli_test.cpp LIBS libfit::runtime libfit::mod
 libfit_test(fit_export_cli_test export_cli_test.cpp LIBS libfit::fit libfit::sim libfit::runtime libfit::io)
 libfit_test(fit_weights_test weights_test.cpp LIBS libfit::fit)
 libfit_test(fit_timing_test timing_test.cpp LIBS libfit::fit libfit::sim)
+# About 30 fits, simulations and checks: not under sanitizers (the same code
+# paths run there in fit_cli_test).
+if(NOT LIBFIT_SANITIZE)
+  libfit_test(fit_predicted_check_test predicted_check_test.cpp LIBS nlohmann_json::nlohmann_json)
+endif()

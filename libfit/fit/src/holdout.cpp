@@ -318,4 +318,25 @@ HoldoutDifference CompareHoldouts(const FitProblem& problem, const std::vector<d
   return d;
 }
 
+SweepRms SweepRmsOf(const FitProblem& problem, const std::vector<double>& v) {
+  SweepRms out;
+  int sweeps = 0;
+  for (const auto& gr : problem.groups) sweeps = std::max(sweeps, gr.sweep + 1);
+  std::vector<double> ss(static_cast<std::size_t>(sweeps), 0.0), n(static_cast<std::size_t>(sweeps), 0.0);
+  double s = 0.0;
+  for (int g = 0; g < problem.num_groups() && g < static_cast<int>(v.size()); ++g) {
+    const double x = v[static_cast<std::size_t>(g)];
+    if (!std::isfinite(x)) continue;
+    const auto sw = static_cast<std::size_t>(problem.groups[static_cast<std::size_t>(g)].sweep);
+    ss[sw] += x * x;
+    n[sw] += 1.0;
+    s += x * x;
+    ++out.groups;
+  }
+  if (out.groups == 0) return {0, kNaN, kNaN};
+  out.rms_mm = std::sqrt(s / out.groups);
+  out.se_mm = out.rms_mm > 0 ? RatioSe(ss, n) / (2.0 * out.rms_mm) : kNaN;
+  return out;
+}
+
 }  // namespace libfit::fit

@@ -300,8 +300,15 @@ json BuildReport(const ReportInput& in) {
   fin["rms_mm"] = es["rms_mm"];
   fin["max_abs_mm"] = es["max_abs_mm"];
   // What a fresh log of the same program should show through `deflect check`.
-  fin["predicted_check_rms_mm"] = Num(eh.rms_mm);
-  fin["predicted_check_rms_se_mm"] = Num(eh.rms_se_mm);
+  if (in.predicted_check) {
+    fin["predicted_check_rms_mm"] = Num(in.predicted_check->rms_mm);
+    fin["predicted_check_rms_se_mm"] = Num(in.predicted_check->se_mm);
+    fin["predicted_check"] = {{"in_sample_rms_mm", Num(in.predicted_check->in_sample_rms_mm)},
+                              {"optimism_mm", Num(in.predicted_check->optimism_mm)}};
+  } else {
+    fin["predicted_check_rms_mm"] = Num(eh.rms_mm);
+    fin["predicted_check_rms_se_mm"] = Num(eh.rms_se_mm);
+  }
   // The fitted model with its nuisance terms (what the verdict judges).
   fin["fitted"] = {{"rms_mm", Num(in.final_fit.fit.rms_vertical_mm)},
                    {"max_abs_mm", Num(in.final_fit.fit.max_abs_vertical_mm)},
@@ -330,6 +337,8 @@ std::string FormatTextReport(const json& r) {
     os << "  verdict: " << v.value("message", std::string("?")) << "\n";
     os << "  after compensation (hold-out of the exported file): " << F(r["final"]["holdout_rms_mm"]) << " mm rms (+- "
        << F(r["final"]["holdout_rms_se_mm"]) << "); uncompensated " << F(r["uncompensated"]["rms_mm"]) << " mm rms\n";
+    os << "  a fresh log's `deflect check` should show " << F(r["final"]["predicted_check_rms_mm"]) << " mm rms (+- "
+       << F(r["final"]["predicted_check_rms_se_mm"]) << ")\n";
     os << "  next step: " << v.value("next_step", std::string()) << "\n\n";
   }
   os << "  samples: " << s["total"] << " total, " << s["used"] << " used in " << s["groups"] << " dwell groups ("

@@ -77,4 +77,12 @@ struct HoldoutDifference {
 HoldoutDifference CompareHoldouts(const FitProblem& problem, const std::vector<double>& a_mm,
                                   const std::vector<double>& b_mm);
 
+// rms of the finite entries of a per-group vertical error (mm) and its
+// standard error with the sweeps as units (NaN below 3 sweeps).
+struct SweepRms {
+  int groups = 0;
+  double rms_mm = 0.0, se_mm = 0.0;
+};
+SweepRms SweepRmsOf(const FitProblem& problem, const std::vector<double>& vertical_mm);
+
 }  // namespace libfit::fit

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "libfit/fit/check.hpp"
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/holdout.hpp"
 #include "libfit/fit/noise.hpp"
@@ -40,6 +41,9 @@ struct ReportInput {
   // Hold-out of the exported compensation (nuisance terms not applied); null:
   // final_fit.holdout (no nuisance terms).
   const HoldoutResult* exported_holdout = nullptr;
+  // The predicted `deflect check` on a fresh log (check.hpp); null: the
+  // exported hold-out stands in.
+  const CheckPrediction* predicted_check = nullptr;
 };
 
 // Figures of a fit in the report's units: {"rms_mm", "max_abs_mm", ...}.
