@@ -49,6 +49,7 @@ struct Args {
   double clock_window_s = io::StationMergeOptions{}.clock_window_s;
   double level_sigma_arcsec = fit::FitOptions{}.level_sigma_arcsec;
   bool no_diagnose = false, quiet = false, require_explained = false, motion_inputs = false, verbose = false;
+  double max_dz_sigma_mm = libfit::diag::VerdictOptions{}.coverage_limit_mm;
 };
 
 std::string NowUtc() {
@@ -76,6 +77,7 @@ const CLI::Validator kStrokeMm(
 
 int Run(const Args& a) {
   if (a.out.empty() || a.report.empty()) throw io::InputError("", 0, 0, "fit: --out COMP.json and --report REPORT.json are required");
+  if (!(a.max_dz_sigma_mm > 0.0)) throw io::InputError("", 0, 0, "fit: --max-dz-sigma must be > 0 mm");
   if (a.logs.empty() && (a.trackers.empty() || a.controller.empty()))
     throw io::InputError("", 0, 0, "fit: give LOG.csv files and/or --tracker T.csv --controller C.csv");
   if (a.trackers.empty() != a.controller.empty())
@@ -217,8 +219,10 @@ int Run(const Args& a) {
   std::vector<std::string> advice;
   if (ri.diagnosis.is_object() && ri.diagnosis.contains("advice"))
     for (const auto& a : ri.diagnosis["advice"]) advice.push_back(a.get<std::string>());
+  libfit::diag::VerdictOptions verdict_options;
+  verdict_options.coverage_limit_mm = a.max_dz_sigma_mm;
   const libfit::diag::Verdict verdict =
-      libfit::diag::MakeVerdict(problem, ri.final_fit, noise, po.fit, advice, libfit::diag::VerdictOptions{});
+      libfit::diag::MakeVerdict(problem, ri.final_fit, noise, po.fit, advice, verdict_options);
   ri.noise = &noise;
   ri.verdict = libfit::diag::ToJson(verdict);
   ri.exported_holdout = &verdict.exported_holdout;
@@ -300,7 +304,7 @@ int Run(const Args& a) {
       outputs.Stdout() << libfit::diag::FormatDiagnosisText(report["diagnosis"], report["effects"]);
   }
   outputs.Commit();
-  if (a.require_explained && !verdict.explained) {
+  if (a.require_explained && (!verdict.explained || !verdict.coverage.determined)) {
     std::cerr << "deflect: verdict: " << verdict.message << "\n";
     return deflect::kExitGateFailed;
   }
@@ -341,6 +345,9 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                                "The controller provides each axis' direction of motion: direction effects are compensable");
                   sub.add_flag("--verbose", a->verbose, "Solver messages on stderr");
                   sub.add_flag("--require-explained", a->require_explained,
-                               "Exit 1 when the verdict is 'unexplained' (outputs are still written)");
+                               "Exit 1 when the verdict is 'unexplained' or the compensation is not determined over its envelope (outputs are still written)");
+                  sub.add_option("--max-dz-sigma", a->max_dz_sigma_mm,
+                                 "Largest 1-sigma of the exported dz over the envelope (mm) for a determined compensation "
+                                 "(verdict.coverage; default 0.05)");
                   return std::function<int()>([a] { return Run(*a); });
                 });

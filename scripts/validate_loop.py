@@ -175,6 +175,9 @@ def one(gen, name, expected, also, expected_verdict, flags, seed, deflect, work)
     rec["verdict"] = v.get("status") if isinstance(v, dict) else None
     rec["ratio"] = v.get("ratio") if isinstance(v, dict) else None
     rec["noise_floor_mm"] = v.get("noise_floor_mm") if isinstance(v, dict) else None
+    cov = v.get("coverage", {}) if isinstance(v, dict) else {}
+    rec["max_dz_sigma_mm"] = cov.get("max_dz_sigma_mm")
+    rec["determined"] = cov.get("determined", True)
     rec["after"] = truth_eval(gen, deflect, comp, truth)
     cb, rb = os.path.join(work, "cb.json"), os.path.join(work, "rb.json")
     p, _ = run([deflect, "fit", log, "--out", cb, "--report", rb, "--quiet", "--no-diagnose"])
@@ -206,7 +209,7 @@ def markdown(recs, title):
             eff += " (known miss)"
         out.append(f"| {r['generator']} | {r['scenario']} | {r['seed']} | {eff} | {'yes' if r['found'] and not r['wrong'] else 'no'} | "
                    f"{fmt(b.get('work_max_mm'))} / {fmt(b.get('work_rms_mm'))} | {fmt(a.get('work_max_mm'))} / {fmt(a.get('work_rms_mm'))} | "
-                   f"{fmt(a.get('between_max_mm'))} | {land} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}) | {r['fit_s']} |")
+                   f"{fmt(a.get('between_max_mm'))} | {land} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}){'' if r.get('determined', True) else ', not determined: dz sigma ' + fmt(r.get('max_dz_sigma_mm'))} | {r['fit_s']} |")
     return "\n".join(out) + "\n"
 
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "libfit/fit/holdout.hpp"
@@ -23,6 +24,68 @@ std::string Mm(double v) {
   return b;
 }
 
+Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, int levels) {
+  Coverage c;
+  const model::Model& m = fit.model;
+  const int n = m.num_coefficients();
+  if (fit.coefficient_covariance.rows() != n || n == 0) return c;
+  auto range = [&](const char* name, std::pair<double, double>* r) {
+    const auto it = p.ranges.find(name);
+    if (it == p.ranges.end()) return false;
+    *r = it->second;
+    return std::isfinite(r->first) && std::isfinite(r->second);
+  };
+  std::pair<double, double> zr, xr;
+  if (!range("z_mm", &zr) || !range("x_mm", &xr)) return c;
+  // Measured directions (0.01 deg apart) and the mean of every other slot.
+  std::vector<double> thetas;
+  const int nv = m.num_variables();
+  std::vector<double> mean(static_cast<std::size_t>(nv), 0.0);
+  std::vector<int> chan(static_cast<std::size_t>(nv), -1);
+  for (int k = 0; k < nv; ++k) chan[static_cast<std::size_t>(k)] = p.FindChannel(m.variables()[static_cast<std::size_t>(k)]);
+  int used = 0;
+  for (int g = 0; g < p.num_groups(); ++g) {
+    if (!(g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active)) continue;
+    const double th = p.groups[static_cast<std::size_t>(g)].theta_deg;
+    if (std::none_of(thetas.begin(), thetas.end(), [&](double t) { return std::abs(t - th) < 0.01; })) thetas.push_back(th);
+    for (int k = model::kSlotTheta + 1; k < nv; ++k)
+      if (chan[static_cast<std::size_t>(k)] >= 0)
+        mean[static_cast<std::size_t>(k)] += p.channels[static_cast<std::size_t>(g) * p.channel_names.size() +
+                                                        static_cast<std::size_t>(chan[static_cast<std::size_t>(k)])];
+    ++used;
+  }
+  if (used == 0) return c;
+  for (double& v : mean) v /= used;
+  const std::size_t nb = m.blocks().size();
+  const std::unique_ptr<bool[]> mask(new bool[nb]);
+  for (std::size_t b = 0; b < nb; ++b) mask[b] = m.blocks()[b].compensable;
+  Eigen::VectorXd row(n);
+  std::vector<double> in = mean, sig;
+  for (double th : thetas)
+    for (int i = 0; i < levels; ++i)
+      for (int j = 0; j < levels; ++j) {
+        in[model::kSlotZ] = zr.first + (zr.second - zr.first) * i / (levels - 1);
+        in[model::kSlotX] = xr.first + (xr.second - xr.first) * j / (levels - 1);
+        in[model::kSlotTheta] = th;
+        m.DesignRow(in.data(), row.data(), mask.get());
+        const double v = row.dot(fit.coefficient_covariance * row);
+        const double s = v >= 0.0 ? std::sqrt(v) : kNaN;
+        if (!std::isfinite(s)) continue;
+        sig.push_back(s);
+        if (s > c.max_dz_sigma_mm) {
+          c.max_dz_sigma_mm = s;
+          c.z_mm = in[model::kSlotZ];
+          c.x_mm = in[model::kSlotX];
+          c.theta_deg = th;
+        }
+      }
+  if (sig.empty()) return c;
+  std::nth_element(sig.begin(), sig.begin() + static_cast<std::ptrdiff_t>(sig.size() / 2), sig.end());
+  c.median_dz_sigma_mm = sig[sig.size() / 2];
+  c.computed = true;
+  return c;
+}
+
 }  // namespace
 
 bool VerdictOptions::IsValid(std::string* error) const {
@@ -35,6 +98,8 @@ bool VerdictOptions::IsValid(std::string* error) const {
     return fail("max_downweighted_fraction must be in [0, 1]");
   if (max_correlates < 0) return fail("max_correlates must be >= 0");
   if (!(correlate_p_max > 0.0 && correlate_p_max <= 1.0)) return fail("correlate_p_max must be in (0, 1]");
+  if (coverage_levels < 2) return fail("coverage_levels must be >= 2");
+  if (!(coverage_limit_mm > 0.0)) return fail("coverage_limit_mm must be > 0");
   return profile.IsValid(error);
 }
 
@@ -115,6 +180,10 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
       v.explained && !v.uncompensated_effects.empty() && !(exported_ratio <= o.explained_factor);
   if (only_with_nuisance) v.explained = false;
 
+  v.coverage = MeasureCoverage(p, m.fit, o.coverage_levels);
+  v.coverage.limit_mm = o.coverage_limit_mm;
+  v.coverage.determined = !v.coverage.computed || !(v.coverage.max_dz_sigma_mm > v.coverage.limit_mm);
+
   // What the remaining residual depends on.
   if (static_cast<int>(m.holdout.vertical_mm.size()) == p.num_groups()) {
     std::vector<ResidualProfile> prof = ProfileAll(p, m.holdout.vertical_mm, o.profile);
@@ -164,7 +233,22 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   v.downweighted_groups, v.groups, 100.0 * v.downweighted_fraction);
     v.message += b;
   }
-  if (v.explained) {
+  if (!v.coverage.determined) {
+    std::snprintf(b, sizeof b,
+                  "; the compensation is not determined where the program did not measure: dz +- %s (1 sigma, "
+                  "%.1f times the noise floor) at theta %.1f deg, x %.0f mm, z %.0f mm",
+                  Mm(v.coverage.max_dz_sigma_mm).c_str(), v.coverage.max_dz_sigma_mm / v.noise_floor_mm,
+                  v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm);
+    v.message += b;
+  }
+  if (v.explained && !v.coverage.determined) {
+    std::snprintf(b, sizeof b,
+                  "measure dwells near theta %.1f deg, x %.0f mm, z %.0f mm (the reflector must be visible there: "
+                  "another station, or `deflect plan` for the poses that determine the model) and refit; until then "
+                  "the compensation there is an extrapolation",
+                  v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm);
+    v.next_step = b;
+  } else if (v.explained) {
     v.next_step = "export the compensation file and verify it on a fresh log with `deflect check`";
     if (!nuisance.empty()) {
       std::snprintf(b, sizeof b, "; the nuisance terms leave %s after compensation", Mm(v.exported_holdout_rms_mm).c_str());
@@ -204,6 +288,12 @@ nlohmann::json ToJson(const Verdict& v) {
           {"downweighted_fraction", v.downweighted_fraction},
           {"outliers_excluded", v.outliers_excluded},
           {"correlates", c},
+          {"coverage", {{"computed", v.coverage.computed},
+                        {"max_dz_sigma_mm", Num(v.coverage.max_dz_sigma_mm)},
+                        {"median_dz_sigma_mm", Num(v.coverage.median_dz_sigma_mm)},
+                        {"at", {{"z_mm", v.coverage.z_mm}, {"x_mm", v.coverage.x_mm}, {"theta_deg", v.coverage.theta_deg}}},
+                        {"limit_mm", Num(v.coverage.limit_mm)},
+                        {"determined", v.coverage.determined}}},
           {"message", v.message},
           {"next_step", v.next_step}};
 }

@@ -32,6 +32,8 @@ struct VerdictOptions {
   double max_downweighted_fraction = 0.05;  // beyond: the verdict says the robust loss absorbs misfit
   int max_correlates = 3;
   double correlate_p_max = 1e-3;            // a channel the residual depends on (binned ANOVA, groups as units)
+  int coverage_levels = 9;                  // z and x levels of the coverage grid
+  double coverage_limit_mm = 0.05;          // determined when the largest 1-sigma of dz is at most this (mm)
   ProfileOptions profile;
   bool IsValid(std::string* error) const;
 };
@@ -40,6 +42,21 @@ struct Correlate {
   std::string channel;
   double variance_explained = 0.0;  // share of the hold-out residual's variance the channel's bins explain
   double p_value = 1.0;
+};
+
+// How well the exported compensation is determined over its envelope: the
+// standard deviation of dz (fit covariance, compensable terms) on a grid of
+// z and x levels over their measured ranges at every measured theta
+// direction, other channels at their mean. A pose the program could not
+// reach (a direction seen only at short x) is extrapolated: the hold-out on
+// measured dwells cannot see it, this can.
+struct Coverage {
+  bool computed = false;                  // false without a coefficient covariance
+  double max_dz_sigma_mm = 0.0;           // largest 1-sigma of dz on the grid
+  double z_mm = 0.0, x_mm = 0.0, theta_deg = 0.0;  // where
+  double median_dz_sigma_mm = 0.0;
+  double limit_mm = 0.0;                  // determined when max_dz_sigma_mm <= limit_mm
+  bool determined = true;
 };
 
 struct Verdict {
@@ -59,6 +76,7 @@ struct Verdict {
   double downweighted_fraction = 0.0;
   int outliers_excluded = 0;  // down-weighted groups left out of holdout_rms_mm (when few)
   std::vector<Correlate> correlates;  // of the fitted model's hold-out residual, strongest first
+  Coverage coverage;
   std::string message;                // one line
   std::string next_step;              // one line
   fit::HoldoutResult exported_holdout;  // per group, for the report and plots
