@@ -4,6 +4,8 @@
 
 #include <stdexcept>
 
+#include "libfit/runtime/sha256.hpp"  // ToHex: one hex encoder
+
 namespace libfit::io {
 
 struct Sha256::Ctx {
@@ -26,17 +28,12 @@ void Sha256::Update(const void* data, std::size_t size) {
 }
 
 std::string Sha256::FinalHex() {
-  unsigned char d[EVP_MAX_MD_SIZE];
+  runtime::Sha256::Digest d{};
   unsigned int len = 0;
-  if (EVP_DigestFinal_ex(ctx_->md, d, &len) != 1 || len != 32) throw std::runtime_error("SHA-256: libcrypto final failed");
+  if (EVP_DigestFinal_ex(ctx_->md, d.data(), &len) != 1 || len != d.size())
+    throw std::runtime_error("SHA-256: libcrypto final failed");
   Init(ctx_->md);
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string hex(64, '0');
-  for (unsigned int i = 0; i < len; ++i) {
-    hex[2 * i] = kHex[d[i] >> 4];
-    hex[2 * i + 1] = kHex[d[i] & 0xF];
-  }
-  return hex;
+  return runtime::ToHex(d);
 }
 
 std::string Sha256Hex(std::string_view bytes) {
