@@ -7,10 +7,10 @@
 #include <string>
 
 #include "command.hpp"
+#include "libfit/export/legacy.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/output_set.hpp"
 #include "libfit/runtime/comp_file.hpp"
-#include "libfit/runtime/legacy.hpp"
 
 namespace {
 
@@ -28,7 +28,7 @@ int Run(const Args& a) {
   rt::LoadError e;
   if (rt::LoadCompFilePath(a.comp, &f, &e) != rt::LoadStatus::kOk)
     throw libfit::io::InputError(a.comp, e.line, e.column, e.message);
-  const std::string text = a.format == "c-header" ? rt::LegacyCHeader(f) : rt::LegacyCsv(f);
+  const std::string text = a.format == "c-header" ? libfit::exporter::LegacyCHeader(f) : libfit::exporter::LegacyCsv(f);
   (a.out.empty() ? outputs.Stdout() : outputs.Add(a.out)) << text;
   outputs.Commit();
   return deflect::kExitOk;

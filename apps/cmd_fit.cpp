@@ -16,6 +16,7 @@
 #include "command.hpp"
 #include "libfit/diag/diagnose.hpp"
 #include "libfit/diag/verdict.hpp"
+#include "libfit/export/comp_file_writer.hpp"
 #include "libfit/fit/pipeline.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
@@ -278,7 +279,7 @@ int Run(const Args& a) {
   // COMP, REPORT, plots, HTML and the text report: all complete, then renamed.
   std::string comp_text;
   try {
-    comp_text = libfit::runtime::SerializeCompFile(cf);
+    comp_text = libfit::exporter::SerializeCompFile(cf);
   } catch (const std::invalid_argument& e) {
     throw io::InputError(a.out, 0, 0, std::string("compensation file not written: ") + e.what());
   }

@@ -19,7 +19,7 @@ endfunction()
 
 include(GoogleTest)
 # Real-time modules always; the offline side only when the toolkit is built.
-set(LIBFIT_TEST_DIRS model runtime interp)
+set(LIBFIT_TEST_DIRS model runtime interp export)  # export: the offline writer the runtime tests use
 if(LIBFIT_BUILD_APPS)
   list(APPEND LIBFIT_TEST_DIRS io sim fit diag plot plan cli docs bad_input)
 endif()

@@ -15,7 +15,7 @@ function(libfit_bench name)
   libfit_warnings(${name})
 endfunction()
 
-libfit_bench(runtime_bench runtime_bench.cpp LIBS libfit::runtime)
+libfit_bench(runtime_bench runtime_bench.cpp LIBS libfit::runtime libfit::export)
 if(TARGET libfit_io)
   libfit_bench(io_bench io_bench.cpp LIBS libfit::io)
 endif()

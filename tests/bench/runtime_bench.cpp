@@ -16,6 +16,7 @@
 #include <random>
 #include <vector>
 
+#include "libfit/export/comp_file_writer.hpp"
 #include "libfit/model/paper.hpp"
 #include "libfit/runtime/compensator.hpp"
 #include "runtime/fixtures.hpp"
@@ -161,9 +162,9 @@ struct Setup {
   Setup() {
     rt::LoadError e;
     // Through the file, as a controller would.
-    if (paper.Load(rt::SerializeCompFile(rt::testing::PaperComp()), Eq9Options(), &e) != rt::LoadStatus::kOk ||
-        general.Load(rt::SerializeCompFile(BenchGeneral()), Eq9Options(), &e) != rt::LoadStatus::kOk ||
-        paper_exact.Load(rt::SerializeCompFile(rt::testing::PaperComp()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk) {
+    if (paper.Load(libfit::exporter::SerializeCompFile(rt::testing::PaperComp()), Eq9Options(), &e) != rt::LoadStatus::kOk ||
+        general.Load(libfit::exporter::SerializeCompFile(BenchGeneral()), Eq9Options(), &e) != rt::LoadStatus::kOk ||
+        paper_exact.Load(libfit::exporter::SerializeCompFile(rt::testing::PaperComp()), rt::CompensatorOptions{}, &e) != rt::LoadStatus::kOk) {
       std::fprintf(stderr, "load failed: %s\n", e.Format().c_str());
       std::exit(1);
     }

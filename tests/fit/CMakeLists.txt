@@ -5,7 +5,7 @@ libfit_test(fit_cli_test cli_test.cpp LIBS libfit::fit libfit::sim libfit::runti
 libfit_test(fit_holdout_test holdout_test.cpp LIBS libfit::fit libfit::sim)
 libfit_test(fit_level_test level_test.cpp LIBS libfit::fit libfit::sim)
 find_package(nlohmann_json REQUIRED)
-libfit_test(fit_diff_cli_test diff_cli_test.cpp LIBS libfit::runtime libfit::model nlohmann_json::nlohmann_json)
+libfit_test(fit_diff_cli_test diff_cli_test.cpp LIBS libfit::runtime libfit::export libfit::model nlohmann_json::nlohmann_json)
 libfit_test(fit_export_cli_test export_cli_test.cpp LIBS libfit::fit libfit::sim libfit::runtime libfit::io)
 libfit_test(fit_weights_test weights_test.cpp LIBS libfit::fit)
 libfit_test(fit_timing_test timing_test.cpp LIBS libfit::fit libfit::sim)

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "libfit/model/paper.hpp"
+#include "libfit/export/comp_file_writer.hpp"
 #include "libfit/runtime/comp_file.hpp"
 
 namespace {
@@ -46,7 +47,7 @@ class DiffCli : public ::testing::Test {
     f.provenance.created_utc = "2026-01-01T00:00:00Z";
     f.provenance.toolkit_version = "test";
     const std::string p = (dir_ / name).string();
-    std::ofstream(p) << rt::SerializeCompFile(f);
+    std::ofstream(p) << libfit::exporter::SerializeCompFile(f);
     return p;
   }
   int Run(const std::string& args, nlohmann::json* out = nullptr) {

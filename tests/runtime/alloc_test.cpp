@@ -11,6 +11,7 @@
 #include <random>
 
 #include "fixtures.hpp"
+#include "libfit/export/comp_file_writer.hpp"
 #include "libfit/runtime/compensator.hpp"
 #include "sweep.hpp"
 
@@ -52,6 +53,8 @@ void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::f
 
 namespace libfit::runtime {
 namespace {
+
+using exporter::SerializeCompFile;
 
 TEST(RuntimeAllocations, PerCycleCallsAllocateNothing) {
   for (const int variant : {0, 1, 2, 3}) {  // paper / general model, Eq. 9 / exact motor-z inverse

@@ -14,12 +14,17 @@
 #include <sstream>
 
 #include "fixtures.hpp"
+#include "libfit/export/comp_file_writer.hpp"
+#include "libfit/export/legacy.hpp"
 #include "libfit/runtime/compensator.hpp"
 #include "libfit/model/paper.hpp"
-#include "libfit/runtime/legacy.hpp"
 
 namespace libfit::runtime {
 namespace {
+
+using exporter::LegacyCHeader;
+using exporter::LegacyCsv;
+using exporter::SerializeCompFile;
 
 const std::string kDeflect = std::string(LIBFIT_BINARY_DIR) + "/apps/deflect";
 

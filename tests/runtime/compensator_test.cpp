@@ -10,12 +10,14 @@
 #include <vector>
 
 #include "fixtures.hpp"
+#include "libfit/export/comp_file_writer.hpp"
 #include "libfit/runtime/compensator.hpp"
 #include "sweep.hpp"
 
 namespace libfit::runtime {
 namespace {
 
+using exporter::SerializeCompFile;
 using testing::GeneralComp;
 using testing::PaperComp;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

@@ -12,7 +12,6 @@
 
 #include "comp_file_internal.hpp"
 #include "envelope_grid.hpp"
-#include "libfit/runtime/legacy.hpp"
 #include "libfit/runtime/sha256.hpp"
 
 namespace libfit::runtime {
@@ -51,8 +50,6 @@ std::string LoadError::Format() const {
 
 namespace {
 
-constexpr const char* kChecksumKey = "checksum_sha256";
-
 std::string Num(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.6g", v);
@@ -61,7 +58,7 @@ std::string Num(double v) {
 
 }  // namespace
 
-Model internal::PruneModel(const Model& in) {
+Model PruneModel(const Model& in) {
   const auto& vars = in.variables();
   std::vector<bool> used(vars.size(), false);
   for (std::size_t k = 0; k < 3 && k < vars.size(); ++k) used[k] = true;
@@ -92,7 +89,6 @@ Model internal::PruneModel(const Model& in) {
 }
 
 namespace {
-using internal::PruneModel;
 
 // ------------------------------------------------------------ validation
 
@@ -201,105 +197,9 @@ LoadStatus internal::ValidateContent(const Model& m, const CompFile& f, LoadErro
   return internal::CheckMonotone(m, f.envelope, 1.0, e);
 }
 
-namespace {
-using internal::ValidateContent;
-
-// ------------------------------------------------------------ writer
-
-Json BasisToJson(const Basis& b) {
-  Json j = Json::Object();
-  j.Set("basis", std::string(model::ToString(b.kind())));
-  switch (b.kind()) {
-    case BasisKind::kPower:
-      j.Set("powers", Json::NumberArray(b.params().begin(), b.params().end()));
-      j.Set("scale", b.scale());
-      break;
-    case BasisKind::kChebyshev:
-      j.Set("order", b.order());
-      j.Set("lo", b.lo());
-      j.Set("hi", b.hi());
-      break;
-    case BasisKind::kLagrange:
-    case BasisKind::kCubicSpline:
-      j.Set("nodes", Json::NumberArray(b.params().begin(), b.params().end()));
-      break;
-    case BasisKind::kPaperSextic: break;
-    case BasisKind::kPeriodicSpline:
-    case BasisKind::kFourier:
-    case BasisKind::kFourierAc: j.Set("order", b.order()); break;
-    case BasisKind::kIndicator:
-      j.Set("levels", Json::NumberArray(b.params().begin(), b.params().end()));
-      break;
-  }
-  return j;
-}
-
-Json ModelToJson(const Model& m) {
-  Json blocks = Json::Array();
-  for (const auto& b : m.blocks()) {
-    Json jb = Json::Object();
-    jb.Set("name", b.name);
-    Json factors = Json::Array();
-    for (const auto& f : b.factors) {
-      Json jf = Json::Object();
-      jf.Set("variable", m.variables()[static_cast<std::size_t>(f.variable)]);
-      Json jbasis = BasisToJson(f.basis);
-      for (auto& kv : jbasis.members()) jf.Set(kv.first, std::move(kv.second));
-      factors.Push(std::move(jf));
-    }
-    jb.Set("factors", std::move(factors));
-    const auto first = m.coefficients().begin() + b.offset;
-    jb.Set("coefficients_mm", Json::NumberArray(first, first + b.size));
-    blocks.Push(std::move(jb));
-  }
-  Json j = Json::Object();
-  j.Set("blocks", std::move(blocks));
-  return j;
-}
-
-Json LegacyToJson(const LegacyTable& t, double x_max_mm, double z_max_mm) {
-  Json j = Json::Object();
-  j.Set("model", "paper");
-  j.Set("x_max_mm", x_max_mm);
-  j.Set("z_max_mm", z_max_mm);
-  j.Set("theta_nodes_deg", Json::NumberArray(model::kPaperThetaNodesDeg.begin(), model::kPaperThetaNodesDeg.end()));
-  const double zn[3] = {0.0, z_max_mm / 2.0, z_max_mm};
-  j.Set("z_nodes_mm", Json::NumberArray(zn, zn + 3));
-  Json rows = Json::Array();
-  for (const auto& row : t.delta_mm) rows.Push(Json::NumberArray(row.begin(), row.end()));
-  j.Set("delta_mm", std::move(rows));
-  j.Set("projection_rms_mm", t.projection_rms_mm);
-  j.Set("projection_max_abs_mm", t.projection_max_abs_mm);
-  j.Set("projection_grid_points", t.grid_points);
-  return j;
-}
-
-Json ProvenanceToJson(const Provenance& p) {
-  Json j = Json::Object();
-  j.Set("robot_id", p.robot_id);
-  j.Set("created_utc", p.created_utc);
-  j.Set("toolkit_version", p.toolkit_version);
-  Json inputs = Json::Array();
-  for (const auto& f : p.inputs) {
-    Json jf = Json::Object();
-    jf.Set("path", f.path);
-    jf.Set("sha256", f.sha256);
-    jf.Set("rows", f.rows);
-    inputs.Push(std::move(jf));
-  }
-  j.Set("inputs", std::move(inputs));
-  Json meta = Json::Object();
-  for (const auto& kv : p.metadata) meta.members().emplace_back(kv.first, kv.second);  // map keys: unique
-  j.Set("log_metadata", std::move(meta));
-  j.Set("fit_summary", p.fit_summary.is_null() ? Json::Object() : p.fit_summary);
-  return j;
-}
-
-std::string Checksum(const Json& root_without_checksum) {
+std::string CompFileChecksum(const Json& root_without_checksum) {
   return Sha256Hex(WriteJson(root_without_checksum, JsonStyle::kCompact));
 }
-
-}  // namespace
 
 bool ValidateCompFile(const CompFile& file, std::string* error) {
   LoadError e;
@@ -310,41 +210,11 @@ bool ValidateCompFile(const CompFile& file, std::string* error) {
     if (error != nullptr) *error = std::string("invalid model: ") + ex.what();
     return false;
   }
-  if (ValidateContent(pruned, file, &e) != LoadStatus::kOk) {
+  if (internal::ValidateContent(pruned, file, &e) != LoadStatus::kOk) {
     if (error != nullptr) *error = e.message;
     return false;
   }
   return true;
-}
-
-std::string SerializeCompFile(const CompFile& file) {
-  const Model m = PruneModel(file.model);
-  LoadError e;
-  if (ValidateContent(m, file, &e) != LoadStatus::kOk)
-    throw std::invalid_argument("invalid compensation file content: " + e.message);
-  const LegacyTable legacy = ProjectToPaper(m, file.envelope, file.x_max_mm, file.z_max_mm);
-
-  Json root = Json::Object();
-  root.Set("format", std::string(kCompFormat));
-  Json inputs = Json::Array();
-  for (const auto& v : m.variables()) inputs.Push(v);
-  root.Set("inputs", std::move(inputs));
-  root.Set("x_max_mm", file.x_max_mm);
-  root.Set("z_max_mm", file.z_max_mm);
-  Json env = Json::Object();
-  for (const auto& r : file.envelope) {
-    Json jr = Json::Object();
-    jr.Set("min", r.min);
-    jr.Set("max", r.max);
-    env.Set(r.name, std::move(jr));
-  }
-  root.Set("envelope", std::move(env));
-  root.Set("model", ModelToJson(m));
-  root.Set("legacy", LegacyToJson(legacy, file.x_max_mm, file.z_max_mm));
-  root.Set("provenance", ProvenanceToJson(file.provenance));
-  const std::string sum = Checksum(root);
-  root.Set(kChecksumKey, sum);
-  return WriteJson(root, JsonStyle::kPretty);
 }
 
 // ------------------------------------------------------------ loader
@@ -739,15 +609,15 @@ LoadStatus LoadImpl(std::string_view text, CompFile* out, LoadError* e) {
     e->message = "file is not in canonical form (edited after export?); re-export it with deflect";
     return e->status;
   }
-  const Json* sum = r.Get(root, "", kChecksumKey, Json::Type::kString);
+  const Json* sum = r.Get(root, "", kCompChecksumKey, Json::Type::kString);
   if (sum == nullptr) return e->status;
   {
     // The checksum covers the document without its own member: take it out
     // (no copy of the document: a large file stays one DOM in memory).
     const std::string said = sum->string();
     const std::size_t sum_offset = sum->offset();
-    root.Erase(kChecksumKey);
-    const std::string actual = Checksum(root);
+    root.Erase(kCompChecksumKey);
+    const std::string actual = CompFileChecksum(root);
     if (actual != said) {
       e->status = LoadStatus::kChecksumMismatch;
       LineColumn(text, sum_offset, &e->line, &e->column);
@@ -759,7 +629,7 @@ LoadStatus LoadImpl(std::string_view text, CompFile* out, LoadError* e) {
   if (!r.Stroke(root, "x_max_mm", &f.x_max_mm) || !r.Stroke(root, "z_max_mm", &f.z_max_mm)) return e->status;
   if (!r.ReadModel(root, &f) || !r.ReadEnvelope(root, &f) || !r.ReadLegacy(root, &f) || !r.ReadProvenance(root, &f))
     return e->status;
-  if (ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
+  if (internal::ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
   {
     std::string why;
     if (!internal::LegacyAgrees(f.model, f.envelope, f.x_max_mm, f.z_max_mm, f.legacy, &why)) {

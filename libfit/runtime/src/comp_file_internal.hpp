@@ -1,4 +1,4 @@
-// Internal: shared by the writer/loader (comp_file.cpp) and the Compensator.
+// Internal: shared by the loader (comp_file.cpp) and the Compensator.
 #pragma once
 
 #include <string>
@@ -8,9 +8,6 @@
 
 namespace libfit::runtime::internal {
 
-// Only compensable blocks, only the variables they use (z, x, theta first).
-model::Model PruneModel(const model::Model& in);
-
 // Validates file content with an already pruned model (finite values,
 // ranges, envelope coverage, monotonicity). Fills *e on failure.
 LoadStatus ValidateContent(const model::Model& pruned, const CompFile& f, LoadError* e);
@@ -19,10 +16,13 @@ LoadStatus ValidateContent(const model::Model& pruned, const CompFile& f, LoadEr
 // between z nodes): sign +1 for Eq. 9, -1 for the exact motor-z inverse.
 LoadStatus CheckMonotone(const model::Model& m, const std::vector<ChannelRange>& env, double sign, LoadError* e);
 
-// The stored legacy table agrees with the projection of the model: what the
-// two tables predict over the projection grid differs by at most 1e-6 mm
-// (+ 1e-6 of the largest |dz|), and the projection figures match. False with
-// a message otherwise (an edited file whose checksum was recomputed).
+// The stored legacy table is the model's projection, checked without a
+// least-squares solve (legacy_residual.cpp): over the projection grid the
+// residual dz_model - dz_paper(stored) has no component along any paper
+// regressor above tol = 1e-6 mm + 1e-6 of the largest |dz| (rms over the
+// grid), and the stated rms / max / grid points are what the stored table
+// leaves (within tol + 1e-6 relative). False with a message otherwise (an
+// edited file whose checksum was recomputed).
 bool LegacyAgrees(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm, double z_max_mm,
                   const LegacyTable& stored, std::string* why);
 

@@ -63,7 +63,7 @@ LoadStatus Compensator::Load(const CompFile& file, const CompensatorOptions& opt
   }
   try {
     CompFile f = file;
-    f.model = internal::PruneModel(file.model);
+    f.model = PruneModel(file.model);
     if (internal::ValidateContent(f.model, f, e) != LoadStatus::kOk) return e->status;
     if (!options.eq9 && internal::CheckMonotone(f.model, f.envelope, -1.0, e) != LoadStatus::kOk)
       return e->status;

@@ -1,7 +1,8 @@
 // SHA-256 of offline inputs (provenance hashes of logs and tracker exports)
 // through OpenSSL's libcrypto, about 3x the speed of the runtime's own
 // standard-library SHA-256 (libfit/runtime/sha256.hpp), which a controller
-// keeps so it links nothing else. tests/io/sha256_test.cpp checks both agree.
+// keeps so it links nothing else; the hex is that module's ToHex (one
+// encoder). tests/io/sha256_test.cpp checks both agree.
 #pragma once
 
 #include <cstddef>

@@ -1,8 +1,9 @@
 // The compensation file (schema "deflect-comp/1"): what the field engineer
-// hands to the robot controller. One writer (SerializeCompFile, used by the
-// fitter; the CLI writes its text with its other outputs, atomically) and one
-// loader (LoadCompFile, used by the runtime Compensator and the CLI). Layout
-// and rules: docs/comp_file.md.
+// hands to the robot controller. The schema types and the loader
+// (LoadCompFile, used by the runtime Compensator and the CLI) live here; the
+// one writer is offline (libfit/export/comp_file_writer.hpp
+// SerializeCompFile, used by the fitter; the CLI writes its text with its
+// other outputs, atomically). Layout and rules: docs/comp_file.md.
 //
 // The file is the pretty canonical JSON of json.hpp (WriteJson kPretty) and
 // carries "checksum_sha256": the SHA-256 of the compact canonical JSON
@@ -78,18 +79,24 @@ struct CompFile {
   std::vector<ChannelRange> envelope;
   Provenance provenance;
   // Output only: SerializeCompFile computes it from model + envelope
-  // (ProjectToPaper); LoadCompFile fills it from the file.
+  // (libfit/export ProjectToPaper); LoadCompFile fills it from the file.
   LegacyTable legacy;
 };
 
+// What the file stores of a model: only blocks with compensable == true,
+// only the variables they use (z_mm, x_mm, theta_deg always first).
+model::Model PruneModel(const model::Model& in);
+
 // Configuration-time validation of the content (finite numbers, min <= max,
 // envelope covers the model's variables, strokes > 0, z' = z_r + dz strictly
-// increasing in z_r over the envelope). Returns false with a message.
+// increasing in z_r over the envelope). Returns false with a message. The
+// writer refuses what it refuses.
 bool ValidateCompFile(const CompFile& file, std::string* error);
 
-// Canonical file text (pretty JSON + checksum). Throws std::invalid_argument
-// when ValidateCompFile fails.
-std::string SerializeCompFile(const CompFile& file);
+// The member holding the checksum, and the checksum of a document without
+// it: lower-case hex SHA-256 of its compact canonical JSON.
+inline constexpr const char* kCompChecksumKey = "checksum_sha256";
+std::string CompFileChecksum(const Json& root_without_checksum);
 
 enum class LoadStatus : int {
   kOk = 0,

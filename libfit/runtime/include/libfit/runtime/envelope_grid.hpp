@@ -1,5 +1,6 @@
 // Grids filling a compensation envelope, shared by the monotonicity check
-// (comp_file.cpp), the legacy projection (legacy.cpp) and `deflect diff`.
+// (comp_file.cpp), the legacy projection grid (legacy_residual.hpp, also
+// used by libfit/export) and `deflect diff`.
 #pragma once
 
 #include <string>

@@ -1,4 +1,6 @@
-#include "libfit/runtime/legacy.hpp"
+#include "libfit/export/legacy.hpp"
+
+#include <Eigen/Dense>
 
 #include <algorithm>
 #include <array>
@@ -6,53 +8,17 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "comp_file_internal.hpp"
 #include "libfit/model/paper.hpp"
-#include "envelope_grid.hpp"
+#include "libfit/runtime/envelope_grid.hpp"
 
-namespace libfit::runtime {
+namespace libfit::exporter {
+
+using runtime::CompFile;
+using runtime::LegacyTable;
+
 namespace {
 
 constexpr int kN = 12;
-using Mat = std::array<std::array<double, kN>, kN>;
-
-// Cyclic Jacobi eigen-decomposition of a symmetric matrix: a = V diag(w) V^T.
-void SymmetricEigen(Mat a, std::array<double, kN>* w, Mat* v) {
-  for (int i = 0; i < kN; ++i)
-    for (int j = 0; j < kN; ++j) (*v)[i][j] = i == j ? 1.0 : 0.0;
-  for (int sweep = 0; sweep < 100; ++sweep) {
-    double off = 0.0, diag = 0.0;
-    for (int i = 0; i < kN; ++i) {
-      diag += a[i][i] * a[i][i];
-      for (int j = i + 1; j < kN; ++j) off += a[i][j] * a[i][j];
-    }
-    if (off <= 1e-30 * diag || off == 0.0) break;
-    for (int p = 0; p < kN; ++p) {
-      for (int q = p + 1; q < kN; ++q) {
-        if (a[p][q] == 0.0) continue;
-        const double theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
-        const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
-        for (int k = 0; k < kN; ++k) {  // columns p, q
-          const double akp = a[k][p], akq = a[k][q];
-          a[k][p] = c * akp - s * akq;
-          a[k][q] = s * akp + c * akq;
-        }
-        for (int k = 0; k < kN; ++k) {  // rows p, q
-          const double apk = a[p][k], aqk = a[q][k];
-          a[p][k] = c * apk - s * aqk;
-          a[q][k] = s * apk + c * aqk;
-        }
-        for (int k = 0; k < kN; ++k) {
-          const double vkp = (*v)[k][p], vkq = (*v)[k][q];
-          (*v)[k][p] = c * vkp - s * vkq;
-          (*v)[k][q] = s * vkp + c * vkq;
-        }
-      }
-    }
-  }
-  for (int i = 0; i < kN; ++i) (*w)[i] = a[i][i];
-}
 
 std::string Fmt(double v) {
   char buf[64];
@@ -81,73 +47,39 @@ std::string FmtC(double v) {
 
 }  // namespace
 
-namespace {
-// The projection grid over the envelope (fewer channel levels when large).
-std::vector<internal::GridAxis> LegacyGrid(const model::Model& m, const std::vector<ChannelRange>& envelope) {
-  internal::GridSizes sizes;
-  sizes.z = kLegacyGridZ;
-  sizes.x = kLegacyGridX;
-  sizes.theta_full = kLegacyGridThetaFull;
-  sizes.channel = kLegacyGridChannel;
-  std::vector<internal::GridAxis> axes;
-  std::string err;
-  for (;;) {
-    if (!internal::BuildGrid(m, envelope, sizes, &axes, &err)) throw std::invalid_argument(err);
-    if (internal::GridPoints(axes) <= kLegacyMaxGridPoints || sizes.channel <= 2) break;
-    --sizes.channel;
-  }
-  return axes;
-}
-}  // namespace
-
-LegacyTable ProjectToPaper(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm,
+LegacyTable ProjectToPaper(const model::Model& m, const std::vector<runtime::ChannelRange>& envelope, double x_max_mm,
                            double z_max_mm) {
   const model::Model paper = model::PaperModel(x_max_mm, z_max_mm, model::Deltas{});
   if (paper.num_coefficients() != kN) throw std::logic_error("PaperModel does not have 12 coefficients");
-  const std::vector<internal::GridAxis> axes = LegacyGrid(m, envelope);
-  // The paper model sees only z, x, theta (slots 0..2 of both models).
-  Mat ata{};
-  std::array<double, kN> atb{};
-  std::array<double, kN> row{};
-  long n = 0;
-  internal::ForEachGridPoint(axes, [&](const double* in) {
+  // Normal equations over the grid; the paper model sees only z, x, theta
+  // (slots 0..2 of both models).
+  Eigen::Matrix<double, kN, kN> ata = Eigen::Matrix<double, kN, kN>::Zero();
+  Eigen::Matrix<double, kN, 1> atb = Eigen::Matrix<double, kN, 1>::Zero();
+  Eigen::Matrix<double, kN, 1> row;
+  runtime::ForEachGridPoint(runtime::LegacyGrid(m, envelope), [&](const double* in) {
     const double y = m.Evaluate(in);
     paper.DesignRow(in, row.data());
-    for (int i = 0; i < kN; ++i) {
-      atb[i] += row[i] * y;
-      for (int j = i; j < kN; ++j) ata[i][j] += row[i] * row[j];
-    }
-    ++n;
+    atb += row * y;
+    ata.noalias() += row * row.transpose();
   });
-  for (int i = 0; i < kN; ++i)
-    for (int j = 0; j < i; ++j) ata[i][j] = ata[j][i];
-  std::array<double, kN> w{};
-  Mat v{};
-  SymmetricEigen(ata, &w, &v);
-  double wmax = 0.0;
-  for (double e : w) wmax = std::max(wmax, std::abs(e));
-  std::array<double, kN> c{};
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kN, kN>> eig(ata);
+  if (eig.info() != Eigen::Success) throw std::runtime_error("legacy projection: eigen-decomposition failed");
+  const auto& w = eig.eigenvalues();
+  const auto& v = eig.eigenvectors();
+  const double wmax = w.cwiseAbs().maxCoeff();
+  Eigen::Matrix<double, kN, 1> c = Eigen::Matrix<double, kN, 1>::Zero();
   for (int k = 0; k < kN; ++k) {
     if (!(w[k] > 1e-12 * wmax)) continue;  // direction the envelope does not determine: minimum norm
-    double proj = 0.0;
-    for (int i = 0; i < kN; ++i) proj += v[i][k] * atb[i];
-    for (int i = 0; i < kN; ++i) c[i] += v[i][k] * proj / w[k];
+    c += v.col(k) * (v.col(k).dot(atb) / w[k]);
   }
   LegacyTable t;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 4; ++j) t.delta_mm[i][j] = c[4 * i + j];
-  double ss = 0.0, mx = 0.0;
-  internal::ForEachGridPoint(axes, [&](const double* in) {
-    paper.DesignRow(in, row.data());
-    double yp = 0.0;
-    for (int i = 0; i < kN; ++i) yp += row[i] * c[i];
-    const double r = m.Evaluate(in) - yp;
-    ss += r * r;
-    mx = std::max(mx, std::abs(r));
-  });
-  t.projection_rms_mm = n > 0 ? std::sqrt(ss / n) : 0.0;
-  t.projection_max_abs_mm = mx;
-  t.grid_points = n;
+    for (int j = 0; j < 4; ++j) t.delta_mm[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] = c[4 * i + j];
+  // The figures the loader recomputes from the stored table (one evaluation).
+  const runtime::LegacyResidual r = runtime::EvaluateLegacyTable(m, envelope, x_max_mm, z_max_mm, t.delta_mm);
+  t.projection_rms_mm = r.rms_mm;
+  t.projection_max_abs_mm = r.max_abs_mm;
+  t.grid_points = r.grid_points;
   return t;
 }
 
@@ -161,7 +93,7 @@ struct InverseLanding {
 InverseLanding Landing(const CompFile& f) {
   const model::Model paper = model::PaperModel(f.x_max_mm, f.z_max_mm, f.legacy.delta_mm);
   InverseLanding r;
-  internal::ForEachGridPoint(LegacyGrid(paper, f.envelope), [&](const double* in) {
+  runtime::ForEachGridPoint(runtime::LegacyGrid(paper, f.envelope), [&](const double* in) {
     double v[model::kMaxVariables];
     for (int k = 0; k < paper.num_variables(); ++k) v[k] = in[k];
     const double z_r = v[0];
@@ -287,49 +219,4 @@ static inline double deflect_z_cmd_eq9_mm(double z_r_mm, double x_mm, double the
   return s;
 }
 
-bool internal::LegacyAgrees(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm,
-                            double z_max_mm, const LegacyTable& stored, std::string* why) {
-  const LegacyTable fresh = ProjectToPaper(m, envelope, x_max_mm, z_max_mm);
-  // Compare what the two tables predict over the grid, not the deltas: a
-  // direction the envelope leaves undetermined may differ between builds.
-  const model::Model paper = model::PaperModel(x_max_mm, z_max_mm, model::Deltas{});
-  std::array<double, kN> d{}, row{};
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 4; ++j) d[4 * i + j] = stored.delta_mm[i][j] - fresh.delta_mm[i][j];
-  double worst = 0.0, scale = 0.0;
-  std::array<double, model::kMaxVariables> worst_at{};
-  internal::ForEachGridPoint(LegacyGrid(m, envelope), [&](const double* in) {
-    paper.DesignRow(in, row.data());
-    double diff = 0.0;
-    for (int i = 0; i < kN; ++i) diff += row[i] * d[i];
-    scale = std::max(scale, std::abs(m.Evaluate(in)));
-    if (std::abs(diff) > worst) {
-      worst = std::abs(diff);
-      for (int k = 0; k < m.num_variables() && k < model::kMaxVariables; ++k) worst_at[static_cast<std::size_t>(k)] = in[k];
-    }
-  });
-  const double tol = 1e-6 + 1e-6 * scale;  // mm; far above the rounding of another build
-  auto num = [](double v) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.6g", v);
-    return std::string(b);
-  };
-  if (worst > tol) {
-    *why = "\"legacy.delta_mm\" contradicts the model's coefficients: the paper table differs from the "
-           "model's projection by " + num(worst) + " mm at z_mm=" + num(worst_at[0]) + ", x_mm=" + num(worst_at[1]) +
-           ", theta_deg=" + num(worst_at[2]) + " (edited file?); re-export it with deflect";
-    return false;
-  }
-  auto close = [&](double a, double b) { return std::abs(a - b) <= tol + 1e-6 * std::abs(b); };
-  if (!close(stored.projection_rms_mm, fresh.projection_rms_mm) ||
-      !close(stored.projection_max_abs_mm, fresh.projection_max_abs_mm) || stored.grid_points != fresh.grid_points) {
-    *why = "\"legacy\" projection figures contradict the model: rms " + num(stored.projection_rms_mm) + " / max " +
-           num(stored.projection_max_abs_mm) + " mm / " + std::to_string(stored.grid_points) +
-           " points stated, the model gives " + num(fresh.projection_rms_mm) + " / " + num(fresh.projection_max_abs_mm) +
-           " mm / " + std::to_string(fresh.grid_points) + "; re-export it with deflect";
-    return false;
-  }
-  return true;
-}
-
-}  // namespace libfit::runtime
+}  // namespace libfit::exporter
