@@ -18,11 +18,11 @@ LoadStatus CheckMonotone(const model::Model& m, const std::vector<ChannelRange>&
 
 // The stored legacy table is the model's projection, checked without a
 // least-squares solve (legacy_residual.cpp): over the projection grid the
-// residual dz_model - dz_paper(stored) has no component along any paper
-// regressor above tol = 1e-6 mm + 1e-6 of the largest |dz| (rms over the
-// grid), and the stated rms / max / grid points are what the stored table
-// leaves (within tol + 1e-6 relative). False with a message otherwise (an
-// edited file whose checksum was recomputed).
+// least-squares correction of any single delta (LegacyResidual::correction_mm)
+// changes dz by at most tol = 1e-6 mm + 1e-6 of the largest |dz|, and the
+// stated rms / max / grid points are what the stored table leaves (within
+// tol + 1e-6 relative). False with a message otherwise (an edited file whose
+// checksum was recomputed).
 bool LegacyAgrees(const model::Model& m, const std::vector<ChannelRange>& envelope, double x_max_mm, double z_max_mm,
                   const LegacyTable& stored, std::string* why);
 
