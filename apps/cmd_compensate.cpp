@@ -104,7 +104,7 @@ int Run(const Args& a) {
     std::uint32_t flags;
     double v1, v2;
     if (a.forward) {
-      const rt::ForwardOutput f = comp.Forward(z, x, th, ch.data());
+      const rt::ForwardResult f = comp.Forward(z, x, th, ch.data());
       st = f.status;
       flags = f.flags;
       v1 = f.z_mm;

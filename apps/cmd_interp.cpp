@@ -308,7 +308,7 @@ int Run(const Options& o) {
     ip.Restart();
     ip.SetOverride(100.0);
     ip.Resume();
-    if (loop) comp.Reset();  // the dry run (Load) and Restart used the compensator
+    if (loop) comp.Reset();  // each run from the start pose: Restart and an earlier run moved the rate limiter
     auto emit = [&](const li::JointSetpoint& sp) {
       std::string e;
       if (!sp.ptp) {
@@ -348,9 +348,9 @@ int Run(const Options& o) {
         ++res.events_applied;
       }
       if (ip.paused()) res.paused_s += ts;
-      const li::Status st = ip.tick(&sp);
+      const li::Status st = ip.Tick(&sp);
       if (st != li::Status::kWorking && st != li::Status::kFinished && st != li::Status::kCompensationFailed)
-        throw InputError(o.path, 0, 0, std::string("interpolation stopped: ") + li::StatusName(st));
+        throw InputError(o.path, 0, 0, std::string("interpolation stopped: ") + li::ToString(st));
       t_now = sp.t_s;
       if (os) {
         for (int k : {sp.segment, sp.segment_prev}) {
@@ -391,7 +391,7 @@ int Run(const Options& o) {
   json rep;
   rep["format"] = "deflect-interp-report/1";
   rep["path_file"] = o.path;
-  rep["method"] = li::MethodName(method);
+  rep["method"] = li::ToString(method);
   rep["sample_time_s"] = prog.sample_time_s;
   rep["filter_order"] = prog.filter_order;
   rep["cycle_time_s"] = T(cycle);
@@ -406,7 +406,7 @@ int Run(const Options& o) {
   json segs = json::array();
   for (int k = 0; k < n; ++k) {
     const auto& pl = ip.plan().segments[k];
-    segs.push_back({{"index", k + 1}, {"type", li::SegmentTypeName(geo[k].type)}, {"start_s", T(seg_t0[k])},
+    segs.push_back({{"index", k + 1}, {"type", li::ToString(geo[k].type)}, {"start_s", T(seg_t0[k])},
                     {"end_s", T(seg_t1[k])}, {"overlap_s", T(pl.overlap_samples * prog.sample_time_s)},
                     {"speed_scale", pl.speed_scale}});
   }

@@ -2,7 +2,8 @@
 // compensator in the interpolation loop (docs/runtime.md). Header-only and
 // self-contained so that a controller can copy it; libfit::interp itself does
 // not depend on libfit::runtime. Real time: Inverse() is noexcept and
-// allocates nothing.
+// allocates nothing. Preview() (Interpolator::Load's dry run) runs on a copy
+// of the compensator taken at construction: construct it after loading.
 #pragma once
 
 #include <array>
@@ -16,7 +17,7 @@ class LoopCompensator final : public libfit::interp::ZCompensator {
  public:
   static constexpr int kMaxChannels = libfit::runtime::Compensator::kMaxChannels;
 
-  explicit LoopCompensator(libfit::runtime::Compensator* comp) noexcept : comp_(comp) {}
+  explicit LoopCompensator(libfit::runtime::Compensator* comp) : comp_(comp), probe_(*comp) {}
 
   // Extra channel k (the order of Compensator::channel_names()), e.g. payload_kg.
   void SetChannel(int k, double value) noexcept {
@@ -33,7 +34,16 @@ class LoopCompensator final : public libfit::interp::ZCompensator {
     return true;
   }
 
-  // The result of the last call and the model inputs it was given.
+  // Inverse on the copy with a fresh rate limiter: *comp keeps its state.
+  bool Preview(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) const noexcept override {
+    probe_.Reset();
+    const libfit::runtime::InverseResult r = probe_.Inverse(z_r_mm, x_mm, theta_deg, channels_.data());
+    if (static_cast<int>(r.status) < 0) return false;
+    *z_cmd_mm = r.z_cmd_mm;
+    return true;
+  }
+
+  // The result of the last Inverse call and the model inputs it was given.
   const libfit::runtime::InverseResult& last() const noexcept { return last_; }
   double last_x_mm() const noexcept { return last_x_mm_; }
   double last_theta_deg() const noexcept { return last_theta_deg_; }
@@ -42,6 +52,7 @@ class LoopCompensator final : public libfit::interp::ZCompensator {
 
  private:
   libfit::runtime::Compensator* comp_;
+  mutable libfit::runtime::Compensator probe_;  // Preview's copy
   std::array<double, kMaxChannels> channels_{};
   libfit::runtime::InverseResult last_{};
   double last_x_mm_ = 0.0, last_theta_deg_ = 0.0;

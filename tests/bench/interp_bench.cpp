@@ -94,7 +94,7 @@ Latency MeasureTicks(li::Interpolator& ip, int runs) {
     ip.Restart();
     for (;;) {
       const auto t0 = std::chrono::steady_clock::now();
-      const li::Status st = ip.tick(&sp);
+      const li::Status st = ip.Tick(&sp);
       const auto t1 = std::chrono::steady_clock::now();
       ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
       if (st != li::Status::kWorking) break;
@@ -124,7 +124,7 @@ Motion RunOurs(const li::Program& p, li::Method m) {
   Motion r;
   li::JointSetpoint sp;
   for (;;) {
-    const li::Status st = ip.tick(&sp);
+    const li::Status st = ip.Tick(&sp);
     r.max_dev_mm = std::max(r.max_dev_mm, li::PathDistance(geo, sp.tcp.x_mm, sp.tcp.y_mm));
     if (st != li::Status::kWorking) break;
   }
@@ -175,7 +175,7 @@ li::Interpolator* g_dual_comp = nullptr;
 void TickLoop(benchmark::State& state, li::Interpolator* ip) {
   li::JointSetpoint sp;
   for (auto _ : state) {
-    if (ip->tick(&sp) != li::Status::kWorking) ip->Restart();
+    if (ip->Tick(&sp) != li::Status::kWorking) ip->Restart();
     benchmark::DoNotOptimize(sp);
   }
 }
@@ -187,7 +187,7 @@ BENCHMARK(BM_TickDualComp);
 void BM_TickSingle(benchmark::State& state) {
   li::JointSetpoint sp;
   for (auto _ : state) {
-    if (g_single->tick(&sp) != li::Status::kWorking) g_single->Restart();
+    if (g_single->Tick(&sp) != li::Status::kWorking) g_single->Restart();
     benchmark::DoNotOptimize(sp);
   }
 }
@@ -196,7 +196,7 @@ BENCHMARK(BM_TickSingle);
 void BM_TickDual(benchmark::State& state) {
   li::JointSetpoint sp;
   for (auto _ : state) {
-    if (g_dual->tick(&sp) != li::Status::kWorking) g_dual->Restart();
+    if (g_dual->Tick(&sp) != li::Status::kWorking) g_dual->Restart();
     benchmark::DoNotOptimize(sp);
   }
 }

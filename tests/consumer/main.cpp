@@ -42,7 +42,7 @@ void Expect(bool ok, const char* what) {
 // at configuration time and updated by index in real time.
 class LoopCompensator final : public li::ZCompensator {
  public:
-  explicit LoopCompensator(rt::Compensator* c) : comp_(c) {}
+  explicit LoopCompensator(rt::Compensator* c) : comp_(c), probe_(*c) {}  // c loaded
   // Configuration time: where a named channel lives (-1: the model does not use it).
   int Channel(const char* name) const { return comp_->FindChannel(name); }
   void SetChannel(int index, double value) noexcept {
@@ -55,10 +55,19 @@ class LoopCompensator final : public li::ZCompensator {
     *z_cmd_mm = r.z_cmd_mm;
     return true;
   }
+  // Interpolator::Load's dry run: Inverse on a copy with a fresh rate limiter, *comp_ untouched.
+  bool Preview(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) const noexcept override {
+    probe_.Reset();
+    const rt::InverseResult r = probe_.Inverse(z_r_mm, x_mm, theta_deg, channels_.data());
+    if (static_cast<int>(r.status) < 0) return false;
+    *z_cmd_mm = r.z_cmd_mm;
+    return true;
+  }
   const rt::InverseResult& last() const noexcept { return last_; }
 
  private:
   rt::Compensator* comp_;
+  mutable rt::Compensator probe_;
   std::array<double, rt::Compensator::kMaxChannels> channels_{};
   rt::InverseResult last_{};
 };
@@ -90,7 +99,7 @@ void RunOne(const std::string& path) {
   Expect(inv.status == rt::Status::kOk, "inverse ok inside the envelope");
   Expect(inv.dz_mm > 1.0 && inv.dz_mm < 50.0, "dz is a sag of some mm (fork low: positive)");
   Expect(inv.z_cmd_mm == z_r + inv.dz_mm, "z' = z_r + dz");
-  const rt::ForwardOutput fwd = comp.Forward(inv.z_cmd_mm, x, theta, channels.data());
+  const rt::ForwardResult fwd = comp.Forward(inv.z_cmd_mm, x, theta, channels.data());
   Expect(fwd.status == rt::Status::kOk, "forward ok");
   Expect(std::fabs(fwd.z_mm - z_r) < 1e-9, "forward recovers z_r");
   std::printf("  z_r %.3f mm -> z' %.6f mm (dz %.6f mm) -> z_r %.12f mm\n", z_r, inv.z_cmd_mm, inv.dz_mm, fwd.z_mm);
@@ -122,33 +131,33 @@ void RunOne(const std::string& path) {
   lp.acc_s = lp.dec_s = 0.5;
   prog.segments.push_back(lp);
 
+  comp.Reset();  // the checks above moved the rate limiter: afresh for the motion
   LoopCompensator loop(&comp);
   li::Interpolator ip;
   ip.SetCompensator(&loop);  // before Load
   li::PlanError perr;
-  if (!ip.Load(prog, li::Method::kDual, &perr)) {  // configuration time: allocates, dry-runs the plan
+  // Configuration time: allocates, dry-runs the plan through loop.Preview (comp's state untouched).
+  if (!ip.Load(prog, li::Method::kDual, &perr)) {
     std::fprintf(stderr, "consumer: plan refused: %s\n", perr.Format().c_str());
     ++failures;
     return;
   }
-  comp.Reset();  // the dry run used the compensator: start the rate limiter afresh
-
   li::JointSetpoint sp;
   long ticks = 0, limited = 0;
   double max_forward_err_mm = 0.0, max_dz_mm = 0.0;
   li::Status st = li::Status::kWorking;
   while (st == li::Status::kWorking) {
-    st = ip.tick(&sp);  // real time: no allocation, no exceptions
+    st = ip.Tick(&sp);  // real time: no allocation, no exceptions
     ++ticks;
     if (st != li::Status::kWorking && st != li::Status::kFinished) {
-      std::fprintf(stderr, "consumer: tick %ld: %s\n", ticks, li::StatusName(st));
+      std::fprintf(stderr, "consumer: tick %ld: %s\n", ticks, li::ToString(st));
       ++failures;
       break;
     }
     if (loop.last().status == rt::Status::kLimited) ++limited;
     // send(sp.q[0], sp.q[1], sp.q[2], sp.z_cmd_mm) to the drives here.
     // The position shown to the operator: forward kinematics of what was commanded.
-    const rt::ForwardOutput shown = comp.Forward(sp.z_cmd_mm, sp.q[1], sp.q[0], channels.data());
+    const rt::ForwardResult shown = comp.Forward(sp.z_cmd_mm, sp.q[1], sp.q[0], channels.data());
     if (shown.status == rt::Status::kOk)
       max_forward_err_mm = std::fmax(max_forward_err_mm, std::fabs(shown.z_mm - sp.q[3]));
     else
@@ -158,7 +167,7 @@ void RunOne(const std::string& path) {
   Expect(st == li::Status::kFinished, "motion finished");
   Expect(std::fabs(sp.q[1] - 3000.0) < 1e-6, "arm at 3000 mm at the end");
   Expect(max_forward_err_mm < 1e-9, "operator's z equals the programmed z_r every tick");
-  Expect(limited == 0, "no rate limiting on a 1000 mm/s move");
+  Expect(limited == 0, "no rate limiting on a 1000 mm/s move (the dry run left the limiter alone)");
   // Independent value: at a node of the paper's table (z = z_m/2, theta = 90
   // deg) Eq. 5-8 give dz = (x/x_m)^2 delta[1][2] at that z, which is what the
   // Eq. 9 option applies there (the default evaluates dz at z' instead);
@@ -172,7 +181,7 @@ void RunOne(const std::string& path) {
     Expect(eq9.Load(f, eq9_options, nullptr) == rt::LoadStatus::kOk, "Eq. 9 compensator loads");
     const rt::InverseResult at_node = eq9.Inverse(sp.q[3], sp.q[1], sp.q[0], channels.data());
     Expect(std::fabs(at_node.dz_mm - want) < 1e-9, "Eq. 9 dz at the node = (x/x_m)^2 delta_23 (paper Eq. 5)");
-    const rt::ForwardOutput back = comp.Forward(sp.z_cmd_mm, sp.q[1], sp.q[0], channels.data());
+    const rt::ForwardResult back = comp.Forward(sp.z_cmd_mm, sp.q[1], sp.q[0], channels.data());
     Expect(std::fabs(back.dz_mm - (sp.z_cmd_mm - sp.q[3])) < 1e-9, "the exact command's dz is dz at z'");
   }
   std::printf("  tick loop: %ld ticks (%.3f s), max dz %.6f mm, max |forward(z') - z_r| %.3g mm\n", ticks, sp.t_s,

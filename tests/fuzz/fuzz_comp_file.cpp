@@ -53,7 +53,7 @@ void Exercise(std::string_view text) {
     for (double x : probes) {
       const lr::InverseResult r = comp.Inverse(z, x, 45.0, channels.data());
       if (static_cast<int>(r.status) >= 0) Check(std::isfinite(r.dz_mm) && std::isfinite(r.z_cmd_mm));
-      const lr::ForwardOutput f = comp.Forward(z, x, -30.0, channels.data());
+      const lr::ForwardResult f = comp.Forward(z, x, -30.0, channels.data());
       if (static_cast<int>(f.status) >= 0) Check(std::isfinite(f.z_mm));
     }
   }

@@ -50,7 +50,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     li::JointSetpoint sp;
     for (long k = 0; k < kMaxTicks; ++k) {
-      const li::Status st = ip.tick(&sp);
+      const li::Status st = ip.Tick(&sp);
       if (st == li::Status::kFinished) break;
       if (st == li::Status::kNotLoaded) std::abort();
     }

@@ -1,4 +1,4 @@
-// tick() allocates nothing: global operator new is replaced in this executable
+// Tick() allocates nothing: global operator new is replaced in this executable
 // and counts while the ticks run (dual, single, override, pause, compensation,
 // and the runtime Compensator behind deflect interp --comp's adapter).
 #include <gtest/gtest.h>
@@ -38,7 +38,8 @@ namespace li = libfit::interp;
 namespace {
 
 struct Comp final : li::ZCompensator {
-  bool Inverse(double z, double x, double th, double* out) noexcept override {
+  bool Inverse(double z, double x, double th, double* out) noexcept override { return Preview(z, x, th, out); }
+  bool Preview(double z, double x, double th, double* out) const noexcept override {
     *out = z + 1e-6 * x * x * (1.0 + 0.1 * std::cos(th * M_PI / 180.0));
     return true;
   }
@@ -55,7 +56,7 @@ long CountTicks(li::Interpolator& ip) {
     if (n == 2600) ip.Resume();
     if (n == 3000) ip.SetOverride(100.0);
     ++ticks;
-    if (ip.tick(&sp) != li::Status::kWorking) break;
+    if (ip.Tick(&sp) != li::Status::kWorking) break;
   }
   g_counting = false;
   EXPECT_GT(ticks, 1000);
@@ -78,9 +79,9 @@ TEST(InterpAlloc, TickAllocatesNothing) {
     li::Interpolator ip;
     li::PlanError e;
     ASSERT_TRUE(ip.Load(li::testing::PaperProgram(), m, &e)) << e.Format();
-    EXPECT_EQ(CountTicks(ip), 0) << li::MethodName(m);
+    EXPECT_EQ(CountTicks(ip), 0) << li::ToString(m);
     ip.Restart();
-    EXPECT_EQ(CountTicks(ip), 0) << li::MethodName(m) << " after Restart";
+    EXPECT_EQ(CountTicks(ip), 0) << li::ToString(m) << " after Restart";
   }
   {
     li::Interpolator ip;
@@ -126,8 +127,7 @@ TEST(InterpAlloc, RuntimeCompensatorInTheLoopAllocatesNothing) {
         ip.SetCompensator(&loop);
         li::PlanError e;
         ASSERT_TRUE(ip.Load(li::testing::PaperProgram(), m, &e)) << e.Format();
-        comp.Reset();
-        EXPECT_EQ(CountTicks(ip), 0) << li::MethodName(m) << " eq9 " << eq9;
+        EXPECT_EQ(CountTicks(ip), 0) << li::ToString(m) << " eq9 " << eq9;
         EXPECT_GT(loop.last().dz_mm, 0.0);  // the compensator ran
       }
     }

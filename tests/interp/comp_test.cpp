@@ -18,11 +18,20 @@ double Dz(double z, double x, double th_deg) {
   return (x / xm) * (x / xm) * (12.0 + 6.0 * z / zm) * (1.0 + 0.2 * std::cos(th_deg * M_PI / 180.0));
 }
 
+// Refuses after fail_after Inverse calls (preview_fail_after Preview calls).
 struct PaperLike final : li::ZCompensator {
   long calls = 0, fail_after = -1;
+  mutable long previews = 0;
+  long preview_fail_after = -1;
   bool Inverse(double z, double x, double th, double* out) noexcept override {
     ++calls;
     if (fail_after >= 0 && calls > fail_after) return false;
+    *out = z + Dz(z, x, th);
+    return std::isfinite(*out);
+  }
+  bool Preview(double z, double x, double th, double* out) const noexcept override {
+    ++previews;
+    if (preview_fail_after >= 0 && previews > preview_fail_after) return false;
     *out = z + Dz(z, x, th);
     return std::isfinite(*out);
   }
@@ -60,8 +69,8 @@ TEST(InterpComp, CommandIsReferencePlusSagEveryTickWithContinuousVelocity) {
   z.push_back(sp.z_cmd_mm);
   double max_dz = 0.0;
   for (;;) {
-    const li::Status st = ip.tick(&sp);
-    ASSERT_TRUE(st == li::Status::kWorking || st == li::Status::kFinished) << li::StatusName(st);
+    const li::Status st = ip.Tick(&sp);
+    ASSERT_TRUE(st == li::Status::kWorking || st == li::Status::kFinished) << li::ToString(st);
     const double ref = sp.q[3] + Dz(sp.q[3], sp.q[1], sp.q[0]);
     ASSERT_NEAR(sp.z_cmd_mm, ref, 1e-9);
     max_dz = std::max(max_dz, Dz(sp.q[3], sp.q[1], sp.q[0]));
@@ -81,12 +90,13 @@ TEST(InterpComp, CommandIsReferencePlusSagEveryTickWithContinuousVelocity) {
 TEST(InterpComp, RefusalsAreReported) {
   {
     PaperLike comp;
-    comp.fail_after = 100;  // fails inside the dry run: Load refuses the program
+    comp.preview_fail_after = 100;  // fails inside the dry run: Load refuses the program
     li::Interpolator ip;
     ip.SetCompensator(&comp);
     li::PlanError e;
     EXPECT_FALSE(ip.Load(Cylindrical(), li::Method::kDual, &e));
     EXPECT_NE(e.message.find("compensator"), std::string::npos) << e.message;
+    EXPECT_EQ(comp.calls, 0);
   }
   {
     PaperLike comp;
@@ -94,10 +104,12 @@ TEST(InterpComp, RefusalsAreReported) {
     ip.SetCompensator(&comp);
     li::PlanError e;
     ASSERT_TRUE(ip.Load(Cylindrical(), li::Method::kDual, &e));
+    EXPECT_EQ(comp.calls, 0);  // the dry run and the start setpoint only previewed
+    EXPECT_GT(comp.previews, 100);
     comp.fail_after = comp.calls + 10;  // fails at run time
     li::JointSetpoint sp;
     li::Status st = li::Status::kWorking;
-    for (int i = 0; i < 20 && st == li::Status::kWorking; ++i) st = ip.tick(&sp);
+    for (int i = 0; i < 20 && st == li::Status::kWorking; ++i) st = ip.Tick(&sp);
     EXPECT_EQ(st, li::Status::kCompensationFailed);
     EXPECT_DOUBLE_EQ(sp.z_cmd_mm, sp.q[3]);  // uncompensated, never NaN
   }
@@ -117,8 +129,8 @@ TEST(InterpComp, ScaraInputsAreTcpAngleAndRadiusMinusOffset) {
     li::JointSetpoint sp;
     long ticks = 0;
     for (li::Status st = li::Status::kWorking; st == li::Status::kWorking; ++ticks) {
-      st = ip.tick(&sp);
-      ASSERT_TRUE(st == li::Status::kWorking || st == li::Status::kFinished) << li::StatusName(st);
+      st = ip.Tick(&sp);
+      ASSERT_TRUE(st == li::Status::kWorking || st == li::Status::kFinished) << li::ToString(st);
       const double x = std::hypot(sp.tcp.x_mm, sp.tcp.y_mm) - offset;
       const double th = std::atan2(sp.tcp.y_mm, sp.tcp.x_mm) * 180.0 / M_PI;
       ASSERT_NEAR(sp.z_cmd_mm, sp.q[3] + Dz(sp.q[3], x, th), 1e-9) << "tick " << ticks;

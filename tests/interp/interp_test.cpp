@@ -56,7 +56,7 @@ RunResult Execute(li::Interpolator& ip, const std::function<void(long, li::Inter
   li::JointSetpoint sp = ip.StartSetpoint();
   for (long n = 0;; ++n) {
     if (hook) hook(n, ip);
-    const li::Status st = ip.tick(&sp);
+    const li::Status st = ip.Tick(&sp);
     if (st != li::Status::kWorking && st != li::Status::kFinished) r.status_ok = false;
     if (!sp.ptp) {
       double sd = 0.0;
@@ -164,13 +164,13 @@ TEST(Interp, PauseRampsDownThroughTheFilterAndResumes) {
   ASSERT_TRUE(ip.Load(PaperProgram(), li::Method::kDual, &e));
   li::JointSetpoint sp, prev;
   const long m = 800;  // dec ramp in samples
-  for (long n = 0; n < 1500; ++n) ip.tick(&prev);  // inside LP1/CP1 at cruise
+  for (long n = 0; n < 1500; ++n) ip.Tick(&prev);  // inside LP1/CP1 at cruise
   ip.Pause();
   long moving = 0;
   double max_err = 0.0;
   const auto geo = ip.geometry();
   for (long n = 0; n < 3 * m; ++n) {
-    ASSERT_EQ(ip.tick(&sp), li::Status::kWorking);
+    ASSERT_EQ(ip.Tick(&sp), li::Status::kWorking);
     const double step = std::hypot(sp.tcp.x_mm - prev.tcp.x_mm, sp.tcp.y_mm - prev.tcp.y_mm);
     if (step > 1e-12) moving = n + 1;
     if (sp.segment_prev < 0) max_err = std::max(max_err, li::PathDistance(geo, sp.tcp.x_mm, sp.tcp.y_mm));
@@ -181,8 +181,8 @@ TEST(Interp, PauseRampsDownThroughTheFilterAndResumes) {
   EXPECT_LE(moving, 2 * m);
   EXPECT_LE(max_err, 1e-6);
   ip.Resume();
-  ip.tick(&sp);
-  ip.tick(&sp);
+  ip.Tick(&sp);
+  ip.Tick(&sp);
   EXPECT_GT(std::hypot(sp.tcp.x_mm - prev.tcp.x_mm, sp.tcp.y_mm - prev.tcp.y_mm), 0.0);
   // The first step after resuming is the first step of the acc ramp: tiny.
   EXPECT_LT(std::hypot(sp.tcp.x_mm - prev.tcp.x_mm, sp.tcp.y_mm - prev.tcp.y_mm), 0.05);
@@ -200,7 +200,7 @@ TEST(Interp, SingleNeedsAccEqualDecEqualOverlap) {
   EXPECT_NE(e.message.find("dual"), std::string::npos) << e.message;
   EXPECT_FALSE(ip.loaded());
   li::JointSetpoint sp;
-  EXPECT_EQ(ip.tick(&sp), li::Status::kNotLoaded);
+  EXPECT_EQ(ip.Tick(&sp), li::Status::kNotLoaded);
   // The dual method takes it and stays exact.
   ASSERT_TRUE(ip.Load(p, li::Method::kDual, &e)) << e.Format();
   const RunResult d = Execute(ip);
@@ -335,8 +335,8 @@ TEST(Interp, OverrideRejectsNaNAndClamps) {
   EXPECT_DOUBLE_EQ(ip.override_pct(), 0.0);
   // At 0 % nothing moves.
   li::JointSetpoint a, b;
-  ip.tick(&a);
-  for (int i = 0; i < 100; ++i) ip.tick(&b);
+  ip.Tick(&a);
+  for (int i = 0; i < 100; ++i) ip.Tick(&b);
   EXPECT_EQ(a.q, b.q);
 }
 

@@ -103,7 +103,7 @@ TEST(PathIndex, PaperPathSamplesAgree) {
   li::JointSetpoint sp;
   long n = 0;
   for (;;) {
-    const li::Status st = ip.tick(&sp);
+    const li::Status st = ip.Tick(&sp);
     double a = 0, b = 0;
     ASSERT_EQ(index.Distance(sp.tcp.x_mm, sp.tcp.y_mm, &a, sp.segment, sp.segment_prev),
               li::PathDistance(geo, sp.tcp.x_mm, sp.tcp.y_mm, &b));

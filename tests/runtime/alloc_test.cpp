@@ -85,7 +85,7 @@ TEST(RuntimeAllocations, PerCycleCallsAllocateNothing) {
     const long before = g_allocations.load();
     for (const auto& p : poses) {
       const InverseResult r = c.Inverse(p[0], p[1], p[2], p.data() + 3);
-      const ForwardOutput fw = c.Forward(r.z_cmd_mm, p[1], p[2], p.data() + 3);
+      const ForwardResult fw = c.Forward(r.z_cmd_mm, p[1], p[2], p.data() + 3);
       sink = r.dz_mm + fw.z_mm;
       ++status_count[static_cast<std::size_t>(static_cast<int>(r.status) + 4)];
     }

@@ -185,7 +185,7 @@ TEST(Compensator, ForwardInvertsInverse) {
         ASSERT_GE(static_cast<int>(inv.status), 0);
         capped += (inv.flags & kFlagDzCapped) != 0;
         clamped += (inv.flags & kFlagClamped) != 0;
-        const ForwardOutput fw = c.Forward(inv.z_cmd_mm, p.x, p.theta, p.ch);
+        const ForwardResult fw = c.Forward(inv.z_cmd_mm, p.x, p.theta, p.ch);
         ASSERT_GE(static_cast<int>(fw.status), 0) << i;
         ASSERT_EQ(fw.flags & kFlagDzCapped, inv.flags & kFlagDzCapped) << i;
         worst = std::max(worst, std::abs(fw.z_mm - p.z));
@@ -231,7 +231,7 @@ TEST(Compensator, ExactMotorSagLandsAtTarget) {
         const InverseResult inv = c.Inverse(p.z, p.x, p.theta, p.ch);
         ASSERT_GE(static_cast<int>(inv.status), 0) << i;
         ASSERT_EQ(inv.z_cmd_mm, p.z + inv.dz_mm);
-        const ForwardOutput fw = c.Forward(inv.z_cmd_mm, p.x, p.theta, p.ch);
+        const ForwardResult fw = c.Forward(inv.z_cmd_mm, p.x, p.theta, p.ch);
         ASSERT_GE(static_cast<int>(fw.status), 0) << i;
         worst_fwd = std::max(worst_fwd, std::abs(fw.z_mm - p.z));
         ASSERT_NEAR(fw.z_mm, p.z, 1e-9) << "pose " << i << " cap " << cap;
@@ -297,7 +297,7 @@ TEST(CompensatorStatus, NonFiniteInputs) {
         if (std::isfinite(k.z)) {
           EXPECT_EQ(r.z_cmd_mm, k.z + ok.dz_mm);
         }
-        const ForwardOutput fw = c.Forward(k.z, k.x, k.th, k.ch);
+        const ForwardResult fw = c.Forward(k.z, k.x, k.th, k.ch);
         EXPECT_EQ(fw.status, Status::kNonFinite);
         EXPECT_EQ(fw.dz_mm, 0.0);
       }
@@ -426,7 +426,7 @@ TEST(CompensatorStatus, DzCap) {
   EXPECT_EQ(r.flags, kFlagDzCapped);
   EXPECT_EQ(r.dz_mm, 1.0);
   EXPECT_EQ(r.J_dz_in, (std::array<double, 3>{0.0, 0.0, 0.0}));
-  const ForwardOutput fw = c.Forward(r.z_cmd_mm, 1500.0, 0.0, nullptr);
+  const ForwardResult fw = c.Forward(r.z_cmd_mm, 1500.0, 0.0, nullptr);
   EXPECT_EQ(fw.flags, kFlagDzCapped);
   EXPECT_NEAR(fw.z_mm, 1000.0, 1e-9);
 }

@@ -8,9 +8,9 @@
 
 namespace libfit::interp {
 
-const char* MethodName(Method m) noexcept { return m == Method::kSingle ? "single" : "dual"; }
+const char* ToString(Method m) noexcept { return m == Method::kSingle ? "single" : "dual"; }
 
-const char* StatusName(Status s) noexcept {
+const char* ToString(Status s) noexcept {
   switch (s) {
     case Status::kWorking: return "working";
     case Status::kFinished: return "finished";
@@ -45,6 +45,14 @@ std::vector<SegmentGeometry> Interpolator::geometry() const {
   return g;
 }
 
+// z' of joints q: Preview inside Load (the caller's compensator keeps its
+// state), Inverse when running.
+bool Interpolator::Compensate(const Joints& q, double* z_cmd_mm) const noexcept {
+  double x = 0.0, th = 0.0;
+  if (!kin_->CompensationInputs(q, &x, &th)) return false;
+  return preview_ ? comp_->Preview(q[3], x, th, z_cmd_mm) : comp_->Inverse(q[3], x, th, z_cmd_mm);
+}
+
 JointSetpoint Interpolator::StartSetpoint() const noexcept {
   JointSetpoint sp;
   sp.t_s = 0.0;
@@ -52,8 +60,8 @@ JointSetpoint Interpolator::StartSetpoint() const noexcept {
   if (kin_) kin_->Forward(q_start_, &sp.tcp);
   sp.z_cmd_mm = q_start_[3];
   if (comp_ && kin_) {
-    double x = 0, th = 0, zc = 0;
-    if (kin_->CompensationInputs(q_start_, &x, &th) && comp_->Inverse(q_start_[3], x, th, &zc)) sp.z_cmd_mm = zc;
+    double zc = 0;
+    if (Compensate(q_start_, &zc)) sp.z_cmd_mm = zc;
   }
   sp.segment = plan_.segments.empty() ? -1 : 0;
   sp.ptp = !plan_.segments.empty() && plan_.segments[0].geometry.type == SegmentType::kPtp;
@@ -85,7 +93,7 @@ void Interpolator::StartSlot(int i, int seg) noexcept {
   sl.contrib.fill(0.0);
 }
 
-Status Interpolator::tick(JointSetpoint* out) noexcept {
+Status Interpolator::Tick(JointSetpoint* out) noexcept {
   if (!loaded_) return Status::kNotLoaded;
   if (finished_) {
     *out = last_;
@@ -114,8 +122,8 @@ Status Interpolator::Finish(Status st, const Joints& q, int seg, int seg_prev, b
   sp.z_cmd_mm = q[3];
   Status result = st;
   if (comp_) {
-    double x = 0.0, th = 0.0, zc = 0.0;
-    if (kin_->CompensationInputs(q, &x, &th) && comp_->Inverse(q[3], x, th, &zc) && std::isfinite(zc)) {
+    double zc = 0.0;
+    if (Compensate(q, &zc) && std::isfinite(zc)) {
       sp.z_cmd_mm = zc;
     } else if (result == Status::kWorking || result == Status::kFinished) {
       result = Status::kCompensationFailed;

@@ -62,10 +62,14 @@ bool Interpolator::Load(const Program& program, Method method, PlanError* error)
   method_ = method;
   plan_ = PlanSummary{};
   if (!Plan(error)) return false;
-  if (!DryRun(error)) return false;
-  loaded_ = true;
-  Restart();
-  return true;
+  preview_ = true;  // the dry run and the start setpoint leave the compensator's state alone
+  const bool ok = DryRun(error);
+  if (ok) {
+    loaded_ = true;
+    Restart();
+  }
+  preview_ = false;
+  return ok;
 }
 
 bool Interpolator::Plan(PlanError* err) {
@@ -113,7 +117,7 @@ bool Interpolator::Plan(PlanError* err) {
   for (int i = 0; i < n; ++i) {
     const SegmentSpec& s = p.segments[i];
     SegmentPlan& sp = plan_.segments[i];
-    const std::string tn = SegmentTypeName(s.type);
+    const std::string tn = ToString(s.type);
     if (!(Fin(s.acc_s) && s.acc_s >= 0.0)) return Fail(err, i, "acc_s", "acc_s must be finite and >= 0");
     if (!(Fin(s.dec_s) && s.dec_s >= 0.0)) return Fail(err, i, "dec_s", "dec_s must be finite and >= 0");
     if (!(Fin(s.overlap_s) && s.overlap_s >= 0.0)) return Fail(err, i, "overlap_s", "overlap_s must be finite and >= 0");
@@ -297,7 +301,7 @@ bool Interpolator::DryRun(PlanError* err) {
   Status st = Status::kWorking;
   long k = 0;
   for (; k < limit; ++k) {
-    st = tick(&out);
+    st = Tick(&out);
     if (st != Status::kWorking) break;
   }
   loaded_ = false;
@@ -305,7 +309,7 @@ bool Interpolator::DryRun(PlanError* err) {
   paused_ = paused;
   override_pct_ = ovr;
   auto seg_name = [&](int i) {
-    return std::string(SegmentTypeName(plan_.segments[std::max(0, i)].geometry.type));
+    return std::string(ToString(plan_.segments[std::max(0, i)].geometry.type));
   };
   if (fault_segment_ >= 0 && st == Status::kCompensationFailed)
     return Fail(err, fault_segment_, "", "the compensator refused a pose on this segment");
@@ -331,7 +335,7 @@ bool Interpolator::DryRun(PlanError* err) {
     double speed = 0.0;
     for (long i = 0; i < k + 1 && seg < 0; ++i) {
       JointSetpoint sp;
-      const Status s2 = tick(&sp);
+      const Status s2 = Tick(&sp);
       for (int j = 0; j < kJoints && seg < 0; ++j) {
         const double w = program_.robot.joint_max[j];
         if (w > 0.0 && std::fabs(sp.q[j] - prev[j]) / ts > w * (1.0 + 1e-6)) {

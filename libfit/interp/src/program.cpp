@@ -5,7 +5,7 @@
 
 namespace libfit::interp {
 
-const char* SegmentTypeName(SegmentType t) noexcept {
+const char* ToString(SegmentType t) noexcept {
   switch (t) {
     case SegmentType::kPtp: return "PTP";
     case SegmentType::kLp: return "LP";

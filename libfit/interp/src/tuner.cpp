@@ -36,7 +36,7 @@ double Measure(const Program& p, int k, double* cycle_s, PlanError* error) {
   double dev = 0.0;
   JointSetpoint sp;
   for (;;) {
-    const Status st = ip.tick(&sp);
+    const Status st = ip.Tick(&sp);
     if (any && sp.segment == k + 1 && sp.segment_prev == k)
       dev = std::max(dev, PathDistance(geo, sp.tcp.x_mm, sp.tcp.y_mm, nullptr, &mask));
     if (st != Status::kWorking) break;

@@ -334,8 +334,8 @@ Status Compensator::SolveZ(double target, double sign, double* in, double* u, st
   return Status::kOk;
 }
 
-ForwardOutput Compensator::Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept {
-  ForwardOutput out;
+ForwardResult Compensator::Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept {
+  ForwardResult out;
   auto fail = [&](Status st) {
     out.status = st;
     out.flags = 0;

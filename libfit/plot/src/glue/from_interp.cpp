@@ -26,7 +26,7 @@ PathPlotData MakePathPlotData(const interp::Program& program, std::string* notes
   for (interp::Method m : {interp::Method::kSingle, interp::Method::kDual}) {
     interp::Interpolator ip;
     interp::PlanError err;
-    const std::string name = interp::MethodName(m);
+    const std::string name = interp::ToString(m);
     if (!ip.Load(program, m, &err)) {
       why += name + " not shown: " + err.Format() + "\n";
       continue;
@@ -75,9 +75,9 @@ PathPlotData MakePathPlotData(const interp::Program& program, std::string* notes
     interp::JointSetpoint sp = ip.StartSetpoint();
     record(sp);
     for (;;) {
-      const interp::Status st = ip.tick(&sp);
+      const interp::Status st = ip.Tick(&sp);
       if (st != interp::Status::kWorking && st != interp::Status::kFinished) {
-        why += name + " stopped early: " + interp::StatusName(st) + "\n";
+        why += name + " stopped early: " + interp::ToString(st) + "\n";
         break;
       }
       record(sp);

@@ -12,6 +12,10 @@ class ZCompensator {
   // Real-time: noexcept, no allocation; false when it cannot (non-finite,
   // out of envelope): the interpolator then reports kCompensationFailed.
   virtual bool Inverse(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) noexcept = 0;
+  // What Inverse would answer for this pose, leaving the state alone (a rate
+  // limiter's memory): Interpolator::Load's dry run and start setpoint call
+  // this, so loading a program changes nothing a later Inverse returns.
+  virtual bool Preview(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) const noexcept = 0;
 };
 
 }  // namespace libfit::interp

@@ -5,7 +5,7 @@
 //   PlanError err;
 //   if (!ip.Load(program, Method::kDual, &err)) { ... err.Format() ... }   // allocates
 //   JointSetpoint sp;
-//   while (ip.tick(&sp) == Status::kWorking) send(sp);                     // no allocation
+//   while (ip.Tick(&sp) == Status::kWorking) send(sp);                     // no allocation
 //
 // Method::kSingle is the conventional scheme (paper Fig. 5): the unfiltered
 // path is sampled at constant speed, converted by IK, and ONE filter smooths
@@ -33,18 +33,20 @@
 namespace libfit::interp {
 
 enum class Method : int { kSingle = 0, kDual = 1 };
-const char* MethodName(Method m) noexcept;
+const char* ToString(Method m) noexcept;
 
+// Success first (value 0), as the runtime's statuses; the valid setpoints
+// (kWorking, kFinished, kJointSpeedExceeded) before the faults.
 enum class Status : int {
   kWorking = 0,              // setpoint valid, motion continues (also while paused)
   kFinished = 1,             // setpoint valid: the final position (and every later tick)
-  kNotLoaded = 2,
-  kIkFailed = 3,             // a segment pose could not be solved: setpoint held
-  kNonFinite = 4,            // NaN/inf met: setpoint held
-  kCompensationFailed = 5,   // ZCompensator refused: z_cmd_mm = z_r (uncompensated)
-  kJointSpeedExceeded = 6,   // setpoint valid, but a joint exceeds joint_max
+  kJointSpeedExceeded = 2,   // setpoint valid, but a joint exceeds joint_max
+  kCompensationFailed = 3,   // ZCompensator refused: z_cmd_mm = z_r (uncompensated)
+  kIkFailed = 4,             // a segment pose could not be solved: setpoint held
+  kNonFinite = 5,            // NaN/inf met: setpoint held
+  kNotLoaded = 6,
 };
-const char* StatusName(Status s) noexcept;
+const char* ToString(Status s) noexcept;
 
 struct JointSetpoint {
   double t_s = 0.0;            // time of this setpoint (tick n -> (n+1) Ts)
@@ -99,11 +101,12 @@ class Interpolator {
 
   // Validates and plans the program (dry run at 100 %: reachability,
   // singularities, joint speed limits, overlaps, compensation). Allocates.
-  // On failure nothing is loaded and error (may be null) says why.
+  // The compensator is only asked through ZCompensator::Preview: its state
+  // is as before. On failure nothing is loaded and error (may be null) says why.
   bool Load(const Program& program, Method method, PlanError* error);
 
   // Real time, no allocation, no exceptions.
-  Status tick(JointSetpoint* out) noexcept;
+  Status Tick(JointSetpoint* out) noexcept;
   void Restart() noexcept;                      // back to the start; override and pause kept
   bool SetOverride(double pct) noexcept;        // clamped to [0, max_override_pct]; false on NaN
   void Pause() noexcept { paused_ = true; }     // ramps down through the filters, path kept
@@ -128,6 +131,7 @@ class Interpolator {
  private:
   bool Plan(PlanError* error);
   bool DryRun(PlanError* error);
+  bool Compensate(const Joints& q, double* z_cmd_mm) const noexcept;
   void StartSlot(int slot, int segment) noexcept;
   Status TickDual(JointSetpoint* out) noexcept;
   Status TickSingle(JointSetpoint* out) noexcept;
@@ -152,6 +156,7 @@ class Interpolator {
   JointSetpoint last_{};
   // Dry-run diagnostics.
   bool dry_ = false;
+  bool preview_ = false;  // inside Load: the compensator through Preview only
   int fault_segment_ = -1;
   IkStatus fault_ik_ = IkStatus::kOk;
   int singular_segment_ = -1;

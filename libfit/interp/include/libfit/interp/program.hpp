@@ -12,7 +12,7 @@
 namespace libfit::interp {
 
 enum class SegmentType : int { kPtp = 0, kLp = 1, kCp = 2 };
-const char* SegmentTypeName(SegmentType t) noexcept;
+const char* ToString(SegmentType t) noexcept;
 
 struct SegmentSpec {
   SegmentType type = SegmentType::kLp;

@@ -89,7 +89,7 @@ struct InverseResult {
   std::array<double, 3> J_dz_in{};
 };
 
-struct ForwardOutput {
+struct ForwardResult {
   Status status = Status::kNotLoaded;
   std::uint32_t flags = 0;
   // Status >= 0: z_r with z_r + dz(z_r) = z'. Status < 0: z_mm = z_cmd_mm, dz_mm = 0.
@@ -122,7 +122,7 @@ class Compensator {
 
   // channels: num_channels() values (may be null when num_channels() == 0).
   InverseResult Inverse(double z_r_mm, double x_mm, double theta_deg, const double* channels) noexcept;
-  ForwardOutput Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept;
+  ForwardResult Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept;
 
   // Forgets the rate limiter's previous dz (the next Inverse is not limited).
   void Reset() noexcept;
