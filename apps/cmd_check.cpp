@@ -117,25 +117,23 @@ int Run(const Args& a) {
       vert.push_back(g.vertical_mm);
       unc.push_back(g.measured_sag_mm);
     }
-  const auto stats = fit::ResidualStats(vert);
-  const double rms = stats["rms_mm"].get<double>(), mx = stats["max_abs_mm"].get<double>();
+  const fit::ResidualStats stats = fit::ComputeResidualStats(vert);
+  const double rms = stats.rms_mm, mx = stats.max_abs_mm;
   const bool rms_ok = rms <= a.max_rms_mm, abs_ok = mx <= a.max_abs_mm;
   std::printf("check %s against %s (%s)\n", a.comp.c_str(), log_name.c_str(),
               verification ? "verification run, compensation on" : "fresh log, compensation predicted");
   std::printf("  groups %d, samples %zu, stations %zu, down-weighted %d\n", r.summary.groups, problem.counts.used,
               problem.stations.size(), r.summary.downweighted_groups);
-  if (!verification) {
-    const auto u = fit::ResidualStats(unc);
-    std::printf("  uncompensated vertical error: rms %.4f mm, max |.| %.4f mm\n", u["rms_mm"].get<double>(),
-                u["max_abs_mm"].get<double>());
-  }
+  const fit::ResidualStats u = fit::ComputeResidualStats(unc);
+  if (!verification)
+    std::printf("  uncompensated vertical error: rms %.4f mm, max |.| %.4f mm\n", u.rms_mm, u.max_abs_mm);
   std::printf("  residual vertical error:      rms %.4f mm, max |.| %.4f mm, p95 |.| %.4f mm\n", rms, mx,
-              stats["p95_abs_mm"].get<double>());
+              stats.p95_abs_mm);
   if (std::isfinite(a.max_rms_mm)) std::printf("  gate rms <= %.4f mm: %s\n", a.max_rms_mm, rms_ok ? "pass" : "FAIL");
   if (std::isfinite(a.max_abs_mm)) std::printf("  gate max <= %.4f mm: %s\n", a.max_abs_mm, abs_ok ? "pass" : "FAIL");
   if (!a.json_out.empty()) {
     nlohmann::json j = {{"format", "deflect-check/1"}, {"mode", verification ? "verification" : "fresh"},
-                        {"residual", stats}, {"uncompensated", fit::ResidualStats(unc)},
+                        {"residual", fit::StatsToJson(stats)}, {"uncompensated", fit::StatsToJson(u)},
                         {"gates", {{"max_rms_mm", std::isfinite(a.max_rms_mm) ? nlohmann::json(a.max_rms_mm) : nlohmann::json()},
                                    {"max_abs_mm", std::isfinite(a.max_abs_mm) ? nlohmann::json(a.max_abs_mm) : nlohmann::json()},
                                    {"pass", rms_ok && abs_ok}}}};

@@ -201,22 +201,23 @@ int Run(const Args& a) {
   // Residual diagnosis (libfit/diag/diagnose.hpp) unless --no-diagnose:
   // adds the effects the model lacks (nuisances fitted, not exported) and
   // fills ri.effects (docs/formats.md "effects"), ri.diagnosis and ri.final_fit.
+  libfit::diag::DiagnosisResult dr;  // no effects without the diagnosis
   if (!a.no_diagnose) {
     libfit::diag::DiagnosisOptions dopt;
     dopt.pipeline = po;
     dopt.candidates.motion_inputs = a.motion_inputs;
     dopt.progress = true;
     for (const auto& ch : tracker_channels) dopt.candidates.unknown_channels.push_back(ch);
-    libfit::diag::DiagnosisResult dr = libfit::diag::Diagnose(problem, pr.final_fit, dopt);
+    dr = libfit::diag::Diagnose(problem, pr.final_fit, dopt);
     ri.final_fit = dr.final_fit;
     ri.effects = dr.effects_json;
     ri.diagnosis = dr.diagnosis_json;
   }
   // The verdict: is what the exported model leaves at the noise floor?
   const fit::NoiseFloor noise = fit::EstimateNoiseFloor(problem, ri.final_fit.fit);
-  std::vector<std::string> advice;
-  if (ri.diagnosis.is_object() && ri.diagnosis.contains("advice"))
-    for (const auto& a : ri.diagnosis["advice"]) advice.push_back(a.get<std::string>());
+  std::vector<std::string> advice;  // the nuisances' advice (REPORT.json diagnosis.advice)
+  for (const libfit::diag::EffectResult& e : dr.effects)
+    if (!e.candidate.compensable) advice.push_back(e.candidate.name + ": " + e.candidate.advice);
   const libfit::diag::Verdict verdict =
       libfit::diag::MakeVerdict(problem, ri.final_fit, noise, po.fit, advice, libfit::diag::VerdictOptions{});
   ri.noise = &noise;
@@ -263,13 +264,15 @@ int Run(const Args& a) {
     libfit::plot::FitVisualsRequest vr;
     vr.problem = &problem;
     vr.baseline = &ri.baseline.fit;
-    const bool one_model = ri.final_fit.name == ri.baseline.name && report.value("effects", json::array()).empty();
+    const bool one_model = ri.final_fit.name == ri.baseline.name && dr.effects.empty();
     vr.final_fit = one_model ? nullptr : &ri.final_fit.fit;
     vr.report = &report;
     vr.text_report = fit::FormatTextReport(report);
     const std::filesystem::path first(a.logs.empty() ? a.controller : a.logs.front());
     vr.options.title = (first.parent_path().filename() / first.filename()).string();  // e.g. xcubed/log.csv
-    vr.options.flagged = libfit::plot::FlaggedFromReport(report);
+    vr.options.max_bins = libfit::diag::ProfileOptions{}.max_bins;  // the diagnosis's bins
+    for (const libfit::diag::EffectResult& e : dr.effects)
+      libfit::plot::AddFlagged(e.candidate.name, e.candidate.channels, &vr.options.flagged);
     vr.plots_dir = a.plots_dir;
     vr.html_path = a.html;
     visuals = std::make_unique<libfit::plot::FitVisuals>(vr, outputs);
@@ -287,8 +290,7 @@ int Run(const Args& a) {
   outputs.Add(a.report) << report.dump(1) << "\n";
   if (!a.quiet) {
     outputs.Stdout() << fit::FormatTextReport(report);
-    if (report.contains("diagnosis"))
-      outputs.Stdout() << libfit::diag::FormatDiagnosisText(report["diagnosis"], report["effects"]);
+    if (!ri.diagnosis.is_null()) outputs.Stdout() << libfit::diag::FormatDiagnosisText(ri.diagnosis, ri.effects);
   }
   outputs.Commit();
   if (a.require_explained && !verdict.explained) {

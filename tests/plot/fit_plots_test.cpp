@@ -1,5 +1,6 @@
 // The fit plots from plain data: every figure renders and decodes at the
-// requested size, files are written atomically, binned profiles are exact.
+// requested size, files are written atomically, binned profiles (the
+// diagnosis's bins, fit::BinResidual) are exact.
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -8,10 +9,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include "libfit/fit/binned.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/plot/fit_plots.hpp"
+#include "libfit/plot/from_fit.hpp"
 #include "libfit/plot/labels.hpp"
-#include "libfit/plot/profile.hpp"
 #include "synthetic.hpp"
 
 namespace libfit::plot {
@@ -21,8 +23,12 @@ namespace fs = std::filesystem;
 
 TEST(Profile, CategoricalBinsAreExact) {
   const std::vector<double> x{1, 1, 1, 2, 2, 3};
-  const std::vector<double> r{1, 2, 3, 10, 20, 5};  // the single point at x = 3 is left out
-  const BinnedProfile p = ComputeProfile(x, r, 12, 2.0);
+  const std::vector<double> r{1, 2, 3, 10, 20, 5};  // the single point at x = 3 is left out of the plot
+  const fit::BinnedResidual b = fit::BinResidual(x, r, 12);
+  ASSERT_EQ(b.bins.size(), 3u);
+  EXPECT_EQ(b.bins[2].n, 1);
+  EXPECT_TRUE(std::isnan(b.bins[2].se_mm));
+  const BinnedProfile p = MakeProfile(b);
   EXPECT_TRUE(p.categorical);
   ASSERT_EQ(p.center.size(), 2u);
   EXPECT_DOUBLE_EQ(p.center[0], 1);
@@ -41,12 +47,16 @@ TEST(Profile, ContinuousBinsFollowALinearTrend) {
   }
   x.push_back(std::nan(""));
   r.push_back(0.0);
-  const BinnedProfile p = ComputeProfile(x, r, 10);
+  const fit::BinnedResidual bins = fit::BinResidual(x, r, 10);  // equal-count bins
+  EXPECT_EQ(bins.groups, 1000);
+  EXPECT_EQ(bins.levels, 1000);
+  const BinnedProfile p = MakeProfile(bins);
   EXPECT_FALSE(p.categorical);
   ASSERT_EQ(p.center.size(), 10u);
   for (std::size_t b = 0; b < 10; ++b) {
     EXPECT_NEAR(p.mean[b], 3.0 * p.center[b] + 1.0, 1e-9);  // linear: bin mean = line at bin centroid
     EXPECT_EQ(p.count[b], 100);
+    EXPECT_DOUBLE_EQ(bins.bins[b].lo, 0.01 * (100.0 * static_cast<double>(b)));
   }
 }
 

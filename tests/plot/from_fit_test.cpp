@@ -79,6 +79,13 @@ TEST(FromFit, GroupsChannelsAndNotes) {
   EXPECT_FALSE(d.channels[3].model_variable);
   EXPECT_EQ(d.channels[3].reason, "payload scaling");
   EXPECT_DOUBLE_EQ(d.channels[3].values[5], 5.0 * (6 % 3));
+  // Binned profiles: the diagnosis's bins (one per payload level), the used groups only.
+  const BinnedProfile& pb = d.channels[3].before;
+  EXPECT_TRUE(pb.categorical);
+  ASSERT_EQ(pb.center.size(), 3u);
+  EXPECT_DOUBLE_EQ(pb.center[1], 5.0);
+  EXPECT_EQ(pb.count[0] + pb.count[1] + pb.count[2], 23);
+  EXPECT_EQ(d.channels[3].after.count, pb.count);
   EXPECT_NE(notes.find("humidity"), std::string::npos);
   ASSERT_EQ(d.stations.size(), 2u);
   EXPECT_EQ(d.stations[0].name, "a.csv#0");
@@ -149,6 +156,17 @@ int CountFiles(const fs::path& dir) {
   return n;
 }
 
+TEST(FromFit, FlaggedChannelsNameTheirEffects) {
+  std::vector<FlaggedChannel> f;
+  AddFlagged("payload scaling", {"payload_kg"}, &f);
+  AddFlagged("x^3 bending x payload", {"x_mm", "payload_kg"}, &f);
+  ASSERT_EQ(f.size(), 2u);
+  EXPECT_EQ(f[0].name, "payload_kg");
+  EXPECT_EQ(f[0].reason, "payload scaling, x^3 bending x payload");
+  EXPECT_EQ(f[1].name, "x_mm");
+  EXPECT_EQ(f[1].reason, "x^3 bending x payload");
+}
+
 TEST(FitVisuals, StagedUntilCommitThenAllInPlace) {
   const Case c = MakeCase();
   const fs::path dir = fs::temp_directory_path() / ("libfit_visuals_" + std::to_string(::getpid()));
@@ -164,7 +182,7 @@ TEST(FitVisuals, StagedUntilCommitThenAllInPlace) {
   r.final_fit = &c.final_fit;
   r.report = &report;
   r.text_report = "TEXT REPORT";
-  r.options.flagged = FlaggedFromReport(report);
+  AddFlagged("payload scaling", {"payload_kg"}, &r.options.flagged);
   ASSERT_EQ(r.options.flagged.size(), 1u);
   EXPECT_EQ(r.options.flagged[0].name, "payload_kg");
   EXPECT_EQ(r.options.flagged[0].reason, "payload scaling");

@@ -5,7 +5,9 @@
 #include <cmath>
 #include <random>
 
+#include "libfit/fit/binned.hpp"
 #include "libfit/plot/fit_plots.hpp"
+#include "libfit/plot/from_fit.hpp"
 
 namespace libfit::plot::test {
 
@@ -19,8 +21,8 @@ inline FitPlotData SyntheticFitPlotData(unsigned seed, int stations = 2) {
   std::normal_distribution<double> noise(0.0, 0.004);
   FitPlotData d;
   d.title = "synthetic";
-  ChannelData x{"x_mm", {}, true, {}}, z{"z_mm", {}, true, {}}, th{"theta_deg", {}, true, {}},
-      pay{"payload_kg", {}, false, "binned mean differs from 0 (p < 1e-6)"};
+  ChannelData x{"x_mm", {}, true, {}, {}, {}}, z{"z_mm", {}, true, {}, {}, {}}, th{"theta_deg", {}, true, {}, {}, {}},
+      pay{"payload_kg", {}, false, "binned mean differs from 0 (p < 1e-6)", {}, {}};
   d.stations.resize(static_cast<std::size_t>(stations));
   for (int s = 0; s < stations; ++s) d.stations[static_cast<std::size_t>(s)].name = "log.csv#" + std::to_string(s);
   const double thetas[3] = {0.0, 90.0, 180.0};
@@ -42,6 +44,10 @@ inline FitPlotData SyntheticFitPlotData(unsigned seed, int stations = 2) {
         st.dz_mm.push_back(d.residual_after_mm.back() + noise(rng));
       }
   d.channels = {x, z, th, pay};
+  for (auto& ch : d.channels) {
+    ch.before = MakeProfile(fit::BinResidual(ch.values, d.residual_before_mm));
+    ch.after = MakeProfile(fit::BinResidual(ch.values, d.residual_after_mm));
+  }
   for (double t : thetas) {
     DzSurface s;
     s.theta_deg = t;

@@ -46,7 +46,7 @@ json ModelToJson(const model::Model& m) {
 
 }  // namespace
 
-json ResidualStats(const std::vector<double>& v) {
+ResidualStats ComputeResidualStats(const std::vector<double>& v) {
   double ss = 0.0, mx = 0.0, s = 0.0;
   int n = 0;
   std::vector<double> a;
@@ -58,13 +58,21 @@ json ResidualStats(const std::vector<double>& v) {
     a.push_back(std::abs(x));
     ++n;
   }
-  if (n == 0) return {{"n", 0}, {"rms_mm", nullptr}, {"max_abs_mm", nullptr}};
+  ResidualStats out;
+  out.n = n;
+  if (n == 0) return out;
   std::sort(a.begin(), a.end());
-  return {{"n", n},
-          {"rms_mm", std::sqrt(ss / n)},
-          {"max_abs_mm", mx},
-          {"mean_mm", s / n},
-          {"p95_abs_mm", a[static_cast<std::size_t>(std::min<double>(n - 1, std::ceil(0.95 * n) - 1))]}};
+  out.rms_mm = std::sqrt(ss / n);
+  out.max_abs_mm = mx;
+  out.mean_mm = s / n;
+  out.p95_abs_mm = a[static_cast<std::size_t>(std::min<double>(n - 1, std::ceil(0.95 * n) - 1))];
+  return out;
+}
+
+json StatsToJson(const ResidualStats& st) {
+  if (st.n == 0) return {{"n", 0}, {"rms_mm", nullptr}, {"max_abs_mm", nullptr}};
+  return {{"n", st.n}, {"rms_mm", st.rms_mm}, {"max_abs_mm", st.max_abs_mm}, {"mean_mm", st.mean_mm},
+          {"p95_abs_mm", st.p95_abs_mm}};
 }
 
 // What z' = z_r + dz(z_r) (docs/model.md, paper Eq. 9) leaves when the
@@ -84,7 +92,7 @@ static json Eq9SecondOrder(const FitProblem& problem, const FitResult& r) {
     const double err = m.EvaluateCompensable(in.data()) - dz;
     if (std::isfinite(err)) e.push_back(err);
   }
-  return ResidualStats(e);
+  return StatsToJson(ComputeResidualStats(e));
 }
 
 std::vector<double> ExportedResidual(const FitProblem& problem, const FitResult& r) {
@@ -173,7 +181,7 @@ json FitToJson(const FitProblem& problem, const FitResult& r, bool with_groups) 
                    {"c_mm", {c.x(), c.y(), c.z()}}, {"quaternion_xyzw", {p.q.x(), p.q.y(), p.q.z(), p.q.w()}},
                    {"rotation_angle_deg", aa.angle() * 180.0 / M_PI},
                    {"rotation_axis", {aa.axis().x(), aa.axis().y(), aa.axis().z()}},
-                   {"residual_3d", ResidualStats(res)}});
+                   {"residual_3d", StatsToJson(ComputeResidualStats(res))}});
   }
   j["registration"] = reg;
   if (r.robot_tilt.estimated) {
@@ -192,7 +200,7 @@ json FitToJson(const FitProblem& problem, const FitResult& r, bool with_groups) 
   std::vector<double> vert;
   for (const auto& g : r.residuals)
     if (g.active) vert.push_back(g.vertical_mm);
-  j["residual_vertical"] = ResidualStats(vert);
+  j["residual_vertical"] = StatsToJson(ComputeResidualStats(vert));
   if (with_groups) {
     json groups = json::array();
     for (int g = 0; g < problem.num_groups(); ++g) {
@@ -248,7 +256,7 @@ json BuildReport(const ReportInput& in) {
   std::vector<double> unc;
   for (const auto& g : in.final_fit.fit.residuals)
     if (g.active) unc.push_back(g.measured_sag_mm);
-  j["uncompensated"] = ResidualStats(unc);
+  j["uncompensated"] = StatsToJson(ComputeResidualStats(unc));
 
   json base = FitToJson(p, in.baseline.fit);
   base["model"] = "paper";
@@ -291,14 +299,14 @@ json BuildReport(const ReportInput& in) {
   json fin = FitToJson(p, in.final_fit.fit);
   const HoldoutResult& eh = in.exported_holdout ? *in.exported_holdout : in.final_fit.holdout;
   const std::vector<double> exported = ExportedResidual(p, in.final_fit.fit);
-  const json es = ResidualStats(exported);
+  const ResidualStats es = ComputeResidualStats(exported);
   fin["name"] = in.final_fit.name;
   fin["holdout_rms_mm"] = Num(eh.rms_mm);
   fin["holdout_rms_se_mm"] = Num(eh.rms_se_mm);
   fin["holdout_max_abs_mm"] = Num(eh.max_abs_mm);
   fin["holdout"] = HoldoutToJson(eh);
-  fin["rms_mm"] = es["rms_mm"];
-  fin["max_abs_mm"] = es["max_abs_mm"];
+  fin["rms_mm"] = Num(es.rms_mm);
+  fin["max_abs_mm"] = Num(es.max_abs_mm);
   // What a fresh log of the same program should show through `deflect check`.
   fin["predicted_check_rms_mm"] = Num(eh.rms_mm);
   fin["predicted_check_rms_se_mm"] = Num(eh.rms_se_mm);

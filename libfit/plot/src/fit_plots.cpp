@@ -11,7 +11,6 @@
 #include "libfit/io/error.hpp"
 #include "libfit/plot/labels.hpp"
 #include "libfit/plot/number_format.hpp"
-#include "libfit/plot/profile.hpp"
 
 namespace libfit::plot {
 
@@ -40,15 +39,14 @@ double Rms(const std::vector<double>& v, std::size_t* n_out = nullptr) {
 
 std::string Prefixed(const std::string& title, const std::string& s) { return title.empty() ? s : title + ": " + s; }
 
-void AddProfile(Axes& ax, const std::vector<double>& x, const std::vector<double>& r, const Color& c,
-                const std::string& name) {
+void AddProfile(Axes& ax, const std::vector<double>& x, const std::vector<double>& r, const BinnedProfile& p,
+                const Color& c, const std::string& name) {
   Style cloud;
   cloud.color = c;
   cloud.marker = Marker::kCircle;
   cloud.marker_size_px = 2.5;
   cloud.alpha = 0.3;
   ax.scatter(x, r, "", cloud);
-  const BinnedProfile p = ComputeProfile(x, r);
   if (p.center.empty()) return;
   Style band;
   band.color = c;
@@ -79,8 +77,8 @@ RenderedPlot ResidualVsChannel(const FitPlotData& d, const ChannelData& ch, int 
   ax.hline(0.0, Style{.color = Color{90, 90, 90}, .line_width_px = 1});
   const bool has_after = std::any_of(d.residual_after_mm.begin(), d.residual_after_mm.end(),
                                      [](double v) { return std::isfinite(v); });
-  AddProfile(ax, ch.values, d.residual_before_mm, kBefore, "baseline (paper model)");
-  if (has_after) AddProfile(ax, ch.values, d.residual_after_mm, kAfter, "final model");
+  AddProfile(ax, ch.values, d.residual_before_mm, ch.before, kBefore, "baseline (paper model)");
+  if (has_after) AddProfile(ax, ch.values, d.residual_after_mm, ch.after, kAfter, "final model");
   std::string title = Prefixed(d.title, "residual vs " + ch.name);
   if (!ch.reason.empty()) title += " (flagged: " + ch.reason + ")";
   ax.set_title(title);
@@ -94,7 +92,7 @@ RenderedPlot ResidualVsChannel(const FitPlotData& d, const ChannelData& ch, int 
   PlotFile info{"residual_" + SafeFileName(ch.name) + ".png", title,
                 "Vertical residual of each dwell group against " + ch.name +
                     (ch.model_variable ? " (a model variable)" : " (a channel the diagnosis flagged)") +
-                    "; lines are binned means with a band of +- 2 standard errors, dwell groups as the units.",
+                    "; lines are the diagnosis's binned means with a band of +- 2 standard errors, dwell groups as the units.",
                 0,
                 ch.model_variable
                     ? "Look for a flat final line inside its band around zero: a trend or a step that remains is "

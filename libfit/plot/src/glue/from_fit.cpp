@@ -11,6 +11,7 @@
 
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/error.hpp"
+#include "libfit/model/basis.hpp"
 #include "libfit/plot/report_html.hpp"
 
 namespace libfit::plot {
@@ -38,6 +39,20 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
+BinnedProfile MakeProfile(const fit::BinnedResidual& b) {
+  BinnedProfile p;
+  p.categorical = b.per_level;
+  for (const fit::ResidualBin& bin : b.bins) {
+    if (bin.n < 2) continue;
+    p.center.push_back(bin.center);
+    p.mean.push_back(bin.mean_mm);
+    p.lo.push_back(bin.mean_mm - 2.0 * bin.se_mm);
+    p.hi.push_back(bin.mean_mm + 2.0 * bin.se_mm);
+    p.count.push_back(bin.n);
+  }
+  return p;
+}
+
 FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult& baseline,
                             const fit::FitResult& final_fit, const FitPlotOptions& opt, std::string* notes) {
   FitPlotData d;
@@ -50,10 +65,14 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
     const auto& r = baseline.residuals[static_cast<std::size_t>(g)];
     if (r.active && r.has_pose) used.push_back(g);
   }
+  // Per FitProblem group (NaN: not used), for the binned profiles.
+  std::vector<double> before_mm(static_cast<std::size_t>(G), std::nan("")), after_mm = before_mm;
   for (int g : used) {
     d.residual_before_mm.push_back(baseline.residuals[static_cast<std::size_t>(g)].vertical_mm);
     const bool ok = g < static_cast<int>(final_fit.residuals.size()) && final_fit.residuals[static_cast<std::size_t>(g)].has_pose;
     d.residual_after_mm.push_back(ok ? final_fit.residuals[static_cast<std::size_t>(g)].vertical_mm : std::nan(""));
+    before_mm[static_cast<std::size_t>(g)] = d.residual_before_mm.back();
+    after_mm[static_cast<std::size_t>(g)] = d.residual_after_mm.back();
   }
 
   // Channels: the model variables, then what the diagnosis flagged.
@@ -65,10 +84,14 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
     }
     for (const auto& ch : d.channels)
       if (ch.name == name) return;
-    ChannelData ch{name, {}, model_var, reason};
+    ChannelData ch;
+    ch.name = name;
+    ch.model_variable = model_var;
+    ch.reason = reason;
     double lo = INFINITY, hi = -INFINITY;
+    const bool theta = name == "theta_deg";  // wrapped as the bins are
     for (int g : used) {
-      const double v = problem.channel(g, c);
+      const double v = theta ? model::WrapDeg(problem.channel(g, c)) : problem.channel(g, c);
       ch.values.push_back(v);
       if (std::isfinite(v)) {
         lo = std::min(lo, v);
@@ -76,6 +99,8 @@ FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult
       }
     }
     if (model_var && !(hi > lo)) return;  // a constant axis says nothing
+    ch.before = MakeProfile(fit::BinResidual(problem, before_mm, c, opt.max_bins));
+    ch.after = MakeProfile(fit::BinResidual(problem, after_mm, c, opt.max_bins));
     d.channels.push_back(std::move(ch));
   };
   for (const char* v : {"x_mm", "z_mm", "theta_deg", "T_mm"})
@@ -193,23 +218,15 @@ FitVisuals::FitVisuals(const FitVisualsRequest& r, io::OutputSet& out) {
   }
 }
 
-std::vector<FlaggedChannel> FlaggedFromReport(const nlohmann::json& report) {
-  std::vector<FlaggedChannel> out;
-  if (!report.is_object() || !report.contains("effects") || !report["effects"].is_array()) return out;
-  for (const auto& e : report["effects"]) {
-    if (!e.is_object() || !e.contains("channels") || !e["channels"].is_array()) continue;
-    const std::string name = e.contains("name") && e["name"].is_string() ? e["name"].get<std::string>() : "";
-    for (const auto& c : e["channels"]) {
-      if (!c.is_string()) continue;
-      const std::string ch = c.get<std::string>();
-      auto it = std::find_if(out.begin(), out.end(), [&](const FlaggedChannel& f) { return f.name == ch; });
-      if (it == out.end())
-        out.push_back({ch, name});
-      else if (!name.empty())
-        it->reason += ", " + name;
-    }
+void AddFlagged(const std::string& effect, const std::vector<std::string>& channels,
+                std::vector<FlaggedChannel>* flagged) {
+  for (const std::string& ch : channels) {
+    auto it = std::find_if(flagged->begin(), flagged->end(), [&](const FlaggedChannel& f) { return f.name == ch; });
+    if (it == flagged->end())
+      flagged->push_back({ch, effect});
+    else if (!effect.empty())
+      it->reason += ", " + effect;
   }
-  return out;
 }
 
 }  // namespace libfit::plot

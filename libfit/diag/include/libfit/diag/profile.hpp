@@ -2,6 +2,7 @@
 // against one channel, with a confidence band per bin, the share of variance
 // the binned means explain, and a one-way ANOVA F-test in which the dwell
 // groups (not the correlated samples inside them) are the independent units.
+// The bins are fit::BinResidual's (libfit/fit/binned.hpp), the plots' too.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -9,12 +10,13 @@
 #include <string>
 #include <vector>
 
+#include "libfit/fit/binned.hpp"
 #include "libfit/fit/problem.hpp"
 
 namespace libfit::diag {
 
 struct ProfileOptions {
-  int max_bins = 8;            // channels with more distinct levels get equal-count bins
+  int max_bins = fit::kDefaultMaxBins;  // channels with more distinct levels get equal-count bins
   double confidence = 0.95;    // two-sided level of each bin's band (Student t on the groups)
   bool IsValid(std::string* error) const;
 };

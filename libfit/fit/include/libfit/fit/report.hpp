@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -42,8 +43,18 @@ struct ReportInput {
   const HoldoutResult* exported_holdout = nullptr;
 };
 
-// Figures of a fit in the report's units: {"rms_mm", "max_abs_mm", ...}.
-nlohmann::json ResidualStats(const std::vector<double>& values_mm);
+// Figures of a residual (mm) over its finite values; NaN when there are none.
+struct ResidualStats {
+  int n = 0;
+  double rms_mm = std::numeric_limits<double>::quiet_NaN();
+  double max_abs_mm = std::numeric_limits<double>::quiet_NaN();
+  double mean_mm = std::numeric_limits<double>::quiet_NaN();
+  double p95_abs_mm = std::numeric_limits<double>::quiet_NaN();  // 95th percentile of |value|
+};
+ResidualStats ComputeResidualStats(const std::vector<double>& values_mm);
+// REPORT.json form: {"n", "rms_mm", "max_abs_mm", "mean_mm", "p95_abs_mm"};
+// with n = 0 only n, rms_mm and max_abs_mm (null).
+nlohmann::json StatsToJson(const ResidualStats& stats);
 
 // The whole report. The contract's keys (docs/formats.md) always present.
 nlohmann::json BuildReport(const ReportInput& in);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "libfit/plot/figure.hpp"
+#include "libfit/plot/profile.hpp"
 
 namespace libfit::plot {
 
@@ -16,6 +17,7 @@ struct ChannelData {
   std::vector<double> values;
   bool model_variable = false;  // x, z, theta, T: always plotted
   std::string reason;    // why the diagnosis flagged it (shown in the title), may be empty
+  BinnedProfile before, after;  // binned residual_before_mm / residual_after_mm (empty: no line)
 };
 
 // dz(z, x) at one theta direction on a regular grid (Grid: x horizontal in mm,

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "libfit/fit/binned.hpp"
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/io/output_set.hpp"
@@ -26,6 +27,7 @@ struct FitPlotOptions {
   int grid_x = 41, grid_z = 25;           // dz surface grid nodes
   int max_directions = 8;                 // theta directions plotted (the most measured ones)
   double direction_tol_deg = 0.5;         // groups within this of a direction belong to it
+  int max_bins = fit::kDefaultMaxBins;    // binned profiles: the diagnosis's (diag::ProfileOptions::max_bins)
 };
 
 // Groups used: those active with a known pose in the baseline fit (the fit's
@@ -34,10 +36,15 @@ struct FitPlotOptions {
 // the measured x and z range at each measured theta direction, the model's
 // other variables held at their median over the groups. Registration: final
 // fit's tracker-frame residuals per station. A flagged channel the problem
-// does not have is skipped (named in *notes).
+// does not have is skipped (named in *notes). Binned profiles: fit::BinResidual
+// of each residual against the channel, the diagnosis's bins.
 FitPlotData MakeFitPlotData(const fit::FitProblem& problem, const fit::FitResult& baseline,
                             const fit::FitResult& final_fit, const FitPlotOptions& options = {},
                             std::string* notes = nullptr);
+
+// The binned residual as plot data: mean -+ 2 standard errors per bin, bins
+// of fewer than 2 groups left out.
+BinnedProfile MakeProfile(const fit::BinnedResidual& bins);
 
 // `deflect fit --plots DIR --html FILE`: renders the plots once and stages
 // them, and the self-contained HTML report (REPORT.json's tables, the text
@@ -66,8 +73,9 @@ class FitVisuals {
   std::string notes_;
 };
 
-// The channels REPORT.json's "effects" use (docs/formats.md), with the
-// effect name as the reason: what the diagnosis flagged.
-std::vector<FlaggedChannel> FlaggedFromReport(const nlohmann::json& report);
+// Adds an effect the diagnosis accepted (its name and channels, the primary
+// first): each channel once, the names of the effects on it as the reason.
+void AddFlagged(const std::string& effect, const std::vector<std::string>& channels,
+                std::vector<FlaggedChannel>* flagged);
 
 }  // namespace libfit::plot
