@@ -1,6 +1,9 @@
 add_library(libfit_model
   src/basis.cpp
   src/model.cpp
+  src/forward.cpp
+  src/compile.cpp
+  src/kernels.cpp
   src/paper.cpp
   src/closed_form_check.cpp
   src/invertibility.cpp)

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "libfit/model/basis.hpp"
+#include "libfit/model/detail/compiled.hpp"
 
 namespace libfit::model {
 
@@ -155,65 +156,11 @@ class Model {
 
  private:
   void ClearMovedFrom() noexcept;
-  // Compiled block: monomials of t_f = (wrap(v) - shift) * mul, exponents
-  // lo..lo+n-1, dense tensor (z factor first when present, last fastest).
-  // A non-polynomial factor (Fourier, splines, indicator; at most one per
-  // block) is a "dot" axis: its basis values are evaluated and contracted
-  // directly (identity monomial matrix, t = v, mul = 1); it is the last axis.
-  struct CompiledFactor {
-    int variable = 0;
-    bool wrap = false;  // theta: WrapDeg first
-    bool dot = false;   // values from the block's basis, not monomials
-    double shift = 0.0, mul = 1.0;
-    int lo = 0, n = 1;
-    int mono = 0;  // offset in mono_ of the size x n monomial matrix
-    int source = 0;  // index of the factor in the block
-    // The monomial variable t = (wrap(v) - shift) * mul of this factor's slot.
-    double T(const double* in) const noexcept { return ((wrap ? WrapDeg(in[variable]) : in[variable]) - shift) * mul; }
-  };
-  struct CompiledBlock;
-  // Fixed-shape block evaluation (model.cpp) for blocks with <= 2
-  // contraction axes (T is N0 x N1): dz_b, and J_dz_in += its partials.
-  using FixedKernel = double (*)(const double* T, const CompiledBlock& cb, const Block& b, const double* in,
-                                 double* J_dz_in) noexcept;
-  template <int NF, int N0, int N1, bool kDot, bool kDer>
-  static double FixedBlock(const double* T, const CompiledBlock& cb, const Block& b, const double* in,
-                           double* J_dz_in) noexcept;
-  template <bool kDot, bool kDer, int... I>
-  static constexpr std::array<FixedKernel, sizeof...(I)> FixedBlockTable(std::integer_sequence<int, I...>);
-  // No contraction axis: dz_b = T[0] prod_k t_k^lo_k.
-  template <int NF, bool kDer>
-  static double FixedPlain(const double* T, const CompiledBlock& cb, const Block& b, const double* in,
-                           double* J_dz_in) noexcept;
-  // rows[r] = row r of T contracted along the last axis (Forward's z rows).
-  using FixedRows = void (*)(const double* T, double t1, const double* w, double* rows) noexcept;
-  struct CompiledBlock {
-    bool ok = false;
-    int nf = 0;
-    bool z_first = false;  // factor 0 is the z factor
-    CompiledFactor f[kMaxFactors];
-    int tensor = 0, size = 0;  // offset/size in tensor_
-    // Contraction axes: compiled axes with n > 1 or dot, in axis order.
-    int ncax = 0;
-    int cax[kMaxFactors] = {};
-    FixedKernel fixed_val = nullptr, fixed_der = nullptr;  // null: generic nested Horner
-    // The fixed kernels' axis order: the last contraction axis, the outer
-    // one (N0 > 1), then the plain factors (copies of f[], contiguous).
-    CompiledFactor fx[kMaxFactors];
-    FixedRows fixed_rows = nullptr;  // z_first with 2 contraction axes
-  };
   void PrepareCompiled(const Block& block);
-  static void SelectFixedKernels(CompiledBlock* cb) noexcept;
-  // Axes from..nf-1: t (0 for the dot axis), plain powers p = t^lo with dp,
-  // and the dot axis' basis values w (dw when not null).
-  void CompiledInputs(const CompiledBlock& cb, const Block& b, const double* in, int from, double* t, double* p,
-                      double* dp, double* w, double* dw) const noexcept;
-  double ContractBlock(const CompiledBlock& cb, const double* t, const double* w, const double* dw,
-                       double* dH) const noexcept;
-  double EvaluateCompiledBlock(const CompiledBlock& cb, const Block& b, const double* in,
+  double EvaluateCompiledBlock(const detail::CompiledBlock& cb, const Block& b, const double* in,
                                double* J_dz_in) const noexcept;
   template <int NF>
-  double EvaluateCompiledBlockNF(const CompiledBlock& cb, const Block& b, const double* in,
+  double EvaluateCompiledBlockNF(const detail::CompiledBlock& cb, const Block& b, const double* in,
                                  double* J_dz_in) const noexcept;
   // Solvers of in[kSlotZ] = z + sign dz(z): sign +1 Forward, -1 SolveMotorZ.
   ForwardResult Solve(const double* in, double sign) const noexcept;
@@ -235,7 +182,7 @@ class Model {
   std::vector<int> z_factor_, z_poly_offset_;
   std::vector<double> z_poly_;
   unsigned used_slots_ = 0;  // bit k: some factor reads slot k
-  std::vector<CompiledBlock> compiled_;  // per block
+  std::vector<detail::CompiledBlock> compiled_;  // per block (detail/compiled.hpp)
   std::vector<double> mono_, tensor_;
   bool all_compiled_ = true;  // every block has a compiled form
   bool all_fixed_ = false;    // ... and a fixed kernel (set by Compile)
@@ -243,65 +190,6 @@ class Model {
   bool dirty_ = true;         // coefficients may differ from tensor_
 };
 
-namespace internal {
-// Branch-free (runs every cycle): v - v is 0 for finite v, NaN for NaN and +-inf.
-inline bool SlotsFinite(unsigned used_slots, const double* in, int nv) noexcept {
-  double acc = 0.0;
-  for (int k = 0; k < nv; ++k) {
-    const double d = in[k] - in[k];
-    acc += (used_slots >> k & 1u) != 0 ? d : 0.0;
-  }
-  return acc == 0.0;
-}
-
-// Zeroes J[0..n) with plain stores. GCC turns the obvious loop into a
-// memset call, whose AVX-512 masked stores the blocks' J[k] += cannot
-// store-forward from: that stall was 17 ns of a 31 ns paper-model Evaluate
-// with Jacobian (AMD EPYC, runtime_bench). n is num_variables(): GCC's
-// -Warray-bounds, inlining this at a caller's J[3], cannot know that.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Warray-bounds"
-inline void ZeroSmall(double* J, int n) noexcept {
-  switch (n) {
-    case 8: J[7] = 0.0; [[fallthrough]];
-    case 7: J[6] = 0.0; [[fallthrough]];
-    case 6: J[5] = 0.0; [[fallthrough]];
-    case 5: J[4] = 0.0; [[fallthrough]];
-    case 4: J[3] = 0.0; [[fallthrough]];
-    case 3: J[2] = 0.0; [[fallthrough]];
-    case 2: J[1] = 0.0; [[fallthrough]];
-    case 1: J[0] = 0.0; [[fallthrough]];
-    case 0: return;
-    default:
-      for (int k = 0; k < n; ++k) J[k] = 0.0;
-  }
-}
-#pragma GCC diagnostic pop
-}  // namespace internal
-
-// Inline (with Evaluate): the per-cycle call reaches the block kernels
-// through one indirect call and no frame of its own.
-inline double Model::EvaluateFixed(const double* in, double* J_dz_in, bool compensable_only) const noexcept {
-  const int nv = num_variables();
-  if (!internal::SlotsFinite(used_slots_, in, nv)) [[unlikely]] {
-    if (J_dz_in)
-      for (int k = 0; k < nv; ++k) J_dz_in[k] = std::numeric_limits<double>::quiet_NaN();
-    return std::numeric_limits<double>::quiet_NaN();
-  }
-  const double* T = tensor_.data();
-  const CompiledBlock* cb = compiled_.data();
-  const CompiledBlock* const end = cb + compiled_.size();
-  const Block* b = blocks_.data();
-  double dz = 0.0;
-  if (J_dz_in) {
-    internal::ZeroSmall(J_dz_in, nv);
-    for (; cb != end; ++cb, ++b)
-      if (!compensable_only || b->compensable) dz += cb->fixed_der(T + cb->tensor, *cb, *b, in, J_dz_in);
-    return dz;
-  }
-  for (; cb != end; ++cb, ++b)
-    if (!compensable_only || b->compensable) dz += cb->fixed_val(T + cb->tensor, *cb, *b, in, nullptr);
-  return dz;
-}
-
 }  // namespace libfit::model
+
+#include "libfit/model/detail/model_inline.hpp"
