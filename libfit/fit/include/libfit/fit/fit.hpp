@@ -158,9 +158,10 @@ struct FitResult {
   // rot_x, rot_y, rot_z, t_x, t_y, t_z (mm); with
   // leveled stations gravity_x, gravity_y (rad); r0, e; model coefficients.
   // Fixed parameters are left out.
-  // Rotation tangent (Ceres EigenQuaternionManifold): q' = [cos|d|, sin|d| d/|d|] * q,
-  // a left perturbation whose d (rad) is HALF the rotation vector; a rotation
-  // angle's sd is 2 sd(d) (the rotvec_*_deg estimates are converted so).
+  // Rotation tangent rot_x..z = d (rad; Ceres EigenQuaternionManifold, q stored
+  // x, y, z, w): q' = [cos|d|, sin|d| d/|d|] * q, a left (tracker-frame)
+  // perturbation, d HALF the rotation vector (not Ceres' angle-axis): the
+  // rotvec_*_deg estimates (angle-axis of q) carry sd 2 sd(d).
   std::vector<std::string> parameter_names;
   Eigen::MatrixXd covariance;             // scaled; empty when not computed
   std::vector<Estimate> estimates;        // readable: rotations in deg, c_s in mm, r0, e, coefficients
