@@ -1,3 +1,6 @@
+// Axes: the series adders, the layout (limits, ticks, margins), the frame,
+// colour bar, notes and legend. Each kind of series draws itself
+// (axes_series.hpp, series_*.cpp).
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -6,25 +9,13 @@
 #include <limits>
 #include <stdexcept>
 
+#include "axes_series.hpp"
 #include "draw.hpp"
 #include "libfit/plot/figure.hpp"
 
 namespace libfit::plot {
 
 using namespace detail;
-
-struct Axes::Series {
-  enum class Kind { kLine, kScatter, kBand, kErrorBars, kHistogram, kBars, kHeatmap, kHLine, kVLine, kVSpan, kText };
-  Kind kind = Kind::kLine;
-  std::string label;
-  Style style;
-  Color color;
-  std::vector<double> x, y, y2;  // band: y = lo, y2 = hi; histogram: x = edges, y = counts
-  double width = 0.0;            // bars
-  Grid grid;
-  HeatmapOptions heat;
-  std::string text;
-};
 
 Axes::Axes() = default;
 Axes::~Axes() = default;
@@ -35,23 +26,9 @@ Color Axes::NextColor() { return PaletteColor(next_color_++); }
 
 namespace {
 
-bool Fin(double v) { return std::isfinite(v); }
-
 void RequireSameSize(std::size_t a, std::size_t b, const char* what) {
   if (a != b) throw std::invalid_argument(std::string("libfit::plot: ") + what + ": arrays differ in length");
 }
-
-struct Range {
-  double lo = std::numeric_limits<double>::infinity(), hi = -std::numeric_limits<double>::infinity();
-  void Add(double v) {
-    if (!Fin(v)) return;
-    lo = std::min(lo, v);
-    hi = std::max(hi, v);
-  }
-  bool Valid() const { return lo <= hi; }
-};
-
-constexpr double kHugeCoordinate = 1e300;  // beyond this a coordinate is treated as non-finite
 
 }  // namespace
 
@@ -59,6 +36,7 @@ void Axes::line(std::span<const double> x, std::span<const double> y, std::strin
   RequireSameSize(x.size(), y.size(), "line");
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kLine;
+  s->ops = &kLineOps;
   s->label = std::move(label);
   s->style = style;
   s->color = style.color ? *style.color : NextColor();
@@ -74,7 +52,7 @@ void Axes::scatter(std::span<const double> x, std::span<const double> y, std::st
   if (style.marker == Marker::kNone) style.marker = Marker::kCircle;
   style.line_width_px = 0.0;
   line(x, y, std::move(label), style);
-  series_.back()->kind = Series::Kind::kScatter;
+  series_.back()->kind = Series::Kind::kScatter;  // same ops as a line
 }
 
 void Axes::band(std::span<const double> x, std::span<const double> lo, std::span<const double> hi, std::string label,
@@ -83,6 +61,7 @@ void Axes::band(std::span<const double> x, std::span<const double> lo, std::span
   RequireSameSize(x.size(), hi.size(), "band");
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kBand;
+  s->ops = &kBandOps;
   s->label = std::move(label);
   if (style.alpha >= 1.0) style.alpha = 0.25;
   s->style = style;
@@ -99,6 +78,7 @@ void Axes::errorbars(std::span<const double> x, std::span<const double> lo, std:
                      std::string label, Style style) {
   band(x, lo, hi, std::move(label), style);
   series_.back()->kind = Series::Kind::kErrorBars;
+  series_.back()->ops = &kErrorBarsOps;
   series_.back()->style.alpha = 1.0;
 }
 
@@ -129,6 +109,7 @@ HistogramCounts Axes::histogram(std::span<const double> values, int bins, double
   skipped_ += h.nonfinite;
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kHistogram;
+  s->ops = &kHistogramOps;
   s->label = std::move(label);
   if (style.alpha >= 1.0) style.alpha = 0.3;
   s->style = style;
@@ -144,6 +125,7 @@ void Axes::bars(std::span<const double> x, std::span<const double> height, doubl
   RequireSameSize(x.size(), height.size(), "bars");
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kBars;
+  s->ops = &kBarsOps;
   s->label = std::move(label);
   if (style.alpha >= 1.0) style.alpha = 0.85;
   s->style = style;
@@ -162,6 +144,7 @@ void Axes::heatmap(const Grid& grid, HeatmapOptions options) {
     throw std::invalid_argument("libfit::plot: heatmap grid needs nx, ny >= 2, nx*ny values and a finite extent");
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kHeatmap;
+  s->ops = &kHeatmapOps;
   s->grid = grid;
   s->heat = std::move(options);
   for (double v : grid.values)
@@ -172,6 +155,7 @@ void Axes::heatmap(const Grid& grid, HeatmapOptions options) {
 void Axes::hline(double y, Style style) {
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kHLine;
+  s->ops = &kHLineOps;
   s->style = style;
   s->color = style.color.value_or(Theme::kFrame);
   s->y = {y};
@@ -182,12 +166,14 @@ void Axes::hline(double y, Style style) {
 void Axes::vline(double x, Style style) {
   hline(x, style);
   series_.back()->kind = Series::Kind::kVLine;
+  series_.back()->ops = &kVLineOps;
   series_.back()->x = {x};
 }
 
 void Axes::vspan(double x0, double x1, std::string label, Style style) {
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kVSpan;
+  s->ops = &kVSpanOps;
   s->label = std::move(label);
   if (style.alpha >= 1.0) style.alpha = 0.15;
   s->style = style;
@@ -200,6 +186,7 @@ void Axes::vspan(double x0, double x1, std::string label, Style style) {
 void Axes::text(double x, double y, std::string str, std::optional<Color> color) {
   auto s = std::make_unique<Series>();
   s->kind = Series::Kind::kText;
+  s->ops = &kTextOps;
   s->color = color.value_or(Theme::kText);
   s->x = {x};
   s->y = {y};
@@ -238,68 +225,12 @@ int MaxLabelWidth(const Ticks& t) {
 
 void Axes::Layout(const cv::Rect& cell) {
   cell_ = cell;
-  Range xr, yr;
-  bool zero_base = false, tight = false, nonneg = true;
-  const Series* heat = nullptr;
-  for (const auto& sp : series_) {
-    const Series& s = *sp;
-    switch (s.kind) {
-      case Series::Kind::kLine:
-      case Series::Kind::kScatter:
-        for (std::size_t i = 0; i < s.x.size(); ++i)
-          if (Fin(s.x[i]) && Fin(s.y[i]) && std::fabs(s.x[i]) < kHugeCoordinate && std::fabs(s.y[i]) < kHugeCoordinate) {
-            xr.Add(s.x[i]);
-            yr.Add(s.y[i]);
-          }
-        break;
-      case Series::Kind::kBand:
-      case Series::Kind::kErrorBars:
-        for (std::size_t i = 0; i < s.x.size(); ++i)
-          if (Fin(s.x[i]) && Fin(s.y[i]) && Fin(s.y2[i])) {
-            xr.Add(s.x[i]);
-            yr.Add(s.y[i]);
-            yr.Add(s.y2[i]);
-          }
-        break;
-      case Series::Kind::kHistogram:
-        xr.Add(s.x.front());
-        xr.Add(s.x.back());
-        for (double c : s.y) yr.Add(c);
-        yr.Add(0.0);
-        zero_base = true;
-        break;
-      case Series::Kind::kBars:
-        for (std::size_t i = 0; i < s.x.size(); ++i)
-          if (Fin(s.x[i]) && Fin(s.y[i])) {
-            xr.Add(s.x[i] - s.width / 2);
-            xr.Add(s.x[i] + s.width / 2);
-            yr.Add(s.y[i]);
-            if (s.y[i] < 0) nonneg = false;
-          }
-        yr.Add(0.0);
-        zero_base = true;
-        break;
-      case Series::Kind::kHeatmap:
-        xr.Add(s.grid.x0);
-        xr.Add(s.grid.x1);
-        yr.Add(s.grid.y0);
-        yr.Add(s.grid.y1);
-        tight = true;
-        if (!heat) heat = &s;
-        break;
-      case Series::Kind::kHLine:
-        yr.Add(s.y[0]);
-        break;
-      case Series::Kind::kVLine:
-      case Series::Kind::kVSpan:
-        for (double v : s.x) xr.Add(v);
-        break;
-      case Series::Kind::kText:
-        xr.Add(s.x[0]);
-        yr.Add(s.y[0]);
-        break;
-    }
-  }
+  SeriesExtent ext;
+  for (const auto& sp : series_) sp->ops->extent(*sp, ext);
+  Range& xr = ext.x;
+  const Range& yr = ext.y;
+  const bool zero_base = ext.zero_base, tight = ext.tight, nonneg = ext.nonneg;
+  const Series* heat = ext.heat;
   for (double v : custom_xticks_) xr.Add(v);
   const double pad = tight ? 0.0 : 0.04;
   auto [xlo, xhi] = xlim_ ? *xlim_ : (xr.Valid() ? PaddedLimits(xr.lo, xr.hi, pad) : std::pair{0.0, 1.0});
@@ -396,59 +327,11 @@ void Axes::Layout(const cv::Rect& cell) {
 
 namespace {
 
-struct LocalMap {
-  LinearMap x, y;
-  cv::Point2d operator()(double dx, double dy) const {
-    if (!Fin(dx) || !Fin(dy)) return {std::nan(""), std::nan("")};
-    return {x(dx), y(dy)};
-  }
-};
-
 Color Mix(const Color& a, const Color& b, double t) {
   auto m = [t](std::uint8_t u, std::uint8_t v) {
     return static_cast<std::uint8_t>(std::lround(u + (v - u) * t));
   };
   return {m(a.r, b.r), m(a.g, b.g), m(a.b, b.b)};
-}
-
-double Bilinear(const Grid& g, double x, double y) {
-  const double fx = (x - g.x0) / (g.x1 - g.x0) * (g.nx - 1), fy = (y - g.y0) / (g.y1 - g.y0) * (g.ny - 1);
-  if (fx < 0.0 || fy < 0.0 || fx > g.nx - 1 || fy > g.ny - 1) return std::numeric_limits<double>::quiet_NaN();
-  const int ix = std::min(static_cast<int>(fx), g.nx - 2), iy = std::min(static_cast<int>(fy), g.ny - 2);
-  const double tx = fx - ix, ty = fy - iy;
-  auto v = [&](int i, int j) { return g.values[static_cast<std::size_t>(j) * g.nx + i]; };
-  return (1 - ty) * ((1 - tx) * v(ix, iy) + tx * v(ix + 1, iy)) + ty * ((1 - tx) * v(ix, iy + 1) + tx * v(ix + 1, iy + 1));
-}
-
-// Marching squares: iso-line segments of level in grid index coordinates.
-void Contour(const Grid& g, double level, std::vector<std::pair<cv::Point2d, cv::Point2d>>& out) {
-  auto v = [&](int i, int j) { return g.values[static_cast<std::size_t>(j) * g.nx + i]; };
-  for (int j = 0; j + 1 < g.ny; ++j)
-    for (int i = 0; i + 1 < g.nx; ++i) {
-      const double c[4] = {v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1)};
-      if (!Fin(c[0]) || !Fin(c[1]) || !Fin(c[2]) || !Fin(c[3])) continue;
-      const cv::Point2d corner[4] = {{double(i), double(j)}, {i + 1.0, double(j)}, {i + 1.0, j + 1.0}, {double(i), j + 1.0}};
-      std::array<cv::Point2d, 4> cut;
-      int n = 0;
-      for (int e = 0; e < 4; ++e) {
-        const double a = c[e] - level, b = c[(e + 1) % 4] - level;
-        if ((a < 0) != (b < 0)) {
-          const double t = a / (a - b);
-          cut[static_cast<std::size_t>(n++)] = corner[e] + t * (corner[(e + 1) % 4] - corner[e]);
-        }
-      }
-      if (n == 2) out.emplace_back(cut[0], cut[1]);
-      if (n == 4) {  // saddle: pair the cuts by the centre value
-        const double centre = 0.25 * (c[0] + c[1] + c[2] + c[3]) - level;
-        if ((centre < 0) == (c[0] - level < 0)) {
-          out.emplace_back(cut[0], cut[1]);
-          out.emplace_back(cut[2], cut[3]);
-        } else {
-          out.emplace_back(cut[0], cut[3]);
-          out.emplace_back(cut[1], cut[2]);
-        }
-      }
-    }
 }
 
 enum class EntryKind { kLine, kPatch };
@@ -480,138 +363,8 @@ void Axes::Draw(cv::Mat& img) const {
     }
   }
 
-  for (const auto& sp : series_) {
-    const Series& s = *sp;
-    switch (s.kind) {
-      case Series::Kind::kLine:
-      case Series::Kind::kScatter: {
-        std::vector<cv::Point2d> pts(s.x.size());
-        for (std::size_t i = 0; i < s.x.size(); ++i) pts[i] = m(s.x[i], s.y[i]);
-        cv::Mat layer = s.style.alpha < 1.0 ? area.clone() : area;
-        DrawPolyline(layer, pts, s.color, s.style.line_width_px, s.style.dashed);
-        if (s.style.marker != Marker::kNone)
-          for (const auto& p : pts) DrawMarker(layer, p, s.style.marker, s.style.marker_size_px, s.color);
-        if (s.style.alpha < 1.0) Blend(area, layer, s.style.alpha);
-        break;
-      }
-      case Series::Kind::kBand: {
-        cv::Mat layer = area.clone();
-        std::vector<cv::Point2d> poly;
-        auto flush = [&](std::size_t b, std::size_t e) {  // finite run [b, e)
-          if (e - b < 2) return;
-          poly.clear();
-          for (std::size_t i = b; i < e; ++i) poly.push_back(m(s.x[i], s.y2[i]));
-          for (std::size_t i = e; i-- > b;) poly.push_back(m(s.x[i], s.y[i]));
-          FillPolygon(layer, poly, s.color);
-        };
-        std::size_t b = 0;
-        for (std::size_t i = 0; i <= s.x.size(); ++i)
-          if (i == s.x.size() || !Fin(s.x[i]) || !Fin(s.y[i]) || !Fin(s.y2[i])) {
-            flush(b, i);
-            b = i + 1;
-          }
-        Blend(area, layer, s.style.alpha);
-        break;
-      }
-      case Series::Kind::kErrorBars: {
-        const double cap = 5.0, w = std::max(1.0, s.style.line_width_px);
-        for (std::size_t i = 0; i < s.x.size(); ++i) {
-          const cv::Point2d a = m(s.x[i], s.y[i]), b = m(s.x[i], s.y2[i]);
-          if (!Fin(a.x) || !Fin(a.y) || !Fin(b.y)) continue;
-          DrawPolyline(area, std::array{a, b}, s.color, w, false);
-          DrawPolyline(area, std::array{a - cv::Point2d(cap, 0), a + cv::Point2d(cap, 0)}, s.color, w, false);
-          DrawPolyline(area, std::array{b - cv::Point2d(cap, 0), b + cv::Point2d(cap, 0)}, s.color, w, false);
-        }
-        break;
-      }
-      case Series::Kind::kHistogram: {
-        cv::Mat layer = area.clone();
-        std::vector<cv::Point2d> outline;
-        const double base = m.y(std::max(0.0, ymap_.d0));
-        outline.emplace_back(m.x(s.x.front()), base);
-        for (std::size_t i = 0; i < s.y.size(); ++i) {
-          const double top = m.y(s.y[i]);
-          outline.emplace_back(m.x(s.x[i]), top);
-          outline.emplace_back(m.x(s.x[i + 1]), top);
-          if (s.y[i] > 0.0) {
-            const cv::Point2d q[4] = {{m.x(s.x[i]), base}, {m.x(s.x[i]), top}, {m.x(s.x[i + 1]), top}, {m.x(s.x[i + 1]), base}};
-            FillPolygon(layer, q, s.color);
-          }
-        }
-        outline.emplace_back(m.x(s.x.back()), base);
-        Blend(area, layer, s.style.alpha);
-        DrawPolyline(area, outline, s.color, std::max(1.0, s.style.line_width_px), s.style.dashed);
-        break;
-      }
-      case Series::Kind::kBars: {
-        cv::Mat layer = area.clone();
-        const double base = m.y(std::clamp(0.0, ymap_.d0, ymap_.d1));
-        for (std::size_t i = 0; i < s.x.size(); ++i) {
-          if (!Fin(s.x[i]) || !Fin(s.y[i])) continue;
-          const double xa = m.x(s.x[i] - s.width / 2), xb = m.x(s.x[i] + s.width / 2), top = m.y(s.y[i]);
-          const cv::Point2d q[4] = {{xa, base}, {xa, top}, {xb, top}, {xb, base}};
-          FillPolygon(layer, q, s.color);
-        }
-        Blend(area, layer, s.style.alpha);
-        break;
-      }
-      case Series::Kind::kHeatmap: {
-        const Grid& g = s.grid;
-        for (int r = 0; r < area.rows; ++r) {
-          const double dy = m.y.Inverse(r);
-          auto* row = area.ptr<cv::Vec3b>(r);
-          for (int c = 0; c < area.cols; ++c) {
-            const double dx = m.x.Inverse(c);
-            const double fx = (dx - g.x0) / (g.x1 - g.x0), fy = (dy - g.y0) / (g.y1 - g.y0);
-            if (fx < 0.0 || fx > 1.0 || fy < 0.0 || fy > 1.0) continue;
-            const double v = Bilinear(g, dx, dy);
-            const Color col = Fin(v) ? MapColor(s.heat.colormap, (v - cmin_) / (cmax_ - cmin_)) : Theme::kNan;
-            row[c] = cv::Vec3b(col.b, col.g, col.r);
-          }
-        }
-        if (s.heat.contours) {
-          std::vector<std::pair<cv::Point2d, cv::Point2d>> segs;
-          for (double level : cticks_.values)
-            if (level > cmin_ && level < cmax_) Contour(g, level, segs);
-          cv::Mat layer = area.clone();
-          for (const auto& [a, b] : segs) {
-            auto to_px = [&](cv::Point2d q) {
-              return m(g.x0 + q.x / (g.nx - 1) * (g.x1 - g.x0), g.y0 + q.y / (g.ny - 1) * (g.y1 - g.y0));
-            };
-            DrawPolyline(layer, std::array{to_px(a), to_px(b)}, Color{255, 255, 255}, 1.0, false);
-          }
-          Blend(area, layer, 0.7);
-        }
-        break;
-      }
-      case Series::Kind::kHLine: {
-        const double py = m.y(s.y[0]);
-        DrawPolyline(area, std::array{cv::Point2d{0.0, py}, cv::Point2d{area.cols - 1.0, py}}, s.color,
-                     std::max(1.0, s.style.line_width_px > 0 ? s.style.line_width_px : 1.0), s.style.dashed);
-        break;
-      }
-      case Series::Kind::kVLine: {
-        const double px = m.x(s.x[0]);
-        DrawPolyline(area, std::array{cv::Point2d{px, 0.0}, cv::Point2d{px, area.rows - 1.0}}, s.color,
-                     std::max(1.0, s.style.line_width_px > 0 ? s.style.line_width_px : 1.0), s.style.dashed);
-        break;
-      }
-      case Series::Kind::kVSpan: {
-        if (!Fin(s.x[0]) || !Fin(s.x[1])) break;
-        cv::Mat layer = area.clone();
-        const double xa = m.x(s.x[0]), xb = m.x(s.x[1]);
-        const cv::Point2d q[4] = {{xa, -2.0}, {xb, -2.0}, {xb, area.rows + 2.0}, {xa, area.rows + 2.0}};
-        FillPolygon(layer, q, s.color);
-        Blend(area, layer, s.style.alpha);
-        break;
-      }
-      case Series::Kind::kText: {
-        const cv::Point2d p = m(s.x[0], s.y[0]);
-        if (Fin(p.x)) DrawText(area, s.text, p, Theme::kTickScale, Theme::kTickThick, s.color, HAlign::kLeft, VAlign::kCenter);
-        break;
-      }
-    }
-  }
+  const SeriesCanvas canvas{area, m, cmin_, cmax_, cticks_};
+  for (const auto& sp : series_) sp->ops->draw(*sp, canvas);
 
   // Frame, ticks, tick labels.
   const cv::Point tl = plot_.tl(), br(plot_.x + plot_.width - 1, plot_.y + plot_.height - 1);
