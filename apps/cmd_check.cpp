@@ -24,24 +24,26 @@
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
 #include "libfit/io/output_set.hpp"
-#include "libfit/io/classify.hpp"
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/classify.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/log_consistency.hpp"
 #include "libfit/io/reader.hpp"
-#include "libfit/io/station_merge.hpp"
+#include "libfit/io/tracker_input.hpp"
+#include "libfit/prep/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
 
 namespace {
 
 namespace fit = libfit::fit;
 namespace io = libfit::io;
+namespace prep = libfit::prep;
 
 struct Args {
   std::string comp, log, json_out, controller;
   std::vector<std::string> trackers;
   double clock_offset_s = std::numeric_limits<double>::quiet_NaN();
-  double clock_window_s = io::StationMergeOptions{}.clock_window_s;
+  double clock_window_s = prep::StationMergeOptions{}.clock_window_s;
   double max_rms_mm = std::numeric_limits<double>::infinity();
   double max_abs_mm = std::numeric_limits<double>::infinity();
 };
@@ -70,10 +72,10 @@ int Run(const Args& a) {
     io::ReadOptions rc;
     rc.kind = io::LogKind::kController;
     const io::Log c = io::ReadLog(a.controller, rc);
-    io::StationMergeOptions so;
+    prep::StationMergeOptions so;
     so.merge.offset_s = a.clock_offset_s;
     so.clock_window_s = a.clock_window_s;
-    logs = io::MergeStations(ts, c, so);
+    logs = prep::MergeStations(ts, c, so);
   }
   std::vector<const io::Log*> all;
   for (const auto& l : logs) all.push_back(&l);
@@ -81,9 +83,9 @@ int Run(const Args& a) {
   for (const auto& l : logs) io::CheckLogRobot(l, cf.provenance.robot_id, a.comp);
   std::vector<std::vector<io::SampleClass>> classes;
   for (auto& l : logs) {
-    io::AddDerivedChannels(l);
-    io::ClassifySummary cs;
-    classes.push_back(io::ClassifySamples(l, io::ClassifyOptionsFor(l), &cs));
+    prep::AddDerivedChannels(l);
+    prep::ClassifySummary cs;
+    classes.push_back(prep::ClassifySamples(l, prep::ClassifyOptionsFor(l), &cs));
     for (const std::string& w : cs.warnings) std::cerr << "deflect check: warning: " << w << "\n";
   }
   const std::string log_name = a.log.empty() ? a.controller : a.log;

@@ -19,16 +19,17 @@
 #include "libfit/fit/pipeline.hpp"
 #include "libfit/fit/problem.hpp"
 #include "libfit/fit/report.hpp"
-#include "libfit/io/classify.hpp"
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/classify.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/error.hpp"
-#include "libfit/io/lag_channels.hpp"
+#include "libfit/prep/lag_channels.hpp"
 #include "libfit/io/log_consistency.hpp"
-#include "libfit/io/merge.hpp"
+#include "libfit/prep/merge.hpp"
 #include "libfit/io/output_set.hpp"
 #include "libfit/io/progress.hpp"
 #include "libfit/io/reader.hpp"
-#include "libfit/io/station_merge.hpp"
+#include "libfit/io/tracker_input.hpp"
+#include "libfit/prep/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
 #include <filesystem>
 
@@ -38,6 +39,7 @@ namespace {
 
 namespace fit = libfit::fit;
 namespace io = libfit::io;
+namespace prep = libfit::prep;
 using nlohmann::json;
 
 struct Args {
@@ -46,7 +48,7 @@ struct Args {
   std::string plots_dir, html;  // --plots DIR, --html FILE
   std::string settle = "auto";  // --settle auto|S
   double x_max_mm = 0.0, z_max_mm = 0.0, clock_offset_s = std::numeric_limits<double>::quiet_NaN();
-  double clock_window_s = io::StationMergeOptions{}.clock_window_s;
+  double clock_window_s = prep::StationMergeOptions{}.clock_window_s;
   double level_sigma_arcsec = fit::FitOptions{}.level_sigma_arcsec;
   bool no_diagnose = false, quiet = false, require_explained = false, motion_inputs = false, verbose = false;
 };
@@ -128,11 +130,11 @@ int Run(const Args& a) {
     io::ReadOptions rc = ro;
     rc.kind = io::LogKind::kController;
     const io::Log c = io::ReadLog(a.controller, rc);
-    io::StationMergeOptions so;
+    prep::StationMergeOptions so;
     so.merge.offset_s = a.clock_offset_s;
     so.clock_window_s = a.clock_window_s;
-    std::vector<io::StationMergeSummary> ms;
-    for (io::Log& m : io::MergeStations(ts, c, so, &ms)) logs.push_back(std::move(m));
+    std::vector<prep::StationMergeSummary> ms;
+    for (io::Log& m : prep::MergeStations(ts, c, so, &ms)) logs.push_back(std::move(m));
     for (std::size_t k = 0; k < ts.size(); ++k) {
       inputs.push_back({{"path", a.trackers[k]}, {"sha256", ts[k].sha256}, {"rows", ts[k].size()}, {"role", "tracker"},
                         {"format", ts[k].metadata.count("source_format") ? ts[k].metadata.at("source_format") : "log"}});
@@ -159,7 +161,7 @@ int Run(const Args& a) {
     io::CheckSameRobot(all);  // logs that contradict each other are refused, naming both
   }
   // Classify (time base, motion, settle window from the ring-down unless --settle S), then group.
-  io::ClassifyOptions co;
+  prep::ClassifyOptions co;
   if (a.settle != "auto") {
     char* end = nullptr;
     co.settle_s = std::strtod(a.settle.c_str(), &end);
@@ -168,16 +170,16 @@ int Run(const Args& a) {
     co.settle_from_data = false;
   }
   std::vector<std::vector<io::SampleClass>> classes;
-  std::vector<io::ClassifySummary> summaries;
+  std::vector<prep::ClassifySummary> summaries;
   for (auto& log : logs) {
     io::Progress pr("fit: classifying " + log.path, 0);
-    io::AddDerivedChannels(log);
-    io::AddLagChannels(log, io::DefaultLagTimes());
-    io::ClassifyOptions lo = io::ClassifyOptionsFor(log);  // stop-and-measure exports: no re-lock rule
+    prep::AddDerivedChannels(log);
+    prep::AddLagChannels(log, prep::DefaultLagTimes());
+    prep::ClassifyOptions lo = prep::ClassifyOptionsFor(log);  // stop-and-measure exports: no re-lock rule
     lo.settle_s = co.settle_s;
     lo.settle_from_data = co.settle_from_data;
     summaries.emplace_back();
-    classes.push_back(io::ClassifySamples(log, lo, &summaries.back()));
+    classes.push_back(prep::ClassifySamples(log, lo, &summaries.back()));
   }
   fit::FitProblem problem = fit::MakeFitProblem(logs, classes, fit::GroupingOptions{}, a.x_max_mm, a.z_max_mm);
   fit::SetClassification(&problem, std::move(summaries));

@@ -3,9 +3,9 @@ add_subdirectory(model)
 add_subdirectory(runtime)
 add_subdirectory(interp)
 
-# Offline side (toolkit): log I/O, simulator, fitter, diagnosis, plots, planner.
+# Offline side (toolkit): log I/O, data preparation, simulator, fitter, diagnosis, plots, planner.
 if(LIBFIT_BUILD_APPS)
-  foreach(sub io sim fit diag plot plan)
+  foreach(sub io prep sim fit diag plot plan)
     add_subdirectory(${sub})
   endforeach()
 endif()

@@ -21,7 +21,7 @@ include(GoogleTest)
 # Real-time modules always; the offline side only when the toolkit is built.
 set(LIBFIT_TEST_DIRS model runtime interp)
 if(LIBFIT_BUILD_APPS)
-  list(APPEND LIBFIT_TEST_DIRS io sim fit diag plot plan cli docs bad_input)
+  list(APPEND LIBFIT_TEST_DIRS io prep sim fit diag plot plan cli docs bad_input)
 endif()
 foreach(sub ${LIBFIT_TEST_DIRS})
   add_subdirectory(${sub})

@@ -6,5 +6,5 @@ file(GLOB LIBFIT_PLAN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/
 add_library(libfit_plan ${LIBFIT_PLAN_SOURCES})
 add_library(libfit::plan ALIAS libfit_plan)
 target_include_directories(libfit_plan PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(libfit_plan PUBLIC libfit::model libfit::sim libfit::io Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(libfit_plan PUBLIC libfit::model libfit::sim libfit::io libfit::prep Eigen3::Eigen nlohmann_json::nlohmann_json)
 libfit_warnings(libfit_plan)

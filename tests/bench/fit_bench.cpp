@@ -11,8 +11,8 @@
 #include <unistd.h>
 
 #include "libfit/fit/pipeline.hpp"
-#include "libfit/io/classify.hpp"
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/classify.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/log_writer.hpp"
 #include "libfit/io/reader.hpp"
 #include "libfit/sim/simulator.hpp"
@@ -35,8 +35,8 @@ std::string LogPath(int scale) {
 
 libfit::io::Log ReadPrepared(const std::string& path, std::vector<libfit::io::SampleClass>* cls) {
   libfit::io::Log log = libfit::io::ReadLog(path, libfit::io::ReadOptions{});
-  libfit::io::AddDerivedChannels(log);
-  *cls = libfit::io::ClassifySamples(log, libfit::io::ClassifyOptions{});
+  libfit::prep::AddDerivedChannels(log);
+  *cls = libfit::prep::ClassifySamples(log, libfit::prep::ClassifyOptions{});
   return log;
 }
 

@@ -17,8 +17,8 @@
 #include "libfit/fit/identify.hpp"
 #include "libfit/fit/pipeline.hpp"
 #include "libfit/fit/problem.hpp"
-#include "libfit/io/classify.hpp"
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/classify.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/sim/scenario.hpp"
 #include "libfit/sim/simulator.hpp"
 #include "libfit/sim/truth.hpp"
@@ -60,8 +60,8 @@ struct Run {
 
 inline fit::FitProblem MakeProblem(const sim::Scenario& s, std::uint64_t seed) {
   sim::SimOutput out = sim::Simulate(s, seed);
-  io::AddDerivedChannels(out.log);
-  std::vector<std::vector<io::SampleClass>> cls = {io::ClassifySamples(out.log, io::ClassifyOptions{})};
+  prep::AddDerivedChannels(out.log);
+  std::vector<std::vector<io::SampleClass>> cls = {prep::ClassifySamples(out.log, prep::ClassifyOptions{})};
   return fit::MakeFitProblem({out.log}, cls, fit::GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
 }
 

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/log_writer.hpp"
 #include "libfit/io/time_stamp.hpp"
 #include "libfit/runtime/comp_file.hpp"

@@ -35,8 +35,8 @@ Case MakeLeveled(const std::vector<double>& level_rad, const Eigen::Vector3d& g,
     ToStation(LeveledRotation(c.scenario.stations[s].yaw_deg, level_rad[s], g), &c.scenario.stations[s]);
   sim::SimOutput out = sim::Simulate(c.scenario, seed);
   if (leveled) out.log.metadata[io::kLeveledKey] = "true";
-  io::AddDerivedChannels(out.log);
-  const std::vector<std::vector<io::SampleClass>> cls = {io::ClassifySamples(out.log, io::ClassifyOptions{})};
+  prep::AddDerivedChannels(out.log);
+  const std::vector<std::vector<io::SampleClass>> cls = {prep::ClassifySamples(out.log, prep::ClassifyOptions{})};
   c.problem = MakeFitProblem({out.log}, cls, GroupingOptions{}, c.scenario.robot.x_max_mm, c.scenario.robot.z_max_mm);
   return c;
 }

@@ -7,8 +7,8 @@
 
 #include "libfit/fit/fit.hpp"
 #include "libfit/fit/problem.hpp"
-#include "libfit/io/classify.hpp"
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/classify.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/sim/scenario.hpp"
 #include "libfit/sim/simulator.hpp"
 #include "libfit/sim/truth.hpp"
@@ -43,8 +43,8 @@ inline SimCase MakeCase(const sim::Scenario& s, std::uint64_t seed) {
   SimCase c;
   c.scenario = s;
   c.out = sim::Simulate(s, seed);
-  io::AddDerivedChannels(c.out.log);
-  std::vector<std::vector<io::SampleClass>> cls = {io::ClassifySamples(c.out.log, io::ClassifyOptions{})};
+  prep::AddDerivedChannels(c.out.log);
+  std::vector<std::vector<io::SampleClass>> cls = {prep::ClassifySamples(c.out.log, prep::ClassifyOptions{})};
   c.problem = MakeFitProblem({c.out.log}, cls, GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
   return c;
 }

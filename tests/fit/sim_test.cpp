@@ -234,7 +234,7 @@ TEST(FitSim, TwoSessionsOwnStations) {
   b.log.path = "day2.csv";
   std::vector<io::Log> logs = {a.log, b.log};
   std::vector<std::vector<io::SampleClass>> cls;
-  for (auto& l : logs) cls.push_back(io::ClassifySamples(l, io::ClassifyOptions{}));
+  for (auto& l : logs) cls.push_back(prep::ClassifySamples(l, prep::ClassifyOptions{}));
   const FitProblem p = MakeFitProblem(logs, cls, GroupingOptions{}, sc.robot.x_max_mm, sc.robot.z_max_mm);
   ASSERT_EQ(p.stations.size(), 4u);
   const FitResult r = Fit(p, PaperSpec(p), FitOptions{});

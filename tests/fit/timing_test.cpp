@@ -24,13 +24,13 @@ struct RateRun {
   FitResult fit;
 };
 
-RateRun FitAt(const sim::Scenario& s, std::uint64_t seed, double quantum_s, const io::ClassifyOptions& co = {}) {
+RateRun FitAt(const sim::Scenario& s, std::uint64_t seed, double quantum_s, const prep::ClassifyOptions& co = {}) {
   sim::SimOutput out = sim::Simulate(s, seed);
   if (quantum_s > 0)
     for (double& t : out.log.t_s) t = std::round(t / quantum_s) * quantum_s;
-  io::AddDerivedChannels(out.log);
-  io::ClassifySummary cs;
-  const auto cls = io::ClassifySamples(out.log, co, &cs);
+  prep::AddDerivedChannels(out.log);
+  prep::ClassifySummary cs;
+  const auto cls = prep::ClassifySamples(out.log, co, &cs);
   RateRun r;
   r.problem = MakeFitProblem({out.log}, {cls}, GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
   SetClassification(&r.problem, {cs});
@@ -61,7 +61,7 @@ TEST(FitTiming, SameGroupsAndDeltasAtAnyRate) {
   for (std::size_t k = 0; k < runs.size(); ++k) {
     const RateRun& r = runs[k];
     ASSERT_TRUE(r.fit.summary.usable) << r.fit.summary.message;
-    const io::ClassifySummary& cs = r.problem.counts.classification.at(0);
+    const prep::ClassifySummary& cs = r.problem.counts.classification.at(0);
     std::printf("%.0f Hz (quantum %.3g s): period %.6g s, %d groups, %zu relock rows, %zu breaks, settle %.3f s (%s)\n",
                 cases[k].rate_hz, cs.time_base.quantum_s, cs.time_base.period_s, r.problem.num_groups(), cs.relock,
                 cs.beam_breaks, cs.settle.window_s, cs.settle.basis.c_str());
@@ -112,11 +112,11 @@ TEST(FitTiming, LightlyDampedForkGetsItsSettleWindow) {
   s.robot.vibration.damping = 0.03;
   s.program.sample_rate_hz = 25.0;
   const RateRun data = FitAt(s, seed, 0.0);
-  io::ClassifyOptions fixed;
+  prep::ClassifyOptions fixed;
   fixed.settle_from_data = false;
   const RateRun old = FitAt(s, seed, 0.0, fixed);
   ASSERT_TRUE(data.fit.summary.usable && old.fit.summary.usable);
-  const io::SettleEstimate& e = data.problem.counts.classification[0].settle;
+  const prep::SettleEstimate& e = data.problem.counts.classification[0].settle;
   // zeta omega = 0.03 x 2 pi 3 Hz = 0.565 1/s; the 4 s dwells are too short.
   EXPECT_NEAR(e.decay_per_s, 0.03 * 2 * M_PI * 3.0, 0.15);
   EXPECT_EQ(e.basis, "dwell-limited");
@@ -152,9 +152,9 @@ TEST(FitTiming, ImplausibleAccountingWarns) {
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<int> enc(-1, 1);
   for (double& z : log.z_mm) z += 1e-3 * enc(rng);
-  io::AddDerivedChannels(log);
-  io::ClassifySummary cs;
-  const auto cls = io::ClassifySamples(log, io::ClassifyOptions{}, &cs);
+  prep::AddDerivedChannels(log);
+  prep::ClassifySummary cs;
+  const auto cls = prep::ClassifySamples(log, prep::ClassifyOptions{}, &cs);
   GroupingOptions go;
   go.pose_tol_mm = 1e-4;
   FitProblem p = MakeFitProblem({log}, {cls}, go, s.robot.x_max_mm, s.robot.z_max_mm);
@@ -172,8 +172,8 @@ TEST(FitTiming, ImplausibleAccountingWarns) {
   }
   // The same log with its rows and a sane tolerance: no warning.
   io::Log whole = out.log;
-  io::AddDerivedChannels(whole);
-  const auto cw = io::ClassifySamples(whole, io::ClassifyOptions{}, &cs);
+  prep::AddDerivedChannels(whole);
+  const auto cw = prep::ClassifySamples(whole, prep::ClassifyOptions{}, &cs);
   FitProblem q = MakeFitProblem({whole}, {cw}, GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
   SetClassification(&q, {cs});
   EXPECT_TRUE(q.counts.warnings.empty()) << q.counts.warnings.front();

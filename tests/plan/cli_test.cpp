@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 #include "libfit/io/reader.hpp"
 
 namespace {
@@ -107,7 +107,7 @@ TEST_F(PlanCli, ProgramRunsInSimulateWithThePlannedDwells) {
   const nlohmann::json t = nlohmann::json::parse(tf);
   EXPECT_NEAR(t["samples"]["duration_s"].get<double>(), duration, 1e-6);
   const libfit::io::Log log = libfit::io::ReadLog(P("log.csv"), libfit::io::ReadOptions{});
-  const auto cls = libfit::io::ClassifySamples(log, libfit::io::ClassifyOptions{});
+  const auto cls = libfit::prep::ClassifySamples(log, libfit::prep::ClassifyOptions{});
   // Runs of rows at one pose (z, x, theta) that have settled samples.
   std::vector<std::array<double, 3>> seen;
   bool settled = false;

@@ -16,7 +16,7 @@
 #include "libfit/fit/holdout.hpp"
 #include "libfit/fit/identify.hpp"
 #include "libfit/fit/problem.hpp"
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/json_locator.hpp"
 #include "libfit/plan/plan.hpp"
@@ -60,7 +60,7 @@ Simulated SimulateQuiet(sim::Scenario s) {
   s.robot.vibration.enabled = false;
   Simulated q;
   q.out = sim::Simulate(s, 7);
-  const std::vector<std::vector<io::SampleClass>> cls = {io::ClassifySamples(q.out.log, io::ClassifyOptions{})};
+  const std::vector<std::vector<io::SampleClass>> cls = {prep::ClassifySamples(q.out.log, prep::ClassifyOptions{})};
   q.problem = fit::MakeFitProblem({q.out.log}, cls, fit::GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
   return q;
 }

@@ -496,7 +496,7 @@ TEST(Cli, SimulateWritesFilesAndFailsCleanly) {
 
 }  // namespace
 
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 
 namespace {
 // The reader's classifier (helper "reader") with the simulator's settle time
@@ -506,11 +506,11 @@ TEST(Simulate, ReaderClassificationMatchesTruth) {
   s.tracker.beam_breaks_per_min = 2.0;
   const SimOutput r = Simulate(s, libfit::test::Seed() + 19);
   const libfit::io::Log back = libfit::io::ParseLog(Written(r.log), "classes.csv", {});
-  libfit::io::ClassifyOptions o;
+  libfit::prep::ClassifyOptions o;
   o.settle_s = s.classes.settle_s;
   o.settle_from_data = false;  // the truth's window, not the ring-down estimate
   o.relock_samples = s.tracker.relock_samples;
-  const auto cls = libfit::io::ClassifySamples(back, o);
+  const auto cls = libfit::prep::ClassifySamples(back, o);
   ASSERT_EQ(cls.size(), r.rows.size());
   std::size_t agree = 0, settled_wrong = 0;
   for (std::size_t i = 0; i < cls.size(); ++i) {
@@ -524,7 +524,7 @@ TEST(Simulate, ReaderClassificationMatchesTruth) {
 }
 }  // namespace
 
-#include "libfit/io/merge.hpp"
+#include "libfit/prep/merge.hpp"
 
 namespace {
 // The reader's merge recovers the simulator's clock offset (merge.hpp sign:
@@ -550,17 +550,17 @@ TEST(Simulate, ReaderMergeRecoversClockOffset) {
   // an unbounded search the partial-overlap correlation finds a wrong shift
   // (-247 s, r = 0.993; reported to helper "reader"). A field engineer knows the
   // clocks to within a minute: bound the search as MergeOptions allows.
-  libfit::io::MergeOptions mo;
+  libfit::prep::MergeOptions mo;
   mo.offset_min_s = -60.0;
   mo.offset_max_s = 60.0;
-  libfit::io::MergeSummary sum;
-  const double off = libfit::io::EstimateClockOffset(T, C, mo, &sum);
+  libfit::prep::MergeSummary sum;
+  const double off = libfit::prep::EstimateClockOffset(T, C, mo, &sum);
   EXPECT_NEAR(off, -4.321, 1.0 / s.program.sample_rate_hz) << "correlation " << sum.correlation << " " << sum.message;
   // The bundled split pair.
   const auto T2 = libfit::io::ReadLog(std::string(LIBFIT_SOURCE_DIR) + "/data/split/tracker.csv", rt);
   const auto C2 = libfit::io::ReadLog(std::string(LIBFIT_SOURCE_DIR) + "/data/split/controller.csv", rc);
-  libfit::io::MergeSummary sum2;
-  const double off2 = libfit::io::EstimateClockOffset(T2, C2, libfit::io::MergeOptions{}, &sum2);  // unbounded
+  libfit::prep::MergeSummary sum2;
+  const double off2 = libfit::prep::EstimateClockOffset(T2, C2, libfit::prep::MergeOptions{}, &sum2);  // unbounded
   EXPECT_NEAR(off2, -12.3456, 0.05) << "correlation " << sum2.correlation << " " << sum2.message;
 }
 }  // namespace

@@ -381,14 +381,14 @@ std::string G(double v) {
 
 }  // namespace
 
-void SetClassification(FitProblem* p, std::vector<io::ClassifySummary> summaries) {
+void SetClassification(FitProblem* p, std::vector<prep::ClassifySummary> summaries) {
   p->counts.classification = std::move(summaries);
   p->counts.warnings.clear();
   for (std::size_t si = 0; si < p->counts.classification.size(); ++si) {
-    const io::ClassifySummary& c = p->counts.classification[si];
+    const prep::ClassifySummary& c = p->counts.classification[si];
     for (const std::string& w : c.warnings) p->counts.warnings.push_back(w);
     const std::string name = si < p->sessions.size() ? p->sessions[si] : "log" + std::to_string(si + 1);
-    const io::TimeBase& tb = c.time_base;
+    const prep::TimeBase& tb = c.time_base;
     const std::string base = "sample period " + G(tb.period_s) + " s (" + G(tb.rate_hz()) + " Hz), time-stamp quantum " +
                              (tb.quantum_s > 0 ? G(tb.quantum_s) + " s" : std::string("none")) + ", gap above " +
                              G(tb.gap_s) + " s";

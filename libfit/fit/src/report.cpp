@@ -222,11 +222,11 @@ json BuildReport(const ReportInput& in) {
   // How each log's rows were classified: time base and settle window.
   json timing = json::array();
   for (std::size_t si = 0; si < p.counts.classification.size(); ++si) {
-    const io::ClassifySummary& c = p.counts.classification[si];
-    const io::TimeBase& tb = c.time_base;
-    const io::SettleEstimate& st = c.settle;
+    const prep::ClassifySummary& c = p.counts.classification[si];
+    const prep::TimeBase& tb = c.time_base;
+    const prep::SettleEstimate& st = c.settle;
     json curve = json::array();
-    for (const io::RingdownBin& b : st.curve) curve.push_back({{"tau_s", b.tau_s}, {"rms_mm", b.rms_mm}, {"dwells", b.dwells}});
+    for (const prep::RingdownBin& b : st.curve) curve.push_back({{"tau_s", b.tau_s}, {"rms_mm", b.rms_mm}, {"dwells", b.dwells}});
     timing.push_back(
         {{"log", si < p.sessions.size() ? p.sessions[si] : std::string()}, {"period_s", Num(tb.period_s)},
          {"rate_hz", Num(tb.rate_hz())}, {"median_step_s", Num(tb.median_step_s)}, {"quantum_s", Num(tb.quantum_s)},

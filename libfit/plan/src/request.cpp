@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/json_reader.hpp"
 #include "libfit/model/paper.hpp"
@@ -123,7 +123,7 @@ PlanRequest ParsePlanRequest(const json& j, const std::string& file, const std::
   r.dwell_s = r.scenario.program.dwell_s;
   r.noise.point_um = r.scenario.tracker.noise_um;
   r.noise.point_um_per_m = r.scenario.tracker.noise_um_per_m;
-  r.noise.settle_s = io::ClassifyOptions{}.settle_s;
+  r.noise.settle_s = prep::ClassifyOptions{}.settle_s;
 
   if (const json* m = root.Get("model")) {
     if (m->is_string()) {

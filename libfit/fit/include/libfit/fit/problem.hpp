@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 #include "libfit/io/log.hpp"
 
 namespace libfit::fit {
@@ -82,7 +82,7 @@ struct SampleCounts {
   std::map<std::string, std::size_t> by_class;  // io::ToString(SampleClass) -> count
   // Per session: how its rows were classified (time base, settle window);
   // empty unless SetClassification was called.
-  std::vector<io::ClassifySummary> classification;
+  std::vector<prep::ClassifySummary> classification;
   std::vector<std::string> warnings;  // implausible accounting, with the time base found
 };
 
@@ -131,6 +131,6 @@ inline constexpr double kMaxGroupsPerStop = 3.0;     // groups per stop of the a
 // re-lock, a median group shorter than kMinGroupPerSettle x the settle
 // window, more than kMaxGroupsPerStop groups per stop. Each names the
 // session's sample period and time-stamp quantum.
-void SetClassification(FitProblem* problem, std::vector<io::ClassifySummary> summaries);
+void SetClassification(FitProblem* problem, std::vector<prep::ClassifySummary> summaries);
 
 }  // namespace libfit::fit

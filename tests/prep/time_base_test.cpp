@@ -1,13 +1,13 @@
 // Time base of logs whose stamps are exact, rounded, repeated or jittered,
 // against the rate and rounding they were written with.
-#include "libfit/io/time_base.hpp"
+#include "libfit/prep/time_base.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-namespace libfit::io {
+namespace libfit::prep {
 namespace {
 
 // n stamps k / rate_hz from t0, rounded to quantum_s (0: exact).
@@ -102,4 +102,4 @@ TEST(TimeBase, TimeThatDoesNotAdvance) {
 }
 
 }  // namespace
-}  // namespace libfit::io
+}  // namespace libfit::prep

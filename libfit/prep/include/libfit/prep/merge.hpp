@@ -35,7 +35,7 @@
 
 #include "libfit/io/log.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 
 struct MergeOptions {
   // Known offset (s): skips the estimate. NaN = estimate it.
@@ -94,7 +94,7 @@ struct MergeSummary {
 
 // Estimates the clock offset only (fills the offset/correlation fields).
 // Throws InputError when the logs share no usable motion.
-double EstimateClockOffset(const Log& tracker, const Log& controller, const MergeOptions& options,
+double EstimateClockOffset(const io::Log& tracker, const io::Log& controller, const MergeOptions& options,
                            MergeSummary* summary = nullptr);
 
 // Point mode: the clock offset that places the tracker's measured points in
@@ -104,7 +104,7 @@ double EstimateClockOffset(const Log& tracker, const Log& controller, const Merg
 // span). Fills offset_s, offset_sigma_s, points, points_at_rest, message.
 // Throws InputError when fewer than half the points fit, or without a start
 // when several separate offsets fit equally well (give the offset or time origins).
-double EstimatePointClockOffset(const Log& tracker, const Log& controller, double start_s, double window_s,
+double EstimatePointClockOffset(const io::Log& tracker, const io::Log& controller, double start_s, double window_s,
                                 MergeSummary* summary = nullptr);
 
 // One Log on the controller's rows and clock: controller columns, extras and
@@ -113,7 +113,7 @@ double EstimatePointClockOffset(const Log& tracker, const Log& controller, doubl
 // time_origin is kept as tracker_time_origin) plus
 // tracker_file, tracker_sha256, clock_offset_s, clock_offset_sigma_s.
 // `tracker` is read with LogKind::kTracker, `controller` with kController.
-Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& options,
+io::Log MergeLogs(const io::Log& tracker, const io::Log& controller, const MergeOptions& options,
               MergeSummary* summary = nullptr);
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

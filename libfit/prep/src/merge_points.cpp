@@ -8,12 +8,15 @@
 #include <utility>
 #include <vector>
 
-#include "libfit/io/classify.hpp"
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/classify.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/error.hpp"
-#include "libfit/io/merge.hpp"
+#include "libfit/prep/merge.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
+
+using io::Log;
+using io::InputError;
 namespace {
 
 // [begin, end] times (s, controller clock) of the runs of rows with every axis still.
@@ -223,4 +226,4 @@ double EstimatePointClockOffset(const Log& tracker, const Log& controller, doubl
   return s.offset_s;
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,6 +1,6 @@
 // Derived channels vs analytic derivatives of a known motion, with the
 // Taylor-remainder bounds of the finite-difference formulas as tolerances.
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/derived.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,8 +10,10 @@
 #include "libfit/io/reader.hpp"
 #include "sweep.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 namespace {
+
+using namespace libfit::io;  // the logs prepared
 
 // y = A sin(w t) + B t^2 (mm); M3, M4 bound |y'''|, |y''''|.
 struct Motion {
@@ -164,4 +166,4 @@ TEST(Derived, ChannelsAreAddedAndFoundByName) {
 }
 
 }  // namespace
-}  // namespace libfit::io
+}  // namespace libfit::prep

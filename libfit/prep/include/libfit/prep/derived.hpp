@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "libfit/io/log.hpp"
-#include "libfit/io/time_base.hpp"
+#include "libfit/prep/time_base.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 
 struct DerivedOptions {
   // Direction flips only after the axis has moved back by more than this from
@@ -51,10 +51,10 @@ std::vector<double> Direction(const std::vector<double>& y, double deadband);
 std::vector<double> UnwrapDeg(const std::vector<double>& theta_deg);
 
 // The axis columns of `log` that get derived channels.
-std::vector<std::string> AxisColumns(const Log& log);
+std::vector<std::string> AxisColumns(const io::Log& log);
 
 // Computes (or recomputes) the derived channels of every axis column into
 // log.derived. Throws std::invalid_argument on invalid options.
-void AddDerivedChannels(Log& log, const DerivedOptions& options = {});
+void AddDerivedChannels(io::Log& log, const DerivedOptions& options = {});
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,4 +1,4 @@
-// Synthetic motion and logs for the io tests, with known truth: a stop-and-go
+// Synthetic motion and logs for the prep tests, with known truth: a stop-and-go
 // program of cycloidal moves (zero speed and acceleration at both ends), the
 // docs/model.md kinematics, a tracker pose, fork ringing after stops,
 // noise, beam breaks and a clock offset. Independent of the library code.
@@ -10,7 +10,9 @@
 
 #include "libfit/io/log.hpp"
 
-namespace libfit::io::synth {
+namespace libfit::prep::synth {
+
+using namespace libfit::io;  // the logs built
 
 struct Axes {
   double z = 1000, theta = 30, x = 500, T = 2000;  // mm, deg, mm, mm
@@ -160,4 +162,4 @@ inline Log ControllerLog(const Program& p, double rate_hz, double clock_s, doubl
   return log;
 }
 
-}  // namespace libfit::io::synth
+}  // namespace libfit::prep::synth

@@ -1,7 +1,7 @@
 // Sample classification against a synthetic truth computed analytically from
 // the motion program (cycloidal moves: the exact times the axis speed crosses
 // the threshold) and the known beam breaks.
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 
 #include <gtest/gtest.h>
 
@@ -12,8 +12,10 @@
 #include "sweep.hpp"
 #include "synth.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 namespace {
+
+using namespace libfit::io;  // the logs prepared
 
 using synth::Axes;
 using synth::Break;
@@ -328,4 +330,4 @@ TEST(Classify, InvalidOptionsAndLogs) {
 }
 
 }  // namespace
-}  // namespace libfit::io
+}  // namespace libfit::prep

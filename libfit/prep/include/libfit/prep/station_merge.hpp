@@ -1,5 +1,5 @@
 // Several tracker logs (one per station: contract tracker logs or the
-// instrument's own exports, tracker_export.hpp) merged with one controller
+// instrument's own exports, read by io::ReadTrackerInput) merged with one controller
 // log, as `deflect fit --tracker A --tracker B --controller C` and
 // `deflect check --tracker ...` do it.
 //
@@ -27,14 +27,9 @@
 #include <vector>
 
 #include "libfit/io/log.hpp"
-#include "libfit/io/merge.hpp"
+#include "libfit/prep/merge.hpp"
 
-namespace libfit::io {
-
-// Reads a tracker log: an instrument export (recognised from its header) or
-// a contract tracker log (reader.hpp, LogKind::kTracker); station = index
-// unless the log has a station column. Throws InputError.
-Log ReadTrackerInput(const std::string& path, int index);
+namespace libfit::prep {
 
 struct StationMergeOptions {
   MergeOptions merge;              // offset_s given: used for every tracker
@@ -55,7 +50,7 @@ struct StationMergeSummary {
 
 // One merged log per tracker (same order). Log::path: the controller's with
 // one tracker, the tracker's with several. Throws InputError.
-std::vector<Log> MergeStations(const std::vector<Log>& trackers, const Log& controller,
+std::vector<io::Log> MergeStations(const std::vector<io::Log>& trackers, const io::Log& controller,
                                const StationMergeOptions& options, std::vector<StationMergeSummary>* summaries = nullptr);
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,12 +1,13 @@
-#include "libfit/io/settle.hpp"
+#include "libfit/prep/settle.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
-namespace libfit::io {
+namespace libfit::prep {
 
+using io::Log;
 bool SettleOptions::IsValid(std::string* error) const {
   auto bad = [error](const char* m) {
     if (error) *error = m;
@@ -208,4 +209,4 @@ SettleEstimate EstimateSettle(const Log& log, const std::vector<char>& moving, c
   return e;
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -14,7 +14,7 @@
 #include <cstddef>
 #include <vector>
 
-namespace libfit::io {
+namespace libfit::prep {
 
 struct TimeBase {
   std::size_t steps = 0;         // rows - 1
@@ -38,4 +38,4 @@ struct TimeBase {
 // t_s non-decreasing (the reader guarantees it). gap_factor > 1.
 TimeBase EstimateTimeBase(const std::vector<double>& t_s, double gap_factor = 1.5);
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,7 +1,7 @@
 // Clock offset recovered from synthetic tracker/controller logs with a known
 // offset (<= 1 tracker sample period), checked also against an independent
 // brute-force search; interpolation never crosses a gap.
-#include "libfit/io/merge.hpp"
+#include "libfit/prep/merge.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,8 +15,10 @@
 #include "sweep.hpp"
 #include "synth.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 namespace {
+
+using namespace libfit::io;  // the logs prepared
 
 using synth::Axes;
 using synth::Break;
@@ -299,4 +301,4 @@ TEST(Merge, NoCommonMotionIsAnInputError) {
 }
 
 }  // namespace
-}  // namespace libfit::io
+}  // namespace libfit::prep

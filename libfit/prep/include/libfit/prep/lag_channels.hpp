@@ -11,12 +11,12 @@
 
 #include "libfit/io/log.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 
 // Time constants offered by default, s: 5 min to 80 min.
 std::vector<double> DefaultLagTimes();
 
 // Adds (or recomputes) the lag channels into log.derived. Returns how many.
-int AddLagChannels(Log& log, const std::vector<double>& taus_s);
+int AddLagChannels(io::Log& log, const std::vector<double>& taus_s);
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -29,7 +29,7 @@
 
 #include "libfit/io/log.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 
 struct SettleOptions {
   double default_s = 1.5;       // the window unless the data need more or prove less is enough
@@ -69,7 +69,7 @@ struct SettleEstimate {
 
 // moving[i]: an axis moves at row i; usable[i]: a measured row fit for the
 // estimate (not a re-lock). Rows share moving/usable's indexing with log.
-SettleEstimate EstimateSettle(const Log& log, const std::vector<char>& moving, const std::vector<char>& usable,
+SettleEstimate EstimateSettle(const io::Log& log, const std::vector<char>& moving, const std::vector<char>& usable,
                               double period_s, const SettleOptions& options);
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

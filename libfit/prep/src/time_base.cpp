@@ -1,10 +1,10 @@
-#include "libfit/io/time_base.hpp"
+#include "libfit/prep/time_base.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace libfit::io {
+namespace libfit::prep {
 namespace {
 
 // Greatest common divisor of two positive reals, to within eps.
@@ -125,4 +125,4 @@ TimeBase EstimateTimeBase(const std::vector<double>& t_s, double gap_factor) {
   return tb;
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,11 +1,13 @@
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/derived.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-namespace libfit::io {
+namespace libfit::prep {
 
+using io::Log;
+using io::Channel;
 bool DerivedOptions::IsValid(std::string* error) const {
   if (!(direction_deadband_mm >= 0) || !std::isfinite(direction_deadband_mm) || !(direction_deadband_deg >= 0) ||
       !std::isfinite(direction_deadband_deg)) {
@@ -233,4 +235,4 @@ void AddDerivedChannels(Log& log, const DerivedOptions& options) {
   }
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,4 +1,4 @@
-#include "libfit/io/lag_channels.hpp"
+#include "libfit/prep/lag_channels.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,10 @@
 
 #include "libfit/model/lag.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
+
+using io::Log;
+using io::Channel;
 namespace {
 constexpr int kMinLevels = 10;  // a sensor, not a setting (payload 0/80, arm 1/2)
 }
@@ -50,4 +53,4 @@ int AddLagChannels(Log& log, const std::vector<double>& taus) {
   return added;
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

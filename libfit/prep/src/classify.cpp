@@ -1,4 +1,4 @@
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +8,12 @@
 
 #include "libfit/io/error.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 
+using io::Log;
+using io::SampleClass;
+using io::InputError;
+using io::FormatLocation;
 bool ClassifyOptions::IsValid(std::string* error) const {
   auto bad = [error](const char* m) {
     if (error) *error = m;
@@ -281,4 +285,4 @@ std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& 
   return out;
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -30,12 +30,12 @@
 #include <string>
 #include <vector>
 
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/log.hpp"
-#include "libfit/io/settle.hpp"
-#include "libfit/io/time_base.hpp"
+#include "libfit/prep/settle.hpp"
+#include "libfit/prep/time_base.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 
 inline constexpr double kMaxPeriod_s = 10.0;          // slower: no sample in a dwell
 inline constexpr double kMinPeriod_s = 1e-5;          // faster than 100 kHz: no tracker
@@ -73,20 +73,20 @@ struct ClassifySummary {
   double span_s = 0.0;              // difference span of the velocities
   SettleEstimate settle;            // window_s is the window used
   std::vector<std::string> warnings;  // "file[:line]: what was found"
-  std::size_t count(SampleClass c) const noexcept;
+  std::size_t count(io::SampleClass c) const noexcept;
 };
 
 // The options `deflect fit` and `check` classify a log with: the defaults,
 // without the re-lock rule for a stop-and-measure point log (metadata
 // tracker_sampling: points, merge.hpp): each point is its own measurement
 // between rows without one, not a beam coming back.
-ClassifyOptions ClassifyOptionsFor(const Log& log);
+ClassifyOptions ClassifyOptionsFor(const io::Log& log);
 
 // One class per row of `log` (needs t_s, z_mm, theta_deg, x_mm; T_mm if
 // has_T). Uses the log's `COLUMN:velocity` channels when AddDerivedChannels
 // made them. Throws std::invalid_argument on invalid options or a log without
 // the controller columns, io::InputError on a time column that is not seconds.
-std::vector<SampleClass> ClassifySamples(const Log& log, const ClassifyOptions& options,
+std::vector<io::SampleClass> ClassifySamples(const io::Log& log, const ClassifyOptions& options,
                                          ClassifySummary* summary = nullptr);
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

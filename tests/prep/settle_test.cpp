@@ -3,18 +3,20 @@
 // vertical (synth::Program::Ringing: 3 Hz, zeta 0.04), per-axis noise sigma.
 // Its rms is A exp(-alpha tau) / sqrt(2), within tolerance x sigma after
 //   tau* = ln(A / (sqrt(2) tolerance sigma)) / alpha.
-#include "libfit/io/settle.hpp"
+#include "libfit/prep/settle.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 #include "synth.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 namespace {
+
+using namespace libfit::io;  // the logs prepared
 
 constexpr double kAlpha = 0.04 * 2 * M_PI * 3.0;  // synth::Program::Ringing, 1/s
 
@@ -153,4 +155,4 @@ TEST(Settle, InvalidOptions) {
 }
 
 }  // namespace
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,31 +1,25 @@
-#include "libfit/io/station_merge.hpp"
+#include "libfit/prep/station_merge.hpp"
 
-#include "libfit/io/time_base.hpp"
+#include "libfit/prep/time_base.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <fstream>
 #include <stdexcept>
 
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/error.hpp"
-#include "libfit/io/reader.hpp"
 #include "libfit/io/time_stamp.hpp"
-#include "libfit/io/tracker_export.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
+
+using io::Log;
+using io::Channel;
+using io::InputError;
+using io::ParseTimeStamp;
+using io::SecondsBetween;
+using io::TimeStamp;
+using io::kTimeOriginKey;
 namespace {
-
-// The first bytes of a file (format recognition needs the header only).
-std::string Head(const std::string& path, std::size_t bytes) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, 0, std::string("cannot open: ") + std::strerror(errno));
-  std::string s(bytes, '\0');
-  in.read(s.data(), static_cast<std::streamsize>(bytes));
-  s.resize(static_cast<std::size_t>(in.gcount()));
-  return s;
-}
 
 // Offset t_controller - t_tracker implied by the two logs' time origins; NaN without both.
 double OriginOffset(const Log& tracker, const Log& controller) {
@@ -70,22 +64,6 @@ Log SubsetRows(const Log& log, const std::vector<char>& keep) {
 }
 
 }  // namespace
-
-Log ReadTrackerInput(const std::string& path, int index) {
-  Log log;
-  if (DetectExportFormat(Head(path, std::size_t{1} << 16)) != ExportFormat::kAuto) {
-    log = ReadTrackerExport(path, ExportOptions{});
-  } else {
-    ReadOptions ro;
-    ro.kind = LogKind::kTracker;
-    log = ReadLog(path, ro);
-    if (log.has_station) return log;
-  }
-  log.station.assign(log.size(), index);
-  log.has_station = true;
-  if (std::find(log.header.begin(), log.header.end(), "station") == log.header.end()) log.header.emplace_back("station");
-  return log;
-}
 
 bool StationMergeOptions::IsValid(std::string* error) const {
   if (!merge.IsValid(error)) return false;
@@ -173,4 +151,4 @@ std::vector<Log> MergeStations(const std::vector<Log>& trackers, const Log& cont
   return merged;
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

@@ -1,4 +1,4 @@
-#include "libfit/io/merge.hpp"
+#include "libfit/prep/merge.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,12 +8,16 @@
 #include <stdexcept>
 #include <vector>
 
-#include "libfit/io/derived.hpp"
+#include "libfit/prep/derived.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/model/kinematics.hpp"
 
-namespace libfit::io {
+namespace libfit::prep {
 
+using io::Log;
+using io::Channel;
+using io::InputError;
+using io::kTimeOriginKey;
 bool MergeOptions::IsValid(std::string* error) const {
   auto bad = [error](const char* m) {
     if (error) *error = m;
@@ -642,4 +646,4 @@ Log MergeLogs(const Log& tracker, const Log& controller, const MergeOptions& o, 
   return out;
 }
 
-}  // namespace libfit::io
+}  // namespace libfit::prep

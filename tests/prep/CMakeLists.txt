@@ -1,0 +1,5 @@
+libfit_test(prep_derived_test derived_test.cpp LIBS libfit::prep)
+libfit_test(prep_classify_test classify_test.cpp LIBS libfit::prep)
+libfit_test(prep_merge_test merge_test.cpp LIBS libfit::prep)
+libfit_test(prep_time_base_test time_base_test.cpp LIBS libfit::prep)
+libfit_test(prep_settle_test settle_test.cpp LIBS libfit::prep)
