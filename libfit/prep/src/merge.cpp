@@ -8,6 +8,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include <Eigen/Dense>
+#include <unsupported/Eigen/FFT>
+
 #include "libfit/prep/derived.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/model/kinematics.hpp"
@@ -49,32 +52,6 @@ void CheckInputs(const Log& tr, const Log& ct, const MergeOptions& o) {
   if (ct.size() < 2 || ct.Find("z_mm") == nullptr || ct.Find("theta_deg") == nullptr || ct.Find("x_mm") == nullptr ||
       ct.Find("T_mm") == nullptr)
     throw InputError(ct.path, 0, 0, "not a controller log (needs t_s, z_mm, theta_deg, x_mm and at least 2 rows)");
-}
-
-// Iterative radix-2 FFT (size a power of two).
-void Fft(std::vector<std::complex<double>>& a, bool inverse) {
-  const std::size_t n = a.size();
-  for (std::size_t i = 1, j = 0; i < n; ++i) {
-    std::size_t bit = n >> 1;
-    for (; j & bit; bit >>= 1) j ^= bit;
-    j ^= bit;
-    if (i < j) std::swap(a[i], a[j]);
-  }
-  for (std::size_t len = 2; len <= n; len <<= 1) {
-    const double ang = 2 * M_PI / static_cast<double>(len) * (inverse ? 1 : -1);
-    const std::complex<double> wl(std::cos(ang), std::sin(ang));
-    for (std::size_t i = 0; i < n; i += len) {
-      std::complex<double> w(1);
-      for (std::size_t k = 0; k < len / 2; ++k) {
-        const auto u = a[i + k], v = a[i + k + len / 2] * w;
-        a[i + k] = u + v;
-        a[i + k + len / 2] = u - v;
-        w *= wl;
-      }
-    }
-  }
-  if (inverse)
-    for (auto& x : a) x /= static_cast<double>(n);
 }
 
 // Controller reflector positions (docs/model.md, sag ignored), mm.
@@ -225,7 +202,8 @@ struct Sums {
 // intercept absorbs the tracker noise bias. False if theta hardly moves.
 bool FitReflectorOffsets(const std::vector<Interval>& iv, const Axes& ax, double offset, double* r0, double* e) {
   PathCursor ca(ax.xyz), ct(ax.tt);
-  double N[4][4] = {}, rhs[4] = {};
+  Eigen::Matrix4d N = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
   double a0[3], a1[3], T0[3], T1[3];
   std::size_t used = 0;
   for (const Interval& v : iv) {
@@ -238,41 +216,19 @@ bool FitReflectorOffsets(const std::vector<Interval>& iv, const Axes& ax, double
     const double x = 0.5 * (a0[0] + a1[0]), th = 0.5 * (a0[1] + a1[1]);
     const double c = std::cos(th), sn = std::sin(th);
     const double f0 = dT * dT + dx * dx + x * x * dth * dth + dz * dz + 2 * dT * dx * c - 2 * dT * x * dth * sn;
-    const double g[4] = {2 * x * dth * dth - 2 * dT * dth * sn, dth * dth, -2 * dx * dth - 2 * dT * dth * c, 1.0};
+    const Eigen::Vector4d g(2 * x * dth * dth - 2 * dT * dth * sn, dth * dth, -2 * dx * dth - 2 * dT * dth * c, 1.0);
     const double y = v.speed * v.speed - f0;
-    for (int i = 0; i < 4; ++i) {
-      rhs[i] += g[i] * y;
-      for (int j = 0; j < 4; ++j) N[i][j] += g[i] * g[j];
-    }
+    rhs += g * y;
+    N += g * g.transpose();
     ++used;
   }
-  if (used < 20 || !(N[1][1] > 0)) return false;
-  // Gaussian elimination with partial pivoting.
-  int perm[4] = {0, 1, 2, 3};
-  double M[4][5];
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) M[i][j] = N[i][j];
-    M[i][4] = rhs[i];
-  }
-  const double scale = std::max({N[0][0], N[1][1], N[2][2], N[3][3]});
-  for (int k = 0; k < 4; ++k) {
-    int piv = k;
-    for (int i = k + 1; i < 4; ++i)
-      if (std::abs(M[i][k]) > std::abs(M[piv][k])) piv = i;
-    if (!(std::abs(M[piv][k]) > 1e-12 * scale)) return false;
-    std::swap(M[k], M[piv]);
-    std::swap(perm[k], perm[piv]);
-    for (int i = k + 1; i < 4; ++i) {
-      const double f = M[i][k] / M[k][k];
-      for (int j = k; j < 5; ++j) M[i][j] -= f * M[k][j];
-    }
-  }
-  double sol[4];
-  for (int i = 3; i >= 0; --i) {
-    double acc = M[i][4];
-    for (int j = i + 1; j < 4; ++j) acc -= M[i][j] * sol[j];
-    sol[i] = acc / M[i][i];
-  }
+  if (used < 20 || !(N(1, 1) > 0)) return false;
+  // Normal equations, full-pivot LU: refused when a pivot falls below 1e-12 of
+  // the largest (theta, x or T never vary enough to separate the terms).
+  Eigen::FullPivLU<Eigen::Matrix4d> lu(N);
+  lu.setThreshold(1e-12);
+  if (!lu.isInvertible()) return false;
+  const Eigen::Vector4d sol = lu.solve(rhs);
   if (!std::isfinite(sol[0]) || !std::isfinite(sol[2])) return false;
   *r0 = sol[0];
   *e = sol[2];
@@ -347,18 +303,20 @@ double CoarseOffset(const std::vector<Interval>& iv, const Path& path, double dt
   std::size_t m = 1;
   while (m < na + nb) m <<= 1;
   using C = std::vector<std::complex<double>>;
-  auto fwd = [m](const std::vector<double>& v) {
-    C f(m);
-    for (std::size_t i = 0; i < v.size(); ++i) f[i] = v[i];
-    Fft(f, false);
+  Eigen::FFT<double> fft;  // full spectrum; inv scales by 1/m
+  auto fwd = [m, &fft](const std::vector<double>& v) {
+    std::vector<double> padded(m, 0.0);
+    std::copy(v.begin(), v.end(), padded.begin());
+    C f;
+    fft.fwd(f, padded);
     return f;
   };
   // corr[k] = sum_g u[g] w[g + k]  via conj(U) W.
-  auto corr = [m](const C& u, const C& w) {
-    C f(m);
+  auto corr = [m, &fft](const C& u, const C& w) {
+    C f(m), out;
     for (std::size_t i = 0; i < m; ++i) f[i] = std::conj(u[i]) * w[i];
-    Fft(f, true);
-    return f;
+    fft.inv(out, f);
+    return out;
   };
   double ea = 0, eb = 0;
   for (double v : a) ea += v * v;

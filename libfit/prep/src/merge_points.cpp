@@ -8,6 +8,8 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Dense>
+
 #include "libfit/prep/classify.hpp"
 #include "libfit/prep/derived.hpp"
 #include "libfit/io/error.hpp"
@@ -47,42 +49,26 @@ std::vector<std::pair<double, double>> RestIntervals(const Log& c) {
   return runs;
 }
 
-// Least squares y ~ X b (rows of 6 regressors) by column-scaled normal
-// equations; columns the data do not determine (pivot below 1e-10) are
-// dropped. Returns the residual sum of squares.
+// Least squares y ~ X b (rows of 6 regressors): column-scaled, rank-revealing
+// QR; columns the data do not determine (|R_kk| below 1e-5 of the largest,
+// a normal-equation pivot of 1e-10) are dropped. Returns the residual sum of
+// squares.
 double LinearRss(const std::vector<std::array<double, 6>>& X, const std::vector<double>& y) {
-  double N[6][7] = {};
-  for (std::size_t i = 0; i < X.size(); ++i)
-    for (int a = 0; a < 6; ++a) {
-      for (int b = 0; b < 6; ++b) N[a][b] += X[i][a] * X[i][b];
-      N[a][6] += X[i][a] * y[i];
-    }
-  double d[6];
-  for (int a = 0; a < 6; ++a) d[a] = N[a][a] > 0 ? 1.0 / std::sqrt(N[a][a]) : 0.0;
+  const auto n = static_cast<Eigen::Index>(X.size());
+  Eigen::Matrix<double, Eigen::Dynamic, 6> A(n, 6);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int a = 0; a < 6; ++a) A(i, a) = X[static_cast<std::size_t>(i)][static_cast<std::size_t>(a)];
+  const Eigen::Map<const Eigen::VectorXd> yv(y.data(), n);
+  Eigen::Matrix<double, 6, 1> d;
   for (int a = 0; a < 6; ++a) {
-    for (int b = 0; b < 6; ++b) N[a][b] *= d[a] * d[b];
-    N[a][6] *= d[a];
+    const double norm = A.col(a).norm();
+    d(a) = norm > 0 ? 1.0 / norm : 0.0;
   }
-  // Gauss-Jordan on the symmetric scaled system, skipping weak pivots.
-  bool used[6] = {};
-  for (int k = 0; k < 6; ++k) {
-    if (!(N[k][k] > 1e-10)) continue;
-    used[k] = true;
-    for (int i = 0; i < 6; ++i) {
-      if (i == k) continue;
-      const double f = N[i][k] / N[k][k];
-      for (int j = 0; j < 7; ++j) N[i][j] -= f * N[k][j];
-    }
-  }
-  double b[6];
-  for (int k = 0; k < 6; ++k) b[k] = used[k] ? N[k][6] / N[k][k] * d[k] : 0.0;
-  double rss = 0.0;
-  for (std::size_t i = 0; i < X.size(); ++i) {
-    double r = y[i];
-    for (int a = 0; a < 6; ++a) r -= X[i][a] * b[a];
-    rss += r * r;
-  }
-  return rss;
+  A = A * d.asDiagonal();
+  Eigen::ColPivHouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 6>> qr(A);
+  qr.setThreshold(1e-5);
+  const Eigen::VectorXd b = qr.solve(yv);
+  return (yv - A * b).squaredNorm();
 }
 
 // How well the points, placed on the controller rows at `offset`, fit the
