@@ -65,12 +65,11 @@ struct Options {
 // EVENTS.json: {"events": [{"t_s": f, "type": "pause"|"resume"|"override", "override_pct": f}, ...]}
 // or the bare array. Strict (unknown keys, types, order); located errors.
 std::vector<Event> ReadEvents(const std::string& file, double max_override_pct) {
-  const std::string text = libfit::io::ReadJsonInput(file, "events file");
-  const libfit::io::JsonLocator loc(text);
-  const json j = libfit::io::ParseJsonLocated(text, file, loc);
+  const libfit::io::LocatedJson doc = libfit::io::ParseJsonLocated(libfit::io::ReadJsonInput(file, "events file"), file);
+  const json& j = doc.value();
   auto fail = [&](const libfit::io::JsonPath& at, const std::string& msg) {
     long line = 0, col = 0;
-    loc.LineColumn(loc.FindNearest(at), &line, &col);
+    doc.LineColumn(at, &line, &col);
     std::string ptr;
     for (const auto& k : at) ptr += "/" + k;
     throw InputError(file, line, col, (ptr.empty() ? "/" : ptr) + ": " + msg);

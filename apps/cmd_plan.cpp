@@ -133,9 +133,12 @@ int Run(const Args& a) {
     throw io::InputError("", 0, 0, "plan: --program and --poses are written by a plan, not with --evaluate");
   if (a.budget_min > 0.0 && a.budget_s > 0.0) throw io::InputError("", 0, 0, "plan: give --budget-min or --budget-s, not both");
   // The request, with the flags written over its keys (errors keep the request's line and column).
-  std::string text = "{}";
+  io::LocatedJson doc;
   json j = json::object();
-  if (!a.request.empty()) j = io::ParseJsonFile(a.request, &text, "plan request");
+  if (!a.request.empty()) {
+    doc = io::ParseJsonFile(a.request, "plan request");
+    j = doc.value();
+  }
   if (!j.is_object()) throw io::InputError(a.request, 1, 1, "/: must be an object");
   if (!a.scenario.empty()) j["scenario"] = std::filesystem::absolute(a.scenario).string();
   // Evaluating a program without a scenario: its own robot, stations and tracker.
@@ -158,9 +161,8 @@ int Run(const Args& a) {
   };
   set_grid("theta_deg", a.theta);
   set_grid("T_mm", a.T);
-  const io::JsonLocator loc(text);
   const std::string base = a.request.empty() ? std::string() : std::filesystem::path(a.request).parent_path().string();
-  const plan::PlanRequest r = plan::ParsePlanRequest(j, a.request, base, a.request.empty() ? nullptr : &loc);
+  const plan::PlanRequest r = plan::ParsePlanRequest(j, a.request, base, a.request.empty() ? nullptr : &doc);
 
   plan::PlanResult p;
   if (!a.evaluate.empty()) {

@@ -39,8 +39,8 @@ TEST(PathFile, NonObjectValuesAreLocatedErrors) {
   ExpectLocated("regress_to_array.json", 1, 144, "/segments/0/to: expected an object");
 }
 
-// 300 nested arrays: JsonLocator::Scan (recursive) overflowed the stack on a
-// 100000-deep file (segfault); the reader refuses nesting > 256 first.
+// 300 nested arrays: a recursive scan overflowed the stack on a 100000-deep
+// file (segfault); the reader refuses nesting > 256 first.
 TEST(PathFile, DeepNestingIsALocatedError) {
   ExpectLocated("regress_deep_nesting.json", 1, 266, "JSON nested deeper than 256 levels");
 }

@@ -18,7 +18,7 @@
 #include "libfit/fit/problem.hpp"
 #include "libfit/prep/classify.hpp"
 #include "libfit/io/error.hpp"
-#include "libfit/io/json_locator.hpp"
+#include "libfit/io/json_input.hpp"
 #include "libfit/plan/plan.hpp"
 #include "libfit/sim/motion.hpp"
 #include "libfit/sim/random.hpp"
@@ -391,10 +391,9 @@ TEST(ScenarioPoses, EchoParsesBackAndErrorsNameTheKey) {
 
 TEST(Request, ErrorsNameTheKeyLineAndColumn) {
   const std::string text = "{\n  \"budget_s\": 600,\n  \"candidates\": {\"z_levels\": 5, \"foo\": 1}\n}\n";
-  const json j = json::parse(text);
-  const io::JsonLocator loc(text);
+  const io::LocatedJson doc = io::ParseJsonLocated(text, "req.json");
   try {
-    plan::ParsePlanRequest(j, "req.json", "", &loc);
+    plan::ParsePlanRequest(doc.value(), "req.json", "", &doc);
     FAIL() << "accepted an unknown key";
   } catch (const io::InputError& e) {
     EXPECT_EQ(e.line(), 3);

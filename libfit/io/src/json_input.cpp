@@ -5,11 +5,55 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
+#include <cstdint>
 #include <cstring>
+#include <string_view>
 
 #include "libfit/io/error.hpp"
+#include "libfit/runtime/json.hpp"
 
 namespace libfit::io {
+namespace {
+
+// The nlohmann value of a parsed runtime value. An integer literal stays an
+// integer (unsigned when not negative, else a double beyond 64 bits), as
+// nlohmann's own parser has it: the strict readers tell integers from numbers.
+nlohmann::json ToNlohmann(const runtime::Json& v, std::string_view text) {
+  using runtime::Json;
+  switch (v.type()) {
+    case Json::Type::kNull: return nullptr;
+    case Json::Type::kBool: return v.boolean();
+    case Json::Type::kString: return v.string();
+    case Json::Type::kNumber: {
+      const char* b = text.data() + v.offset();
+      const char* e = b;
+      while (e < text.data() + text.size() && (*e == '-' || (*e >= '0' && *e <= '9'))) ++e;
+      const bool integer = e == text.data() + text.size() || (*e != '.' && *e != 'e' && *e != 'E');
+      if (integer && *b == '-') {
+        std::int64_t i = 0;
+        if (auto r = std::from_chars(b, e, i); r.ec == std::errc() && r.ptr == e) return i;
+      } else if (integer) {
+        std::uint64_t u = 0;
+        if (auto r = std::from_chars(b, e, u); r.ec == std::errc() && r.ptr == e) return u;
+      }
+      return v.number();
+    }
+    case Json::Type::kArray: {
+      nlohmann::json a = nlohmann::json::array();
+      for (const Json& x : v.array()) a.push_back(ToNlohmann(x, text));
+      return a;
+    }
+    case Json::Type::kObject: {
+      nlohmann::json o = nlohmann::json::object();
+      for (const auto& [k, x] : v.members()) o[k] = ToNlohmann(x, text);
+      return o;
+    }
+  }
+  return nullptr;
+}
+
+}  // namespace
 
 std::string ReadJsonInput(const std::string& path, const char* what) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -38,35 +82,93 @@ std::string ReadJsonInput(const std::string& path, const char* what) {
   }
 }
 
-nlohmann::json ParseJsonLocated(const std::string& text, const std::string& file, const JsonLocator& loc) {
-  using nlohmann::json;
-  loc.CheckDepth(file);  // before anything can recurse on it
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    long line = 0, col = 0;
-    loc.LineColumn(std::min<std::size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size()), &line, &col);
-    const std::string what = e.what();
-    const auto k = what.find("parse error");
-    throw InputError(file, line, col, "invalid JSON: " + (k == std::string::npos ? what : what.substr(k)));
-  } catch (const json::exception& e) {  // out_of_range 406: a number beyond double range; no position
-    long line = 0, col = 0;
-    loc.LineColumn(loc.FindOverflowingNumber(), &line, &col);
-    throw InputError(file, line, col, std::string("invalid JSON: ") + e.what());
-  }
+JsonPath SplitJsonPointer(const std::string& pointer) {
+  JsonPath path;
+  std::size_t i = pointer.empty() || pointer[0] != '/' ? 0 : 1;
+  if (i >= pointer.size()) return path;
   std::string key;
-  std::size_t first = 0;
-  const std::size_t dup = loc.FindDuplicateKey(&key, &first);
-  if (dup != std::string::npos) {
-    long line = 0, col = 0, first_line = 0, first_col = 0;
-    loc.LineColumn(dup, &line, &col);
-    loc.LineColumn(first, &first_line, &first_col);
-    throw InputError(file, line, col,
-                     "duplicate key \"" + key + "\" (first at line " + std::to_string(first_line) +
-                         "): keys must be unique in an object, the last would silently win");
+  for (; i <= pointer.size(); ++i) {
+    if (i == pointer.size() || pointer[i] == '/') {
+      path.push_back(key);
+      key.clear();
+    } else if (pointer[i] == '~' && i + 1 < pointer.size() && (pointer[i + 1] == '0' || pointer[i + 1] == '1')) {
+      key += pointer[++i] == '0' ? '~' : '/';
+    } else {
+      key += pointer[i];
+    }
   }
-  return j;
+  return path;
+}
+
+const runtime::Json* LocatedJson::Nearest(const JsonPath& path, std::size_t* depth) const {
+  *depth = 0;
+  if (!tree_) return nullptr;
+  const runtime::Json* v = tree_.get();
+  for (const std::string& k : path) {
+    const runtime::Json* next = nullptr;
+    if (v->is_object()) {
+      next = v->Find(k);
+    } else if (v->is_array()) {
+      std::size_t i = 0;
+      const auto r = std::from_chars(k.data(), k.data() + k.size(), i);
+      if (r.ec == std::errc() && r.ptr == k.data() + k.size() && i < v->array().size()) next = &v->array()[i];
+    }
+    if (next == nullptr) break;
+    v = next;
+    ++*depth;
+  }
+  return v;
+}
+
+void LocatedJson::LineColumn(const JsonPath& path, long* line, long* col) const {
+  std::size_t depth = 0;
+  const runtime::Json* v = Nearest(path, &depth);
+  if (v == nullptr) {
+    *line = *col = 0;
+    return;
+  }
+  runtime::LineColumn(text_, v->offset(), line, col);
+}
+
+bool LocatedJson::Contains(const JsonPath& path) const {
+  std::size_t depth = 0;
+  return Nearest(path, &depth) != nullptr && depth == path.size();
+}
+
+LocatedJson ParseJsonLocated(std::string text, const std::string& file) {
+  auto tree = std::make_shared<runtime::Json>();
+  runtime::JsonError err;
+  if (!runtime::ParseJson(text, tree.get(), &err, kMaxJsonDepth)) {
+    using Kind = runtime::JsonError::Kind;
+    switch (err.kind) {
+      case Kind::kDepth:
+      {
+        std::string m = "JSON nested deeper than ";
+        m += std::to_string(kMaxJsonDepth);
+        m += " levels";
+        throw InputError(file, err.line, err.column, m);
+      }
+      case Kind::kNumberRange:
+        throw InputError(file, err.line, err.column, "invalid JSON: number overflow (" + err.message + ")");
+      case Kind::kDuplicateKey: {
+        long first_line = 0, first_col = 0;
+        runtime::LineColumn(text, err.first_offset, &first_line, &first_col);
+        std::string m = "duplicate key \"";
+        m += err.key;
+        m += "\" (first at line ";
+        m += std::to_string(first_line);
+        m += "): keys must be unique in an object, the last would silently win";
+        throw InputError(file, err.line, err.column, m);
+      }
+      case Kind::kSyntax: break;
+    }
+    throw InputError(file, err.line, err.column, "invalid JSON: " + err.message);
+  }
+  LocatedJson doc;
+  doc.value_ = ToNlohmann(*tree, text);
+  doc.tree_ = std::move(tree);
+  doc.text_ = std::move(text);
+  return doc;
 }
 
 }  // namespace libfit::io

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include "libfit/io/error.hpp"
@@ -20,21 +19,18 @@ std::string Fmt(double d) {
 }
 }  // namespace
 
-json ParseJsonFile(const std::string& path, std::string* text, const std::string& what) {
-  // The one bounded read and located parse of every JSON input (json_input.hpp).
-  *text = ReadJsonInput(path, what.c_str());
-  const JsonLocator loc(*text);
-  return ParseJsonLocated(*text, path, loc);
+LocatedJson ParseJsonFile(const std::string& path, const std::string& what) {
+  return ParseJsonLocated(ReadJsonInput(path, what.c_str()), path);
 }
 
-JsonObjectReader::JsonObjectReader(const json& j, std::string ptr, const std::string& file, const JsonLocator* loc)
+JsonObjectReader::JsonObjectReader(const json& j, std::string ptr, const std::string& file, const LocatedJson* loc)
     : j_(j), ptr_(std::move(ptr)), file_(file), loc_(loc) {
   if (!j_.is_object()) Fail(ptr_, "must be an object");
 }
 
 void JsonObjectReader::Fail(const std::string& ptr, const std::string& msg) const {
   long line = 0, col = 0;
-  if (loc_) loc_->LineColumn(loc_->FindNearest(SplitJsonPointer(ptr)), &line, &col);
+  if (loc_) loc_->LineColumn(SplitJsonPointer(ptr), &line, &col);
   throw InputError(file_, line, col, (ptr.empty() ? std::string("/") : ptr) + ": " + msg);
 }
 

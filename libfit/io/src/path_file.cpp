@@ -15,7 +15,6 @@
 #include "libfit/interp/kinematics.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/json_input.hpp"
-#include "libfit/io/json_locator.hpp"
 
 namespace libfit::io {
 namespace {
@@ -33,16 +32,14 @@ std::string PointerText(const Path& p) {
 
 class PathReader {
  public:
-  PathReader(std::string file, std::string text) : file_(std::move(file)), text_(std::move(text)), loc_(text_) {}
+  PathReader(std::string file, std::string text) : file_(std::move(file)), doc_(ParseJsonLocated(std::move(text), file_)) {}
 
   [[noreturn]] void Fail(const Path& at, const std::string& msg) const {
     // Point at the deepest existing prefix of the path.
     long line = 0, col = 0;
-    loc_.LineColumn(loc_.FindNearest(at), &line, &col);
+    doc_.LineColumn(at, &line, &col);
     throw InputError(file_, line, col, PointerText(at) + ": " + msg);
   }
-
-  json Parse() const { return ParseJsonLocated(text_, file_, loc_); }
 
   const json* Get(const json& obj, const Path& at, const char* key, bool required) const {
     if (!obj.is_object()) Fail(at, "expected an object");
@@ -95,7 +92,7 @@ class PathReader {
   }
 
   li::Program Read() const {
-    const json j = Parse();
+    const json& j = doc_.value();
     li::Program prog;
     if (!j.is_object()) Fail({}, "expected a JSON object");
     Keys(j, {}, {"robot", "sample_time_s", "filter_order", "start", "segments", "name", "description"});
@@ -220,7 +217,7 @@ class PathReader {
       if (robot_key) p.push_back(e.field);
     }
     std::string note;
-    if (p.size() >= 2 && loc_.Find(p) == std::string::npos) {
+    if (p.size() >= 2 && !doc_.Contains(p)) {
       static const std::pair<const char*, const char*> kSpelled[] = {
           {"to_joints_deg", "to_joints"}, {"to_joints", "to_joints_deg"}, {"overlap_s", "overlap_mm"},
           {"overlap_mm", "overlap_s"},    {"speed_mm_s", "speed_pct"},     {"to", "to_joints_deg"},
@@ -231,7 +228,7 @@ class PathReader {
         if (p.back() != named) continue;
         Path q = p;
         q.back() = spelled;
-        if (loc_.Find(q) != std::string::npos) {
+        if (doc_.Contains(q)) {
           p = q;
           found = true;
           break;
@@ -248,8 +245,8 @@ class PathReader {
   const std::string& file() const { return file_; }
 
  private:
-  std::string file_, text_;
-  JsonLocator loc_;
+  std::string file_;
+  LocatedJson doc_;
 };
 
 }  // namespace

@@ -101,7 +101,7 @@ void ReadBlock(Reader& o, BlockSpec* b) {
 }  // namespace
 
 PlanRequest ParsePlanRequest(const json& j, const std::string& file, const std::string& base_dir,
-                             const io::JsonLocator* loc) {
+                             const io::LocatedJson* loc) {
   PlanRequest r;
   Reader root(j, "", file, loc);
   std::string format = "deflect-plan-request/1";
@@ -195,10 +195,8 @@ PlanRequest ParsePlanRequest(const json& j, const std::string& file, const std::
 }
 
 PlanRequest ReadPlanRequestFile(const std::string& path) {
-  std::string text;
-  const json j = io::ParseJsonFile(path, &text, "plan request");
-  const io::JsonLocator loc(text);
-  return ParsePlanRequest(j, path, std::filesystem::path(path).parent_path().string(), &loc);
+  const io::LocatedJson doc = io::ParseJsonFile(path, "plan request");
+  return ParsePlanRequest(doc.value(), path, std::filesystem::path(path).parent_path().string(), &doc);
 }
 
 GridSpec ResolveCandidates(const PlanRequest& r) {

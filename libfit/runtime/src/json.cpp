@@ -160,8 +160,7 @@ void LineColumn(std::string_view text, std::size_t offset, long* line, long* col
 
 class JsonParser {
  public:
-  static constexpr int kMaxDepth = 64;
-  explicit JsonParser(std::string_view text) : s_(text) {}
+  JsonParser(std::string_view text, int max_depth) : s_(text), max_depth_(max_depth) {}
 
   bool Parse(Json* out, JsonError* error) {
     if (s_.size() > UINT32_MAX) {
@@ -184,11 +183,20 @@ class JsonParser {
       error->offset = pos_;
       LineColumn(s_, pos_, &error->line, &error->column);
       error->message = msg_;
+      error->kind = kind_;
+      error->key = dup_key_;
+      error->first_offset = dup_first_;
     }
     return false;
   }
-  bool Err(const char* m) {
+  bool Err(const char* m, JsonError::Kind kind = JsonError::Kind::kSyntax) {
     msg_ = m;
+    kind_ = kind;
+    return false;
+  }
+  bool TooDeep() {
+    msg_ = "nesting deeper than " + std::to_string(max_depth_) + " levels";
+    kind_ = JsonError::Kind::kDepth;
     return false;
   }
   void SkipWs() {
@@ -244,7 +252,7 @@ class JsonParser {
   }
 
   bool Object(Json* out, int depth) {
-    if (depth >= kMaxDepth) return Err("nesting deeper than 64 levels");
+    if (depth >= max_depth_) return TooDeep();
     *out = Json::Object();
     ++pos_;  // '{'
     SkipWs();
@@ -253,6 +261,7 @@ class JsonParser {
       return true;
     }
     auto& members = out->members();
+    std::vector<std::size_t> key_offsets;  // of members' keys, for a duplicate's first occurrence
     std::unordered_set<std::string> keys;  // beyond a few members: duplicates in linear time
     constexpr std::size_t kLinearKeys = 16;
     for (;;) {
@@ -272,8 +281,12 @@ class JsonParser {
       }
       if (dup) {
         pos_ = key_pos;
-        return Err("duplicate key");
+        for (std::size_t k = 0; k < members.size(); ++k)
+          if (members[k].first == key) dup_first_ = key_offsets[k];
+        dup_key_ = std::move(key);
+        return Err("duplicate key", JsonError::Kind::kDuplicateKey);
       }
+      key_offsets.push_back(key_pos);
       SkipWs();
       if (pos_ >= s_.size()) return Err("unexpected end of input, expected ':'");
       if (s_[pos_] != ':') return Err("expected ':'");
@@ -296,7 +309,7 @@ class JsonParser {
   }
 
   bool ArrayValue(Json* out, int depth) {
-    if (depth >= kMaxDepth) return Err("nesting deeper than 64 levels");
+    if (depth >= max_depth_) return TooDeep();
     *out = Json::Array();
     ++pos_;  // '['
     SkipWs();
@@ -482,7 +495,7 @@ class JsonParser {
       v = std::strtod(token.c_str(), nullptr);
       if (!std::isfinite(v)) {
         pos_ = start;
-        return Err("number out of range of a double");
+        return Err("number out of range of a double", JsonError::Kind::kNumberRange);
       }
     } else if (r.ec != std::errc() || r.ptr != last) {
       pos_ = start;
@@ -493,13 +506,17 @@ class JsonParser {
   }
 
   std::string_view s_;
+  int max_depth_ = kJsonMaxDepth;
   std::size_t pos_ = 0;
-  const char* msg_ = "";
+  std::string msg_;
+  JsonError::Kind kind_ = JsonError::Kind::kSyntax;
+  std::string dup_key_;
+  std::size_t dup_first_ = 0;
 };
 
-bool ParseJson(std::string_view text, Json* out, JsonError* error) {
+bool ParseJson(std::string_view text, Json* out, JsonError* error, int max_depth) {
   Json result;
-  JsonParser p(text);
+  JsonParser p(text, max_depth);
   if (!p.Parse(&result, error)) return false;
   *out = std::move(result);
   return true;

@@ -5,7 +5,6 @@
 
 #include "libfit/io/error.hpp"
 #include "libfit/io/json_input.hpp"
-#include "libfit/io/json_locator.hpp"
 #include "libfit/io/reading.hpp"
 #include "libfit/io/json_reader.hpp"
 #include "libfit/model/basis.hpp"
@@ -142,7 +141,7 @@ bool Scenario::WritesTemperature() const {
 
 namespace {
 
-Scenario ParseScenario(const json& j, const std::string& file, const io::JsonLocator* loc) {
+Scenario ParseScenario(const json& j, const std::string& file, const io::LocatedJson* loc) {
   Scenario s;
   s.stations = DefaultStations();
   Obj root(j, "", file, loc);
@@ -396,10 +395,8 @@ Scenario ParseScenario(const json& j, const std::string& file) { return ParseSce
 
 Scenario ReadScenarioFile(const std::string& path) {
   const io::ReadingScope reading(path);
-  const std::string text = io::ReadJsonInput(path, "scenario file");
-  const io::JsonLocator loc(text);
-  const json j = io::ParseJsonLocated(text, path, loc);
-  return ParseScenario(j, path, &loc);
+  const io::LocatedJson doc = io::ParseJsonLocated(io::ReadJsonInput(path, "scenario file"), path);
+  return ParseScenario(doc.value(), path, &doc);
 }
 
 json ToJson(const Scenario& s) {

@@ -1,7 +1,7 @@
 // Strict readers of JSON input files (scenarios, plan requests): typed fields
 // with ranges, unknown keys rejected. Every error is an InputError naming the
-// JSON pointer of the offending value and, with a locator over the source
-// text, its line and column (else those of its nearest existing parent).
+// JSON pointer of the offending value and, with the located document
+// (json_input.hpp), its line and column (else those of its nearest existing parent).
 // Every JSON input is read through it, the same way.
 #pragma once
 
@@ -12,22 +12,20 @@
 
 #include <nlohmann/json.hpp>
 
-#include "libfit/io/json_locator.hpp"
+#include "libfit/io/json_input.hpp"
 
 namespace libfit::io {
 
-// Reads and parses a JSON file. *text receives its bytes; keep it alive for a
-// JsonLocator over it. Invalid JSON, a nesting deeper than
-// JsonLocator::kMaxDepth or a number beyond double range: InputError with
-// line and column; a file that cannot be read: "cannot open <what>".
-nlohmann::json ParseJsonFile(const std::string& path, std::string* text, const std::string& what = "file");
+// Reads and parses a JSON file (ReadJsonInput, ParseJsonLocated): defects are
+// InputErrors with line and column; a file that cannot be read: "cannot open <what>".
+LocatedJson ParseJsonFile(const std::string& path, const std::string& what = "file");
 
 // One JSON object: read each field with the typed getters (absent fields keep
 // the caller's default), then Done() rejects every key that was not asked for.
 class JsonObjectReader {
  public:
   // ptr: JSON pointer of j ("" for the root); loc may be null (no source text).
-  JsonObjectReader(const nlohmann::json& j, std::string ptr, const std::string& file, const JsonLocator* loc);
+  JsonObjectReader(const nlohmann::json& j, std::string ptr, const std::string& file, const LocatedJson* loc);
 
   [[noreturn]] void Fail(const std::string& ptr, const std::string& msg) const;
   std::string Key(const std::string& k) const { return ptr_ + "/" + k; }
@@ -73,7 +71,7 @@ class JsonObjectReader {
   const nlohmann::json& j_;
   std::string ptr_;
   const std::string& file_;
-  const JsonLocator* loc_;
+  const LocatedJson* loc_;
   std::set<std::string> used_;
 };
 

@@ -16,7 +16,7 @@
 #include "libfit/sim/scenario.hpp"
 
 namespace libfit::io {
-class JsonLocator;
+class LocatedJson;
 }
 
 namespace libfit::plan {
@@ -104,7 +104,7 @@ struct PlanRequest {
 // Parses a request. base_dir resolves a "scenario" given as a relative path;
 // loc (may be null) locates errors in the source text.
 PlanRequest ParsePlanRequest(const nlohmann::json& j, const std::string& file, const std::string& base_dir,
-                             const io::JsonLocator* loc = nullptr);
+                             const io::LocatedJson* loc = nullptr);
 PlanRequest ReadPlanRequestFile(const std::string& path);
 
 // The grids with every default filled in. Candidates: theta = the scenario's

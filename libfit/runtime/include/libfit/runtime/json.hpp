@@ -3,7 +3,8 @@
 // configuration time only (it allocates).
 //
 // Strictness: UTF-8 validated, no comments, no trailing commas, no duplicate
-// keys, no NaN/Infinity, numbers must fit a double, nesting depth <= 64.
+// keys, no NaN/Infinity, numbers must fit a double, nesting depth <= 64
+// (kJsonMaxDepth; a caller may allow more).
 // Object members keep document order.
 #pragma once
 
@@ -95,11 +96,18 @@ class Json {
   bool bool_ = false;
 };
 
+// Nesting depth ParseJson allows by default (the compensation file).
+inline constexpr int kJsonMaxDepth = 64;
+
 struct JsonError {
-  std::size_t offset = 0;  // byte offset of the error
+  enum class Kind : int { kSyntax = 0, kDepth, kNumberRange, kDuplicateKey };
+  Kind kind = Kind::kSyntax;
+  std::size_t offset = 0;  // byte offset of the error (a repeated key: its second occurrence)
   long line = 0;           // 1-based
   long column = 0;         // 1-based, in bytes
   std::string message;     // without location
+  std::string key;         // kDuplicateKey: the key (decoded)
+  std::size_t first_offset = 0;  // kDuplicateKey: byte offset of its first occurrence
 };
 
 // 1-based line and byte column of a byte offset (LF ends a line).
@@ -108,7 +116,8 @@ void LineColumn(std::string_view text, std::size_t offset, long* line, long* col
 // Parses one JSON document (whitespace around it allowed, at most 4 GiB). On
 // failure returns false and fills *error (if given); never throws except
 // std::bad_alloc. Duplicate keys are refused at the second one, in linear time.
-bool ParseJson(std::string_view text, Json* out, JsonError* error);
+// Nesting deeper than max_depth is refused (the parser recurses per level).
+bool ParseJson(std::string_view text, Json* out, JsonError* error, int max_depth = kJsonMaxDepth);
 
 enum class JsonStyle : int {
   kCompact = 0,  // no whitespace at all: the form the checksum covers
