@@ -10,9 +10,9 @@ if(LIBFIT_BUILD_APPS OR LIBFIT_BUILD_TESTS OR LIBFIT_BUILD_BENCH)
   add_subdirectory(export)
 endif()
 
-# Offline side (toolkit): log I/O, simulator, fitter, diagnosis, plots, planner.
+# Offline side (toolkit): log I/O, data preparation, simulator, fitter, diagnosis, plots, planner.
 if(LIBFIT_BUILD_APPS)
-  foreach(sub io sim fit diag plot plan)
+  foreach(sub io prep sim fit diag plot plan)
     add_subdirectory(${sub})
   endforeach()
 endif()

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
-#include "libfit/io/classify.hpp"
+#include "libfit/prep/classify.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/json_reader.hpp"
 #include "libfit/model/paper.hpp"
@@ -101,7 +101,7 @@ void ReadBlock(Reader& o, BlockSpec* b) {
 }  // namespace
 
 PlanRequest ParsePlanRequest(const json& j, const std::string& file, const std::string& base_dir,
-                             const io::JsonLocator* loc) {
+                             const io::LocatedJson* loc) {
   PlanRequest r;
   Reader root(j, "", file, loc);
   std::string format = "deflect-plan-request/1";
@@ -123,7 +123,7 @@ PlanRequest ParsePlanRequest(const json& j, const std::string& file, const std::
   r.dwell_s = r.scenario.program.dwell_s;
   r.noise.point_um = r.scenario.tracker.noise_um;
   r.noise.point_um_per_m = r.scenario.tracker.noise_um_per_m;
-  r.noise.settle_s = io::ClassifyOptions{}.settle_s;
+  r.noise.settle_s = prep::ClassifyOptions{}.settle_s;
 
   if (const json* m = root.Get("model")) {
     if (m->is_string()) {
@@ -195,10 +195,8 @@ PlanRequest ParsePlanRequest(const json& j, const std::string& file, const std::
 }
 
 PlanRequest ReadPlanRequestFile(const std::string& path) {
-  std::string text;
-  const json j = io::ParseJsonFile(path, &text, "plan request");
-  const io::JsonLocator loc(text);
-  return ParsePlanRequest(j, path, std::filesystem::path(path).parent_path().string(), &loc);
+  const io::LocatedJson doc = io::ParseJsonFile(path, "plan request");
+  return ParsePlanRequest(doc.value(), path, std::filesystem::path(path).parent_path().string(), &doc);
 }
 
 GridSpec ResolveCandidates(const PlanRequest& r) {
