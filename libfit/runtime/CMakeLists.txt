@@ -6,6 +6,7 @@ add_library(libfit_runtime
   src/json.cpp
   src/envelope_grid.cpp
   src/comp_file.cpp
+  src/comp_file_load.cpp
   src/legacy_residual.cpp
   src/compensator.cpp)
 libfit_installed_module(runtime)

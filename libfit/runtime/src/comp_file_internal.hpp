@@ -1,12 +1,17 @@
-// Internal: shared by the loader (comp_file.cpp) and the Compensator.
+// Internal: shared by the loader (comp_file.cpp, comp_file_load.cpp) and the Compensator.
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "libfit/runtime/comp_file.hpp"
 
 namespace libfit::runtime::internal {
+
+// Parses, checks and reads a compensation file (comp_file_load.cpp); fills
+// *e (status, line, column, message) on failure.
+LoadStatus LoadText(std::string_view text, CompFile* out, LoadError* e);
 
 // Validates file content with an already pruned model (finite values,
 // ranges, envelope coverage, monotonicity). Fills *e on failure.
