@@ -27,6 +27,7 @@
 #include "libfit/io/output_set.hpp"
 #include "libfit/prep/classify.hpp"
 #include "libfit/prep/derived.hpp"
+#include "libfit/prep/lag_channels.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/io/log_consistency.hpp"
 #include "libfit/io/reader.hpp"
@@ -85,6 +86,7 @@ int Run(const Args& a) {
   std::vector<std::vector<io::SampleClass>> classes;
   for (auto& l : logs) {
     prep::AddDerivedChannels(l);
+    prep::AddLagChannels(l, prep::DefaultLagTimes());  // as deflect fit: a lagged sensor the file reads
     prep::ClassifySummary cs;
     classes.push_back(prep::ClassifySamples(l, prep::ClassifyOptionsFor(l), &cs));
     for (const std::string& w : cs.warnings) std::cerr << "deflect check: warning: " << w << "\n";

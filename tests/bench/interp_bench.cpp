@@ -4,7 +4,7 @@
 //
 //   build-interp/tests/bench/interp_bench --benchmark_min_time=0.2
 //
-// Compensator in the loop (issue 16): the same ticks with the runtime
+// Compensator in the loop: the same ticks with the runtime
 // Compensator (tests/consumer/comp.json, exact inverse) behind the
 // LoopCompensator adapter of deflect interp --comp, against the same
 // interpolator without it, in the same process (BM_Tick*Comp, and the

@@ -69,7 +69,7 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
         in[model::kSlotTheta] = th;
         m.DesignRow(in.data(), row.data(), mask.get());
         const double v = row.dot(fit.coefficient_covariance * row);
-        const double s = v >= 0.0 ? std::sqrt(v) : kNaN;
+        const double s = std::isfinite(v) ? std::sqrt(std::max(v, 0.0)) : kNaN;  // rounding can dip below 0
         if (!std::isfinite(s)) continue;
         sig.push_back(s);
         if (s > c.max_dz_sigma_mm) {
@@ -182,7 +182,8 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
 
   v.coverage = MeasureCoverage(p, m.fit, o.coverage_levels);
   v.coverage.limit_mm = o.coverage_limit_mm;
-  v.coverage.determined = !v.coverage.computed || !(v.coverage.max_dz_sigma_mm > v.coverage.limit_mm);
+  // Without a covariance nothing says the compensation is determined.
+  v.coverage.determined = v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm;
 
   // What the remaining residual depends on.
   if (static_cast<int>(m.holdout.vertical_mm.size()) == p.num_groups()) {
@@ -233,19 +234,21 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   v.downweighted_groups, v.groups, 100.0 * v.downweighted_fraction);
     v.message += b;
   }
-  if (!v.coverage.determined) {
+  if (!v.coverage.computed) {
+    v.message += "; the uncertainty of the compensation over its envelope could not be computed (no covariance)";
+  } else if (!v.coverage.determined) {
     std::snprintf(b, sizeof b,
-                  "; the compensation is not determined where the program did not measure: dz +- %s (1 sigma, "
-                  "%.1f times the noise floor) at theta %.1f deg, x %.0f mm, z %.0f mm",
-                  Mm(v.coverage.max_dz_sigma_mm).c_str(), v.coverage.max_dz_sigma_mm / v.noise_floor_mm,
-                  v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm);
+                  "; the compensation is not determined everywhere in its envelope: dz +- %s (1 sigma) at theta "
+                  "%.1f deg, x %.0f mm, z %.0f mm, above the %s limit",
+                  Mm(v.coverage.max_dz_sigma_mm).c_str(), v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm,
+                  Mm(v.coverage.limit_mm).c_str());
     v.message += b;
   }
-  if (v.explained && !v.coverage.determined) {
+  if (v.explained && v.coverage.computed && !v.coverage.determined) {
     std::snprintf(b, sizeof b,
                   "measure dwells near theta %.1f deg, x %.0f mm, z %.0f mm (the reflector must be visible there: "
                   "another station, or `deflect plan` for the poses that determine the model) and refit; until then "
-                  "the compensation there is an extrapolation",
+                  "the compensation there is poorly determined",
                   v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm);
     v.next_step = b;
   } else if (v.explained) {
@@ -289,9 +292,11 @@ nlohmann::json ToJson(const Verdict& v) {
           {"outliers_excluded", v.outliers_excluded},
           {"correlates", c},
           {"coverage", {{"computed", v.coverage.computed},
-                        {"max_dz_sigma_mm", Num(v.coverage.max_dz_sigma_mm)},
-                        {"median_dz_sigma_mm", Num(v.coverage.median_dz_sigma_mm)},
-                        {"at", {{"z_mm", v.coverage.z_mm}, {"x_mm", v.coverage.x_mm}, {"theta_deg", v.coverage.theta_deg}}},
+                        {"max_dz_sigma_mm", v.coverage.computed ? Num(v.coverage.max_dz_sigma_mm) : json(nullptr)},
+                        {"median_dz_sigma_mm", v.coverage.computed ? Num(v.coverage.median_dz_sigma_mm) : json(nullptr)},
+                        {"at", v.coverage.computed ? json{{"z_mm", v.coverage.z_mm}, {"x_mm", v.coverage.x_mm},
+                                                          {"theta_deg", v.coverage.theta_deg}}
+                                                   : json(nullptr)},
                         {"limit_mm", Num(v.coverage.limit_mm)},
                         {"determined", v.coverage.determined}}},
           {"message", v.message},

@@ -34,17 +34,25 @@ CheckPrediction PredictCheck(const FitProblem& problem, const model::Model& expo
   // Optimism of the fitted model: hold-out minus in-sample mean square over
   // the groups both have (the model's estimation error a fresh log sees).
   const HoldoutDifference opt = CompareHoldouts(problem, holdout_mm, fitted_mm);
-  const double opt_ms = opt.groups > 0 ? std::max(0.0, opt.diff_mm2) : 0.0;
   CheckPrediction p;
   p.in_sample_rms_mm = in.rms_mm;
+  if (opt.groups == 0 || !std::isfinite(in.rms_mm)) {  // no hold-out: no prediction
+    p.rms_mm = p.se_mm = p.optimism_mm = std::numeric_limits<double>::quiet_NaN();
+    return p;
+  }
+  const double opt_ms = std::max(0.0, opt.diff_mm2);
   p.optimism_mm = std::sqrt(opt_ms);
-  const double ms = in.rms_mm * in.rms_mm + opt_ms;
-  p.rms_mm = std::sqrt(ms);
-  // se of the mean square: the in-sample check's and the optimism's (sweeps as units).
-  const double se_in_ms = 2.0 * in.rms_mm * in.rms_se_mm;
-  const double se_opt_ms = opt.groups > 0 && std::isfinite(opt.se_mm2) ? opt.se_mm2 : 0.0;
-  p.se_mm = p.rms_mm > 0 ? std::sqrt(se_in_ms * se_in_ms + se_opt_ms * se_opt_ms) / (2.0 * p.rms_mm)
-                         : std::numeric_limits<double>::quiet_NaN();
+  p.rms_mm = std::sqrt(in.rms_mm * in.rms_mm + opt_ms);
+  // se of the predicted mean square with the sweeps as units, both parts
+  // together (they come from the same sweeps): per group in^2 + ho^2 - fit^2
+  // as the difference of a = sqrt(in^2 + ho^2) and b = fit.
+  std::vector<double> a(fitted_mm.size(), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t g = 0; g < a.size() && g < holdout_mm.size() && g < in.vertical_mm.size(); ++g)
+    if (std::isfinite(in.vertical_mm[g]) && std::isfinite(holdout_mm[g]) && std::isfinite(fitted_mm[g]))
+      a[g] = std::hypot(in.vertical_mm[g], holdout_mm[g]);
+  const HoldoutDifference joint = CompareHoldouts(problem, a, fitted_mm);
+  p.se_mm = p.rms_mm > 0 && std::isfinite(joint.se_mm2) ? joint.se_mm2 / (2.0 * p.rms_mm)
+                                                        : std::numeric_limits<double>::quiet_NaN();
   return p;
 }
 

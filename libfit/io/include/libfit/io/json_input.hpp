@@ -1,4 +1,4 @@
-// JSON inputs read with nlohmann-json (path files, scenarios, plan requests,
+// JSON inputs (path files, scenarios, plan requests,
 // events): one bounded read and one located parse, so every defect names
 // file:line:column. The parse is the runtime's strict one (runtime/json.hpp:
 // UTF-8, no duplicate keys, numbers within a double, bounded depth); its
