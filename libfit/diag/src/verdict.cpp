@@ -7,8 +7,11 @@
 #include <memory>
 #include <stdexcept>
 
+#include <Eigen/QR>
+
 #include "libfit/fit/holdout.hpp"
 #include "libfit/fit/linearized.hpp"
+#include "libfit/model/kinematics.hpp"
 
 namespace libfit::diag {
 namespace {
@@ -59,26 +62,64 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   const std::size_t nb = m.blocks().size();
   const std::unique_ptr<bool[]> mask(new bool[nb]);
   for (std::size_t b = 0; b < nb; ++b) mask[b] = m.blocks()[b].compensable;
-  Eigen::VectorXd row(n);
-  std::vector<double> in = mean, sig;
+  // T (mm) for the base-frame X of the gauge: the T_mm channel's mean when
+  // the log has one.
+  double T_mean_mm = 0.0;
+  if (const int ti = p.FindChannel("T_mm"); ti >= 0) {
+    int nt = 0;
+    for (int g = 0; g < p.num_groups(); ++g) {
+      const double v = p.channels[static_cast<std::size_t>(g) * p.channel_names.size() + static_cast<std::size_t>(ti)];
+      if (std::isfinite(v)) T_mean_mm += v, ++nt;
+    }
+    T_mean_mm = nt > 0 ? T_mean_mm / nt : 0.0;
+  }
+  struct Pt {
+    double z_mm, x_mm, theta_deg;
+  };
+  std::vector<Pt> pts;
   for (double th : thetas)
     for (int i = 0; i < levels; ++i)
-      for (int j = 0; j < levels; ++j) {
-        in[model::kSlotZ] = zr.first + (zr.second - zr.first) * i / (levels - 1);
-        in[model::kSlotX] = xr.first + (xr.second - xr.first) * j / (levels - 1);
-        in[model::kSlotTheta] = th;
-        m.DesignRow(in.data(), row.data(), mask.get());
-        const double v = row.dot(fit.coefficient_covariance * row);
-        const double s = std::isfinite(v) ? std::sqrt(std::max(v, 0.0)) : kNaN;  // rounding can dip below 0
-        if (!std::isfinite(s)) continue;
-        sig.push_back(s);
-        if (s > c.max_dz_sigma_mm) {
-          c.max_dz_sigma_mm = s;
-          c.z_mm = in[model::kSlotZ];
-          c.x_mm = in[model::kSlotX];
-          c.theta_deg = th;
-        }
-      }
+      for (int j = 0; j < levels; ++j)
+        pts.push_back({zr.first + (zr.second - zr.first) * i / (levels - 1),
+                       xr.first + (xr.second - xr.first) * j / (levels - 1), th});
+  const Eigen::Index np = static_cast<Eigen::Index>(pts.size());
+  Eigen::MatrixXd G(np, n), B(np, 3);
+  Eigen::VectorXd row(n);
+  std::vector<double> in = mean;
+  for (Eigen::Index r = 0; r < np; ++r) {
+    const Pt& q = pts[static_cast<std::size_t>(r)];
+    in[model::kSlotZ] = q.z_mm;
+    in[model::kSlotX] = q.x_mm;
+    in[model::kSlotTheta] = q.theta_deg;
+    m.DesignRow(in.data(), row.data(), mask.get());
+    G.row(r) = row.transpose();
+    const double a = q.theta_deg * (3.14159265358979323846 / 180.0);
+    double P[3];
+    model::ReflectorPosition(T_mean_mm, q.x_mm, std::cos(a), std::sin(a), q.z_mm, fit.r0_mm, fit.e_mm, 0.0, P);
+    B(r, 0) = 1.0;
+    B(r, 1) = P[0] * 1e-3;  // m: keeps the columns' scales comparable
+    B(r, 2) = P[1] * 1e-3;
+  }
+  // The gauge: a tracker registered per station cannot see a constant or a
+  // plane (base-frame X, Y) added to dz, and the controller's taught poses
+  // absorb it; truth_eval removes the same. Project it out of each row.
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(B);
+  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(np, 3);
+  G -= Q * (Q.transpose() * G);
+  std::vector<double> sig;
+  for (Eigen::Index r = 0; r < np; ++r) {
+    const double v = G.row(r).dot(fit.coefficient_covariance * G.row(r).transpose());
+    const double s = std::isfinite(v) ? std::sqrt(std::max(v, 0.0)) : kNaN;  // rounding can dip below 0
+    if (!std::isfinite(s)) continue;
+    sig.push_back(s);
+    if (s > c.max_dz_sigma_mm) {
+      const Pt& q = pts[static_cast<std::size_t>(r)];
+      c.max_dz_sigma_mm = s;
+      c.z_mm = q.z_mm;
+      c.x_mm = q.x_mm;
+      c.theta_deg = q.theta_deg;
+    }
+  }
   if (sig.empty()) return c;
   std::nth_element(sig.begin(), sig.begin() + static_cast<std::ptrdiff_t>(sig.size() / 2), sig.end());
   c.median_dz_sigma_mm = sig[sig.size() / 2];

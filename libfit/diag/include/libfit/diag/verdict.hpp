@@ -47,9 +47,11 @@ struct Correlate {
 // How well the exported compensation is determined over its envelope: the
 // standard deviation of dz (fit covariance, compensable terms) on a grid of
 // z and x levels over their measured ranges at every measured theta
-// direction, other channels at their mean. A pose the program could not
-// reach (a direction seen only at short x) is extrapolated: the hold-out on
-// measured dwells cannot see it, this can.
+// direction, other channels at their mean, with the gauge (a constant and a
+// plane in base-frame X, Y, which no tracker registered per station can see)
+// projected out. A pose the program could not reach (a direction seen only at
+// short x) is extrapolated: the hold-out on measured dwells cannot see it,
+// this can.
 struct Coverage {
   bool computed = false;                  // false without a coefficient covariance
   double max_dz_sigma_mm = 0.0;           // largest 1-sigma of dz on the grid
