@@ -289,7 +289,7 @@ DEFLECT_COMMAND("diff", "Compare two compensation files: dz difference over thei
   sub.add_option("a", a->a, "Compensation file A (COMP.json)")->required()->check(CLI::ExistingFile);
   sub.add_option("b", a->b, "Compensation file B (COMP.json)")->required()->check(CLI::ExistingFile);
   sub.add_option("--max-abs", a->max_abs_mm, "Gate: max |dz_A - dz_B| (mm); exit 1 above");
-  sub.add_option("--plot", a->plot, "PNG map of |dz_A - dz_B| (needs the plot module)");
+  sub.add_option("--plot", a->plot, "PNG map of |dz_A - dz_B|");
   sub.add_option("--json", a->json_out, "Also write the figures as JSON");
   sub.add_flag("--force", a->force, "Compare two robots' files (robot_id differs)");
   return std::function<int()>([a] { return Run(*a); });

@@ -17,15 +17,14 @@
 #include <string>
 #include <vector>
 
+#include "deflect_cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kDeflect = LIBFIT_BINARY_DIR "/apps/deflect";
+using libfit::test::kDeflect;
 
-int Deflect(const std::string& args) {
-  const int rc = std::system((kDeflect + " " + args + " >/dev/null 2>&1").c_str());
-  return WEXITSTATUS(rc);
-}
+using libfit::test::Deflect;
 
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream f(p);

@@ -19,15 +19,14 @@
 #include "sim_case.hpp"
 #include "sweep.hpp"
 
+#include "deflect_cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kDeflect = LIBFIT_BINARY_DIR "/apps/deflect";
+using libfit::test::kDeflect;
 
-int Deflect(const std::string& args) {
-  const int rc = std::system((kDeflect + " " + args + " >/dev/null 2>&1").c_str());
-  return WEXITSTATUS(rc);
-}
+using libfit::test::Deflect;
 
 class FitCli : public ::testing::Test {
  protected:

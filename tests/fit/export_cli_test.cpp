@@ -27,16 +27,16 @@
 #include "sim_case.hpp"
 #include "sweep.hpp"
 
+#include "deflect_cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 namespace io = libfit::io;
 namespace sim = libfit::sim;
-const std::string kDeflect = LIBFIT_BINARY_DIR "/apps/deflect";
+using libfit::test::kDeflect;
 
-int Deflect(const std::string& args) {
-  return WEXITSTATUS(std::system((kDeflect + " " + args + " >/dev/null 2>&1").c_str()));
-}
+using libfit::test::Deflect;
 
 io::TimeStamp Base() {
   io::TimeStamp t;

@@ -16,16 +16,15 @@
 
 #include "sweep.hpp"
 
+#include "deflect_cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kDeflect = LIBFIT_BINARY_DIR "/apps/deflect";
+using libfit::test::kDeflect;
 constexpr double kMaxCombinedSe = 3.0;  // |check - predicted| / hypot(se_predicted, se_check)
 
-int Deflect(const std::string& args) {
-  const int rc = std::system((kDeflect + " " + args + " >/dev/null 2>&1").c_str());
-  return WEXITSTATUS(rc);
-}
+using libfit::test::Deflect;
 
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream f(p);

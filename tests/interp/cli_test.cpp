@@ -10,12 +10,14 @@
 #include <sstream>
 #include <string>
 
+#include "deflect_cli.hpp"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-const std::string kBin = LIBFIT_BINARY_DIR "/apps/deflect";
+const std::string& kBin = libfit::test::kDeflect;
 const std::string kData = LIBFIT_SOURCE_DIR "/data/paths/";
 
 fs::path TempDir() {
@@ -35,13 +37,7 @@ std::string Slurp(const fs::path& p) {
 }
 
 // Runs deflect with args; returns the exit status, stderr in *err.
-int Deflect(const std::string& args, std::string* err = nullptr) {
-  const fs::path e = TempDir() / "stderr.txt";
-  const std::string cmd = kBin + " " + args + " 2>" + e.string() + " >/dev/null";
-  const int rc = std::system(cmd.c_str());
-  if (err) *err = Slurp(e);
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+using libfit::test::Deflect;
 
 json Report(const fs::path& p) { return json::parse(Slurp(p)); }
 

@@ -16,12 +16,14 @@
 #include <string>
 #include <vector>
 
+#include "deflect_cli.hpp"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-const std::string kBin = LIBFIT_BINARY_DIR "/apps/deflect";
+const std::string& kBin = libfit::test::kDeflect;
 const std::string kComp = LIBFIT_SOURCE_DIR "/tests/consumer/comp.json";  // z, x, theta only
 
 fs::path TempDir() {
@@ -40,13 +42,7 @@ std::string Slurp(const fs::path& p) {
   return ss.str();
 }
 
-int Deflect(const std::string& args, std::string* err = nullptr) {
-  const fs::path e = TempDir() / "stderr.txt";
-  const std::string cmd = kBin + " " + args + " 2>" + e.string() + " >/dev/null";
-  const int rc = std::system(cmd.c_str());
-  if (err) *err = Slurp(e);
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
+using libfit::test::Deflect;
 
 std::pair<int, int> Where(const std::string& text, const std::string& needle) {
   const auto off = text.find(needle);

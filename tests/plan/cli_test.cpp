@@ -17,25 +17,16 @@
 #include "libfit/prep/classify.hpp"
 #include "libfit/io/reader.hpp"
 
+#include "deflect_cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kDeflect = LIBFIT_BINARY_DIR "/apps/deflect";
+using libfit::test::kDeflect;
 const std::string kData = LIBFIT_SOURCE_DIR "/data";
 
 // Exit status; stderr into *err.
-int Deflect(const std::string& args, std::string* err = nullptr) {
-  const fs::path e = fs::temp_directory_path() / ("plan_cli_err_" + std::to_string(::getpid()));
-  const int rc = std::system((kDeflect + " " + args + " >/dev/null 2>" + e.string()).c_str());
-  if (err) {
-    std::ifstream f(e);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    *err = ss.str();
-  }
-  fs::remove(e);
-  return WEXITSTATUS(rc);
-}
+using libfit::test::Deflect;
 
 class PlanCli : public ::testing::Test {
  protected:
