@@ -86,4 +86,22 @@ inline CompFile GeneralComp(std::uint64_t seed = 7, const std::string& payload_n
   return f;
 }
 
+// GeneralComp with its payload term on a lagged temperature, temp_C:lag600s,
+// and a second lag of the same sensor, temp_C:lag1200s, in its own term
+// (x^2 bending growing with the slow temperature). Channels after pruning:
+// temp_C:lag600s, arm_id, temp_C:lag1200s.
+inline CompFile TempLagComp() {
+  CompFile f = GeneralComp(11, "temp_C:lag600s");
+  model::Model& m = f.model;
+  const int slow = m.AddVariable("temp_C:lag1200s");
+  model::Block b;
+  b.name = "slow thermal bending";
+  b.factors.push_back({model::kSlotX, model::Basis::Power({2}, kXMax)});
+  b.factors.push_back({slow, model::Basis::Power({1}, 10.0)});
+  const int i = m.AddBlock(std::move(b));
+  m.coefficients()[static_cast<std::size_t>(m.blocks()[static_cast<std::size_t>(i)].offset)] = 0.3;  // mm per 10 degC at x_max
+  f.envelope.push_back({"temp_C:lag1200s", 0.0, 150.0});
+  return f;
+}
+
 }  // namespace libfit::runtime::testing

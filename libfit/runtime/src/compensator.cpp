@@ -6,6 +6,7 @@
 
 #include "comp_file_internal.hpp"
 #include "envelope_grid.hpp"
+#include "libfit/model/lag.hpp"
 
 namespace libfit::runtime {
 
@@ -30,6 +31,8 @@ bool CompensatorOptions::IsValid(std::string* error) const {
     return fail("envelope_policy must be kClamp or kRefuse");
   if (!(max_abs_dz_mm > 0.0)) return fail("max_abs_dz_mm must be > 0 (inf = no cap)");
   if (!(max_step_dz_mm > 0.0)) return fail("max_step_dz_mm must be > 0 (inf = no rate limit)");
+  if (lag_filter != LagFilter::kCaller && lag_filter != LagFilter::kCompensator)
+    return fail("lag_filter must be kCaller or kCompensator");
   return true;
 }
 
@@ -69,6 +72,18 @@ LoadStatus Compensator::Load(const CompFile& file, const CompensatorOptions& opt
       return e->status;
     nv_ = f.model.num_variables();
     channel_names_.assign(f.model.variables().begin() + 3, f.model.variables().end());
+    // Lagged channels: tau is in the name ("temp_C:lag1200s").
+    lag_channels_.clear();
+    for (std::size_t c = 0; c < channel_names_.size(); ++c) {
+      LagChannel lag;
+      if (!model::ParseLagChannel(channel_names_[c], &lag.source, &lag.tau_s)) continue;
+      lag.channel = static_cast<int>(c);
+      lag_slot_[lag_channels_.size()] = lag.channel + 3;
+      lag_tau_s_[lag_channels_.size()] = lag.tau_s;
+      lag_channels_.push_back(std::move(lag));
+    }
+    n_lags_ = static_cast<int>(lag_channels_.size());
+    n_active_lags_ = options.lag_filter == LagFilter::kCompensator ? n_lags_ : 0;
     const bool periodic = internal::ThetaPeriodic(f.model);
     for (int k = 0; k < nv_; ++k) {
       const ChannelRange* r = internal::FindRange(f.envelope, f.model.variables()[static_cast<std::size_t>(k)]);
@@ -91,6 +106,7 @@ LoadStatus Compensator::Load(const CompFile& file, const CompensatorOptions& opt
     return e->status;
   }
   Reset();
+  ResetLags();
   loaded_ = true;
   return LoadStatus::kOk;
 }
@@ -106,6 +122,53 @@ void Compensator::Reset() noexcept {
   prev_dz_mm_ = 0.0;
 }
 
+void Compensator::ResetLags() noexcept {
+  lag_y_.fill(std::numeric_limits<double>::quiet_NaN());
+  lag_held_ = 0;
+}
+
+double Compensator::lag_state(int i) const noexcept {
+  if (i < 0 || i >= n_lags_) return std::numeric_limits<double>::quiet_NaN();
+  return lag_y_[static_cast<std::size_t>(i)];
+}
+
+bool Compensator::CopyLagStates(const Compensator& from) noexcept {
+  if (from.n_lags_ != n_lags_) return false;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(n_lags_); ++i)
+    if (from.lag_slot_[i] != lag_slot_[i] || from.lag_tau_s_[i] != lag_tau_s_[i]) return false;
+  lag_y_ = from.lag_y_;
+  lag_held_ = from.lag_held_;
+  return true;
+}
+
+// The fitter's recursion (prep::AddLagChannels) one row at a time: the same
+// LagStep, so the state equals the fitted channel bit for bit.
+StepResult Compensator::Step(double dt_s, const double* channels) noexcept {
+  StepResult out;
+  if (!loaded_) [[unlikely]]
+    return out;
+  out.status = Status::kOk;
+  if (n_active_lags_ == 0) return out;
+  // NaN fails both compares; a backwards clock is a fault, not dt = 0.
+  if (!(dt_s >= 0.0 && dt_s <= std::numeric_limits<double>::max()) || channels == nullptr) [[unlikely]] {
+    out.status = Status::kNonFinite;
+    return out;
+  }
+  std::uint32_t held = 0;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(n_active_lags_); ++i) {
+    const double x = channels[lag_slot_[i] - 3];
+    if (!std::isfinite(x)) held |= 1u << i;
+    lag_y_[i] = model::LagStep(lag_y_[i], x, dt_s, lag_tau_s_[i]);
+  }
+  lag_held_ = held;
+  if (held != 0) {
+    out.status = Status::kLimited;
+    out.flags = kFlagSensorHeld;
+    out.held = held;
+  }
+  return out;
+}
+
 // Inlined into Inverse/Forward (the per-cycle path); PrepareOutside is not.
 inline Status Compensator::Prepare(double z, double x, double theta, const double* channels, bool skip_z, double* in,
                                    std::uint32_t* clamped) const noexcept {
@@ -113,6 +176,9 @@ inline Status Compensator::Prepare(double z, double x, double theta, const doubl
   in[1] = x;
   in[2] = theta;
   for (int k = 3; k < nv_; ++k) in[k] = channels[k - 3];
+  // kCompensator: the filtered states replace the raw readings (NaN before
+  // the first Step: kNonFinite below).
+  for (std::size_t i = 0; i < static_cast<std::size_t>(n_active_lags_); ++i) in[lag_slot_[i]] = lag_y_[i];
   *clamped = 0;
   // Inside the box, and so finite: NaN fails both compares, +-inf one.
   auto in_box = [&](int k) {
@@ -225,6 +291,7 @@ InverseResult Compensator::Inverse(double z_r_mm, double x_mm, double theta_deg,
   }
   has_prev_ = true;
   prev_dz_mm_ = dz;
+  if (lag_held_ != 0 && n_active_lags_ != 0) flags |= kFlagSensorHeld;
   out.status = flags != 0 ? Status::kLimited : Status::kOk;
   out.flags = flags;
   out.dz_mm = dz;
@@ -366,6 +433,7 @@ ForwardResult Compensator::Forward(double z_cmd_mm, double x_mm, double theta_de
     const Status s = SolveZ(z_cmd_mm, 1.0, in, &z, &flags, &it);
     if (s != Status::kOk) return fail(s);
   }
+  if (lag_held_ != 0 && n_active_lags_ != 0) flags |= kFlagSensorHeld;
   out.status = flags != 0 ? Status::kLimited : Status::kOk;
   out.flags = flags;
   out.z_mm = z;

@@ -6,9 +6,11 @@
 // z' = z_r + dz(z_r) (Forward then solves it, paper Section 3.2), is
 // CompensatorOptions::eq9.
 //
-// Load() does all allocation, parsing and validation. Inverse()/Forward()
-// are noexcept, allocate nothing, take no locks and are deterministic (the
-// only state is the rate limiter's last dz, cleared by Reset()). Inputs are
+// Load() does all allocation, parsing and validation. Step()/Inverse()/
+// Forward() are noexcept, allocate nothing, take no locks and are
+// deterministic. The state is the rate limiter's last dz (cleared by Reset())
+// and, under LagFilter::kCompensator, one first-order lag state per lagged
+// channel (cleared by Load() and ResetLags(), kept by Reset()). Inputs are
 // in the units of the log columns: z and x in mm, theta in deg (wraps),
 // extra channels in their own units (T_mm, payload_kg, ...).
 //
@@ -58,6 +60,22 @@ const char* ToString(Status status) noexcept;
 inline constexpr std::uint32_t kFlagClamped = 1u << 0;      // an input was outside the envelope
 inline constexpr std::uint32_t kFlagDzCapped = 1u << 1;     // |dz| > max_abs_dz_mm
 inline constexpr std::uint32_t kFlagRateLimited = 1u << 2;  // |dz - previous dz| > max_step_dz_mm
+// LagFilter::kCompensator: the last Step() got a non-finite reading for a lag
+// channel and held its state (Step's result, and Inverse/Forward until a
+// Step gets a finite reading again).
+inline constexpr std::uint32_t kFlagSensorHeld = 1u << 3;
+
+// Who runs the first-order lag of a lagged channel "COLUMN:lag<tau>s"
+// (libfit/model/lag.hpp), the same filter the fit ran over the log.
+enum class LagFilter : int {
+  // The channels array's slot holds the lagged value, computed by the caller
+  // with model::LagStep (the behaviour before lag filtering moved here).
+  // Step() does nothing.
+  kCaller = 0,
+  // The slot holds the raw reading of COLUMN; Step() filters it once per
+  // cycle and Inverse()/Forward() use the filtered state. Recommended.
+  kCompensator = 1,
+};
 
 struct CompensatorOptions {
   EnvelopePolicy envelope_policy = EnvelopePolicy::kClamp;
@@ -74,7 +92,24 @@ struct CompensatorOptions {
   // second-order error the fit report gives as final.eq9_second_order
   // (~0.07 mm on data/clean).
   bool eq9 = false;
+  LagFilter lag_filter = LagFilter::kCaller;
   bool IsValid(std::string* error) const;
+};
+
+// A lagged channel of the model, bound at Load.
+struct LagChannel {
+  int channel = -1;    // index in the channels array (channel_names())
+  std::string source;  // the sensor column it lags, e.g. "temp_C"
+  double tau_s = 0.0;  // time constant, from the name "temp_C:lag1200s"
+};
+
+struct StepResult {
+  // kOk; kLimited with kFlagSensorHeld when a reading was not finite (that
+  // state held); kNonFinite for dt_s NaN, inf or < 0 or a null channels
+  // array (no state changed); kNotLoaded.
+  Status status = Status::kNotLoaded;
+  std::uint32_t flags = 0;
+  std::uint32_t held = 0;  // bit i: lag_channels()[i] held its state in this step
 };
 
 struct InverseResult {
@@ -125,7 +160,34 @@ class Compensator {
   ForwardResult Forward(double z_cmd_mm, double x_mm, double theta_deg, const double* channels) const noexcept;
 
   // Forgets the rate limiter's previous dz (the next Inverse is not limited).
+  // The lag states are kept: an e-stop does not change the temperature.
   void Reset() noexcept;
+
+  // The model's lagged channels (every channel whose name ParseLagChannel
+  // reads), in channel order; empty when there are none.
+  const std::vector<LagChannel>& lag_channels() const noexcept { return lag_channels_; }
+
+  // LagFilter::kCompensator, once per control cycle before Inverse/Forward:
+  // advances each lag state by dt_s [s] (the time since the previous Step)
+  // from the raw reading in its slot of channels (num_channels() values; the
+  // other slots are ignored): y <- LagStep(y, x, dt_s, tau_s). A state with
+  // no value yet (after Load/ResetLags) starts at its reading, dt_s ignored,
+  // as the fit starts at a log's first row. A non-finite reading holds the
+  // state. kCaller: does nothing, returns kOk.
+  StepResult Step(double dt_s, const double* channels) noexcept;
+
+  // Forgets the lag states: the next Step starts each at its reading (after
+  // a long stop or a sensor swap). Until then Inverse/Forward return kNonFinite.
+  void ResetLags() noexcept;
+
+  // Lag state of lag_channels()[i] in its channel's units; NaN when it has
+  // none (no finite reading since Load/ResetLags), or i out of range.
+  double lag_state(int i) const noexcept;
+
+  // Copies the lag states of `from` (a compensator loaded from the same
+  // model: same lagged channels and taus), e.g. into a copy used for preview;
+  // false and no change otherwise.
+  bool CopyLagStates(const Compensator& from) noexcept;
 
  private:
   enum class AxisKind : std::uint8_t { kInterval, kAngleFull, kAngleArc };
@@ -156,6 +218,14 @@ class Compensator {
   std::array<double, model::kMaxVariables> box_lo_{}, box_hi_{};
   bool has_prev_ = false;
   double prev_dz_mm_ = 0.0;
+  // Lag filter: bound at Load; n_active_lags_ = lag_channels_.size() under
+  // kCompensator, 0 under kCaller (then Prepare substitutes nothing).
+  std::vector<LagChannel> lag_channels_;
+  int n_lags_ = 0, n_active_lags_ = 0;
+  std::array<int, kMaxChannels> lag_slot_{};  // model slot (channel + 3)
+  std::array<double, kMaxChannels> lag_tau_s_{};
+  std::array<double, kMaxChannels> lag_y_{};  // NaN: no state yet
+  std::uint32_t lag_held_ = 0;                // bits of the last Step's held states
 };
 
 }  // namespace libfit::runtime
