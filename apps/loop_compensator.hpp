@@ -3,7 +3,8 @@
 // self-contained so that a controller can copy it; libfit::interp itself does
 // not depend on libfit::runtime. Real time: Inverse() is noexcept and
 // allocates nothing. Preview() (Interpolator::Load's dry run) runs on a copy
-// of the compensator taken at construction: construct it after loading.
+// of the compensator taken at construction (construct it after loading),
+// with the running compensator's lag states.
 #pragma once
 
 #include <array>
@@ -19,10 +20,15 @@ class LoopCompensator final : public libfit::interp::ZCompensator {
 
   explicit LoopCompensator(libfit::runtime::Compensator* comp) : comp_(comp), probe_(*comp) {}
 
-  // Extra channel k (the order of Compensator::channel_names()), e.g. payload_kg.
+  // Extra channel k (the order of Compensator::channel_names()), e.g. payload_kg;
+  // under LagFilter::kCompensator a lagged channel's slot takes the raw reading.
   void SetChannel(int k, double value) noexcept {
     if (k >= 0 && k < kMaxChannels) channels_[static_cast<std::size_t>(k)] = value;
   }
+
+  // LagFilter::kCompensator: once per control cycle before Interpolator::Tick,
+  // dt_s [s] since the previous Step, the readings set with SetChannel.
+  libfit::runtime::StepResult Step(double dt_s) noexcept { return comp_->Step(dt_s, channels_.data()); }
 
   // false (-> interp Status::kCompensationFailed, z_cmd = z_r) for a runtime status < 0.
   bool Inverse(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) noexcept override {
@@ -34,9 +40,11 @@ class LoopCompensator final : public libfit::interp::ZCompensator {
     return true;
   }
 
-  // Inverse on the copy with a fresh rate limiter: *comp keeps its state.
+  // Inverse on the copy with a fresh rate limiter and *comp's lag states:
+  // *comp keeps its state.
   bool Preview(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) const noexcept override {
     probe_.Reset();
+    probe_.CopyLagStates(*comp_);
     const libfit::runtime::InverseResult r = probe_.Inverse(z_r_mm, x_mm, theta_deg, channels_.data());
     if (static_cast<int>(r.status) < 0) return false;
     *z_cmd_mm = r.z_cmd_mm;

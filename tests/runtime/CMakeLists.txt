@@ -8,7 +8,8 @@ if(TARGET deflect)
   libfit_test(runtime_cli_test cli_test.cpp LIBS libfit::runtime libfit::export)
   add_dependencies(runtime_cli_test deflect)
 endif()
-libfit_test(runtime_lag_filter_test lag_filter_test.cpp LIBS libfit::runtime libfit::export)
+# Also the adapter of apps/loop_compensator.hpp (header-only, libfit::interp).
+libfit_test(runtime_lag_filter_test lag_filter_test.cpp LIBS libfit::runtime libfit::interp libfit::export)
 # The filter against the fitter's lag channels on a bundled log (needs io and prep: the toolkit build).
 if(TARGET libfit_prep)
   libfit_test(runtime_lag_prep_test lag_prep_test.cpp LIBS libfit::runtime libfit::export libfit::prep libfit::io)

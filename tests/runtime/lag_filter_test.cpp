@@ -12,6 +12,7 @@
 #include <random>
 #include <vector>
 
+#include "../../apps/loop_compensator.hpp"
 #include "fixtures.hpp"
 #include "libfit/export/comp_file_writer.hpp"
 #include "libfit/runtime/compensator.hpp"
@@ -330,6 +331,33 @@ TEST(LagFilter, NotLoadedBadOptionAndCopy) {
             LoadStatus::kOk);
   EXPECT_FALSE(other.CopyLagStates(c));
   EXPECT_TRUE(std::isnan(other.lag_state(0)));
+}
+
+// The interpolator's adapter: Step through it, Preview (Load's dry run, on
+// its copy) sees the running compensator's lag states.
+TEST(LagFilter, LoopCompensatorStepsAndPreviews) {
+  Compensator comp;
+  ASSERT_EQ(comp.Load(TempLagComp(), Opts(LagFilter::kCompensator), nullptr), LoadStatus::kOk);
+  deflect::LoopCompensator loop(&comp);  // copy taken before any Step
+  loop.SetChannel(0, 25.0);
+  loop.SetChannel(1, 2.0);
+  loop.SetChannel(2, 25.0);
+  double a = 0.0, b = 0.0;
+  EXPECT_FALSE(loop.Preview(1000.0, 1500.0, 0.0, &a));  // no state yet
+  EXPECT_FALSE(loop.Inverse(1000.0, 1500.0, 0.0, &b));
+  EXPECT_EQ(loop.last().status, Status::kNonFinite);
+  EXPECT_EQ(loop.Step(0.001).status, Status::kOk);
+  loop.SetChannel(0, 31.0);
+  loop.SetChannel(2, 31.0);
+  for (int i = 0; i < 300; ++i) ASSERT_EQ(loop.Step(1.0).status, Status::kOk);
+  EXPECT_NEAR(comp.lag_state(1), Closed(25.0, 31.0, 300.0, kTauSlow_s), 1e-12);
+  ASSERT_TRUE(loop.Preview(1000.0, 1500.0, 0.0, &a));
+  ASSERT_TRUE(loop.Inverse(1000.0, 1500.0, 0.0, &b));
+  EXPECT_EQ(a, b);
+  const Channels lagged{{comp.lag_state(0), 2.0, comp.lag_state(1)}};
+  Compensator caller;
+  ASSERT_EQ(caller.Load(TempLagComp(), Opts(LagFilter::kCaller), nullptr), LoadStatus::kOk);
+  EXPECT_EQ(caller.Inverse(1000.0, 1500.0, 0.0, lagged.v).z_cmd_mm, b);
 }
 
 }  // namespace
