@@ -55,9 +55,11 @@ class LoopCompensator final : public li::ZCompensator {
     *z_cmd_mm = r.z_cmd_mm;
     return true;
   }
-  // Interpolator::Load's dry run: Inverse on a copy with a fresh rate limiter, *comp_ untouched.
+  // Interpolator::Load's dry run: Inverse on a copy with a fresh rate limiter
+  // and *comp_'s lag states (LagFilter::kCompensator), *comp_ untouched.
   bool Preview(double z_r_mm, double x_mm, double theta_deg, double* z_cmd_mm) const noexcept override {
     probe_.Reset();
+    probe_.CopyLagStates(*comp_);
     const rt::InverseResult r = probe_.Inverse(z_r_mm, x_mm, theta_deg, channels_.data());
     if (static_cast<int>(r.status) < 0) return false;
     *z_cmd_mm = r.z_cmd_mm;
@@ -79,6 +81,7 @@ void RunOne(const std::string& path) {
   options.envelope_policy = rt::EnvelopePolicy::kClamp;  // outside the envelope: nearest point + flag
   options.max_abs_dz_mm = 50.0;                          // safety cap
   options.max_step_dz_mm = 0.05;                         // per cycle (1 ms): 50 mm/s of dz at most
+  options.lag_filter = rt::LagFilter::kCompensator;      // a lagged channel's slot: the raw sensor
   std::string why;
   Expect(options.IsValid(&why), "options valid");
   rt::Compensator comp;
@@ -92,9 +95,11 @@ void RunOne(const std::string& path) {
               comp.file().provenance.robot_id.c_str());
   std::array<double, rt::Compensator::kMaxChannels> channels{};  // e.g. payload_kg = 0
 
-  // 2. Per cycle: inverse, then forward of what was commanded.
+  // 2. Per cycle: the lag filter (of the file's lagged channels, if any),
+  // inverse, then forward of what was commanded.
   const double z_r = 1200.0, x = 3000.0, theta = 45.0;  // mm, mm, deg
   comp.Reset();
+  Expect(comp.Step(0.001, channels.data()).status == rt::Status::kOk, "step ok");
   const rt::InverseResult inv = comp.Inverse(z_r, x, theta, channels.data());
   Expect(inv.status == rt::Status::kOk, "inverse ok inside the envelope");
   Expect(inv.dz_mm > 1.0 && inv.dz_mm < 50.0, "dz is a sag of some mm (fork low: positive)");

@@ -24,6 +24,10 @@
 //  - eq9: where dz is evaluated (z', exact, the default; or z_r, Eq. 9);
 //    clamping z applies to that point, so a z' beyond the stroke end is
 //    flagged kFlagClamped (kRefused under kRefuse) although z_r is inside.
+//  - lag_filter: who runs the first-order lag of a lagged channel
+//    "COLUMN:lag<tau>s": the caller (kCaller, default: its slot holds the
+//    lagged value) or the compensator (kCompensator: its slot holds the raw
+//    reading, Step() filters it once per cycle; docs/runtime.md).
 // Forward() inverts exactly the map Inverse() applies without rate limiting
 // (clamping and |dz| cap included): Forward(Inverse(z_r).z_cmd_mm).z_mm == z_r.
 #pragma once
