@@ -73,15 +73,29 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
     }
     T_mean_mm = nt > 0 ? T_mean_mm / nt : 0.0;
   }
+  // Every other channel at its mean, then one at a time at the ends of its
+  // measured range: a term in a sensor the grid holds still cannot show.
   struct Pt {
     double z_mm, x_mm, theta_deg;
+    int slot;      // channel slot moved to `value`, -1: all at their mean
+    double value;
   };
+  std::vector<std::pair<int, double>> moves = {{-1, 0.0}};
+  for (int k = model::kSlotTheta + 1; k < nv; ++k) {
+    std::pair<double, double> r;
+    if (chan[static_cast<std::size_t>(k)] >= 0 && range(m.variables()[static_cast<std::size_t>(k)].c_str(), &r) &&
+        r.second > r.first) {
+      moves.emplace_back(k, r.first);
+      moves.emplace_back(k, r.second);
+    }
+  }
   std::vector<Pt> pts;
-  for (double th : thetas)
-    for (int i = 0; i < levels; ++i)
-      for (int j = 0; j < levels; ++j)
-        pts.push_back({zr.first + (zr.second - zr.first) * i / (levels - 1),
-                       xr.first + (xr.second - xr.first) * j / (levels - 1), th});
+  for (const auto& [slot, value] : moves)
+    for (double th : thetas)
+      for (int i = 0; i < levels; ++i)
+        for (int j = 0; j < levels; ++j)
+          pts.push_back({zr.first + (zr.second - zr.first) * i / (levels - 1),
+                         xr.first + (xr.second - xr.first) * j / (levels - 1), th, slot, value});
   const Eigen::Index np = static_cast<Eigen::Index>(pts.size());
   Eigen::MatrixXd G(np, n), B(np, 3);
   Eigen::VectorXd row(n);
@@ -91,7 +105,9 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
     in[model::kSlotZ] = q.z_mm;
     in[model::kSlotX] = q.x_mm;
     in[model::kSlotTheta] = q.theta_deg;
+    if (q.slot >= 0) in[static_cast<std::size_t>(q.slot)] = q.value;
     m.DesignRow(in.data(), row.data(), mask.get());
+    if (q.slot >= 0) in[static_cast<std::size_t>(q.slot)] = mean[static_cast<std::size_t>(q.slot)];
     G.row(r) = row.transpose();
     const double a = q.theta_deg * (3.14159265358979323846 / 180.0);
     double P[3];
@@ -106,11 +122,25 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   const Eigen::HouseholderQR<Eigen::MatrixXd> qr(B);
   const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(np, 3);
   G -= Q * (Q.transpose() * G);
+  // The directions a rank-deficient fit's pseudo-inverse leaves out
+  // (FitResult::coefficient_null_directions): dz along them is not
+  // determined by the data, however small the covariance says it is.
+  const Eigen::MatrixXd& N = fit.coefficient_null_directions;
+  const bool has_null = N.rows() == n && N.cols() > 0;
   std::vector<double> sig;
   for (Eigen::Index r = 0; r < np; ++r) {
     const double v = G.row(r).dot(fit.coefficient_covariance * G.row(r).transpose());
-    const double s = std::isfinite(v) ? std::sqrt(std::max(v, 0.0)) : kNaN;  // rounding can dip below 0
-    if (!std::isfinite(s)) continue;
+    double vn = 0.0;
+    if (has_null)
+      for (Eigen::Index k = 0; k < N.cols(); ++k) {
+        double d = 0.0;  // row . column, skipping 0 * inf
+        for (Eigen::Index i = 0; i < n; ++i)
+          if (G(r, i) != 0.0 && N(i, k) != 0.0) d += G(r, i) * N(i, k);
+        vn += d * d;
+      }
+    c.max_null_dz_mm = std::max(c.max_null_dz_mm, std::sqrt(vn));
+    const double s = std::isnan(v) ? kNaN : std::sqrt(std::max(v, 0.0) + vn);  // rounding can dip below 0; inf stays
+    if (std::isnan(s)) continue;
     sig.push_back(s);
     if (s > c.max_dz_sigma_mm) {
       const Pt& q = pts[static_cast<std::size_t>(r)];
@@ -277,6 +307,14 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   }
   if (!v.coverage.computed) {
     v.message += "; the uncertainty of the compensation over its envelope could not be computed (no covariance)";
+  } else if (!v.coverage.determined && v.coverage.max_null_dz_mm > v.coverage.limit_mm) {
+    std::snprintf(b, sizeof b,
+                  "; the compensation is not identifiable from this log: a combination of its terms that the "
+                  "data do not constrain (see observability) moves dz by %s (1 sigma) at theta %.1f deg, x %.0f mm, "
+                  "z %.0f mm",
+                  std::isfinite(v.coverage.max_null_dz_mm) ? Mm(v.coverage.max_null_dz_mm).c_str() : "an unbounded amount",
+                  v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm);
+    v.message += b;
   } else if (!v.coverage.determined) {
     std::snprintf(b, sizeof b,
                   "; the compensation is not determined everywhere in its envelope: dz +- %s (1 sigma) at theta "
@@ -338,6 +376,7 @@ nlohmann::json ToJson(const Verdict& v) {
                         {"at", v.coverage.computed ? json{{"z_mm", v.coverage.z_mm}, {"x_mm", v.coverage.x_mm},
                                                           {"theta_deg", v.coverage.theta_deg}}
                                                    : json(nullptr)},
+                        {"null_dz_mm", v.coverage.computed ? Num(v.coverage.max_null_dz_mm) : json(nullptr)},
                         {"limit_mm", Num(v.coverage.limit_mm)},
                         {"determined", v.coverage.determined}}},
           {"message", v.message},

@@ -73,6 +73,10 @@ struct FitState {
   // Parameter bookkeeping (Residuals): free coefficient names, their count, all parameters.
   std::vector<std::string> tangent_names;
   int nt = 0, np = 0;
+  // Observability: the non-identifiable directions (tangent units) and their
+  // eigenvalues of the column-scaled J^T J (whitened residual units^2).
+  std::vector<Eigen::VectorXd> null_directions;
+  std::vector<double> null_eigenvalues;
 
   const double* in_of(int g) const { return inputs.data() + static_cast<std::size_t>(g) * static_cast<std::size_t>(nv); }
   double sag_of(int g, const double* c) {

@@ -64,6 +64,8 @@ void Observability(FitState& st) {
     std::ostringstream os;
     os << "null direction " << (np - 1 - k) << ":";
     const Eigen::VectorXd v = es.eigenvectors().col(k);
+    st.null_directions.push_back(d.asDiagonal() * v);  // unscaled tangent units
+    st.null_eigenvalues.push_back(std::max(ev[k], 0.0));
     std::vector<int> idx(static_cast<std::size_t>(np));
     for (int i = 0; i < np; ++i) idx[static_cast<std::size_t>(i)] = i;
     std::sort(idx.begin(), idx.end(), [&](int a, int b) { return std::abs(v[a]) > std::abs(v[b]); });
@@ -75,7 +77,11 @@ void Observability(FitState& st) {
     ob.non_identifiable.push_back(os.str());
   }
   for (int k = 0; k < np; ++k)
-    if (d[k] == 0.0) ob.non_identifiable.push_back("no data constrains " + res.parameter_names[static_cast<std::size_t>(k)]);
+    if (d[k] == 0.0) {
+      ob.non_identifiable.push_back("no data constrains " + res.parameter_names[static_cast<std::size_t>(k)]);
+      st.null_directions.push_back(Eigen::VectorXd::Unit(np, k));
+      st.null_eigenvalues.push_back(0.0);
+    }
 }
 
 // Ceres: SPARSE_QR, DENSE_SVD (pseudo-inverse) when rank-deficient.
@@ -123,6 +129,19 @@ void Covariance(FitState& st) {
     // Tangent to model coefficients: C_c = P C_t P^T (P = I without ties).
     const Eigen::MatrixXd P = st.ties->PlusJacobian(st.coef->data());
     res.coefficient_covariance = P * res.covariance.bottomRightCorner(nt, nt) * P.transpose();
+    // What the pseudo-inverse drops: along a null direction u (tangent
+    // units), one whitened unit of residual needs an amplitude 1/sqrt(ev).
+    const auto& nd = st.null_directions;
+    if (!nd.empty() && nd.front().size() == np) {
+      res.coefficient_null_directions.resize(P.rows(), static_cast<Eigen::Index>(nd.size()));
+      for (std::size_t k = 0; k < nd.size(); ++k) {
+        const double ev = st.null_eigenvalues[k];
+        const double amp = ev > 0.0 ? std::sqrt(scale / ev) : std::numeric_limits<double>::infinity();
+        Eigen::VectorXd u = P * nd[k].tail(nt);
+        for (Eigen::Index i = 0; i < u.size(); ++i) u[i] = u[i] == 0.0 ? 0.0 : u[i] * amp;  // 0 * inf stays 0
+        res.coefficient_null_directions.col(static_cast<Eigen::Index>(k)) = u;
+      }
+    }
   }
 }
 

@@ -57,6 +57,10 @@ struct Coverage {
   double max_dz_sigma_mm = 0.0;           // largest 1-sigma of dz on the grid
   double z_mm = 0.0, x_mm = 0.0, theta_deg = 0.0;  // where
   double median_dz_sigma_mm = 0.0;
+  // Part of the largest sigma from directions the fit cannot identify
+  // (rank-deficient: FitResult::coefficient_null_directions); inf when no
+  // data constrain one. Included in max_dz_sigma_mm.
+  double max_null_dz_mm = 0.0;
   double limit_mm = 0.0;                  // determined when max_dz_sigma_mm <= limit_mm
   bool determined = true;
 };

@@ -166,6 +166,13 @@ struct FitResult {
   Eigen::MatrixXd covariance;             // scaled; empty when not computed
   std::vector<Estimate> estimates;        // readable: rotations in deg, c_s in mm, r0, e, coefficients
   Eigen::MatrixXd coefficient_covariance;  // model coefficients only (num_coefficients^2), mm^2
+  // The directions the covariance leaves out (rank-deficient fits: the
+  // pseudo-inverse gives them no variance), in model coefficients: each
+  // column is the change of the coefficients along one non-identifiable
+  // direction that moves the whitened residuals by one unit, scaled like
+  // the covariance (inf when nothing constrains it). Add (row . column)^2 to
+  // a prediction's variance; empty when the fit has full rank.
+  Eigen::MatrixXd coefficient_null_directions;
   Observability observability;
   std::vector<GroupResidual> residuals;   // per FitProblem::groups
   double rms_vertical_mm = 0.0, max_abs_vertical_mm = 0.0;  // over active groups
