@@ -215,6 +215,7 @@ def markdown(recs, title):
 
 def document(res, gens, known, argv):
     """The head of docs/validation.md: how it was made, the targets, the summary per generator."""
+    recs = res["runs"]
     keep, skip = [], False
     for a in argv:  # the command without this machine's paths (--deflect, --json, --markdown)
         if skip:
@@ -229,8 +230,10 @@ def document(res, gens, known, argv):
            f"    /usr/bin/python3 scripts/validate_loop.py {args}", "",
            "Generators: `independent` is ../shared/sim/independent_sim.py (a generator of the same robot written "
            "without the toolkit's code), `blind` is tests/blind/ (24 scenarios written from the physics and frozen "
-           "before the diagnosis was changed). Seeds start at 2001 (independent) and 3001 (blind); the development "
-           "seeds were 11 and 17.", "",
+           "before the diagnosis was changed). First seeds: "
+           + ", ".join(f"{g} {min(r['seed'] for r in recs if r['generator'] == g)}"
+                       for g in sorted({r['generator'] for r in recs}))
+           + "; the development seeds were 11 and 17.", "",
            "Columns: *after* is the exported model's dz against the true sag at the same pose (truth grid, "
            "rigid-motion gauge removed) at the measured directions; *paper only* the same for `--no-diagnose`; "
            "*fork lands* (independent generator) is where the fork ends for the command `deflect compensate` "
