@@ -8,6 +8,7 @@ find_package(nlohmann_json REQUIRED)
 libfit_test(fit_diff_cli_test diff_cli_test.cpp LIBS libfit::runtime libfit::export libfit::model nlohmann_json::nlohmann_json)
 libfit_test(fit_export_cli_test export_cli_test.cpp LIBS libfit::fit libfit::sim libfit::runtime libfit::io)
 libfit_test(fit_weights_test weights_test.cpp LIBS libfit::fit)
+libfit_test(fit_grouping_test grouping_test.cpp LIBS libfit::fit)
 libfit_test(fit_timing_test timing_test.cpp LIBS libfit::fit libfit::sim)
 # About 30 fits, simulations and checks: not under sanitizers (the same code
 # paths run there in fit_cli_test).

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <set>
 #include <string_view>
 #include <tuple>
 #include <unordered_map>
@@ -46,6 +47,7 @@ bool GroupingOptions::IsValid(std::string* error) const {
   if (!(pose_tol_mm > 0.0)) return fail("pose_tol_mm must be > 0");
   if (!(theta_tol_deg > 0.0)) return fail("theta_tol_deg must be > 0");
   if (min_samples < 1) return fail("min_samples must be >= 1");
+  if (split_integer_levels < 0) return fail("split_integer_levels must be >= 0");
   if (!(trim_k > 1.0)) return fail("trim_k must be > 1");
   if (!(sigma_min_mm > 0.0)) return fail("sigma_min_mm must be > 0");
   if (!(pose_key_tol_mm > 0.0) || !(pose_key_tol_deg > 0.0)) return fail("pose key tolerances must be > 0");
@@ -120,6 +122,22 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       const int c = p.FindChannel(name);
       if (c >= kFixed) split_cols.push_back(c);
     }
+    if (options.split_integer_levels > 0)
+      for (const auto& ch : log.extra) {
+        const int c = p.FindChannel(ch.name);
+        if (c < kFixed || ch.values.size() != n ||
+            std::find(split_cols.begin(), split_cols.end(), c) != split_cols.end())
+          continue;
+        std::set<double> levels;
+        bool integer = true;
+        for (double v : ch.values) {
+          if (!std::isfinite(v)) continue;
+          if (v != std::round(v)) integer = false;
+          if (!integer || (levels.insert(v), static_cast<int>(levels.size()) > options.split_integer_levels)) break;
+        }
+        if (integer && levels.size() >= 2 && static_cast<int>(levels.size()) <= options.split_integer_levels)
+          split_cols.push_back(c);
+      }
     auto settled = [&](std::size_t i) {
       if (cls) return (*cls)[i] == io::SampleClass::kSettled;
       const bool v = log.valid.empty() || log.valid[i] != 0;
@@ -150,7 +168,7 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       if (std::abs(model::WrapDeg(log.theta_deg[a] - log.theta_deg[b])) > options.theta_tol_deg) return false;
       for (int c : split_cols) {
         const double va = (*cols[static_cast<std::size_t>(c)])[a], vb = (*cols[static_cast<std::size_t>(c)])[b];
-        if (std::abs(va - vb) > 1e-9 * (1.0 + std::abs(va))) return false;
+        if (std::abs(va - vb) > 1e-9 * (1.0 + std::abs(va))) return false;  // NaN (channel off) never splits
       }
       return true;
     };

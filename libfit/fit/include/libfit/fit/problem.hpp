@@ -36,6 +36,11 @@ struct GroupingOptions {
   double pose_key_tol_deg = 0.05;
   // Channels whose change also starts a new group (e.g. "payload_kg"); others are averaged.
   std::vector<std::string> split_channels;
+  // Also every extra log channel whose values are all integers with at most
+  // this many levels (an arm number, a payload setting): a dwell during which
+  // such a state changes is two groups, not one at a level that does not
+  // exist (fork 1.5). 0: off.
+  int split_integer_levels = 8;
 
   bool IsValid(std::string* error) const;
 };
