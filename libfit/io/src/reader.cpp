@@ -24,6 +24,7 @@
 #include "libfit/io/number.hpp"
 #include "libfit/io/reading.hpp"
 #include "libfit/io/sha256.hpp"
+#include "utf8.hpp"
 
 namespace libfit::io {
 
@@ -80,30 +81,9 @@ const char* InvalidUtf8(const char* p, const char* e) {
   const auto* s = reinterpret_cast<const unsigned char*>(p);
   const auto* end = reinterpret_cast<const unsigned char*>(e);
   while (s < end) {
-    const unsigned c = *s;
-    if (c < 0x80) {
-      ++s;
-      continue;
-    }
-    int n;
-    unsigned lo = 0x80, hi = 0xBF;  // allowed range of the second byte
-    if (c >= 0xC2 && c <= 0xDF) {
-      n = 1;
-    } else if (c >= 0xE0 && c <= 0xEF) {
-      n = 2;
-      if (c == 0xE0) lo = 0xA0;
-      if (c == 0xED) hi = 0x9F;
-    } else if (c >= 0xF0 && c <= 0xF4) {
-      n = 3;
-      if (c == 0xF0) lo = 0x90;
-      if (c == 0xF4) hi = 0x8F;
-    } else {
-      return reinterpret_cast<const char*>(s);
-    }
-    if (end - s <= n || s[1] < lo || s[1] > hi) return reinterpret_cast<const char*>(s);
-    for (int k = 2; k <= n; ++k)
-      if ((s[k] & 0xC0) != 0x80) return reinterpret_cast<const char*>(s);
-    s += n + 1;
+    const int n = internal::Utf8SequenceLength(s, end);
+    if (n == 0) return reinterpret_cast<const char*>(s);
+    s += n;
   }
   return nullptr;
 }

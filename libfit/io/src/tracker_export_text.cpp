@@ -7,6 +7,7 @@
 
 #include "libfit/io/error.hpp"
 #include "tracker_export_internal.hpp"
+#include "utf8.hpp"
 
 namespace libfit::io::export_text {
 namespace {
@@ -30,35 +31,11 @@ void AppendUtf8(std::string& s, char32_t c) {
   }
 }
 
-// Length of the well-formed UTF-8 sequence at p (RFC 3629), 0 if none.
-int Utf8Length(const unsigned char* p, const unsigned char* e) {
-  const unsigned c = *p;
-  if (c < 0x80) return 1;
-  int n;
-  unsigned lo = 0x80, hi = 0xBF;
-  if (c >= 0xC2 && c <= 0xDF) n = 1;
-  else if (c >= 0xE0 && c <= 0xEF) {
-    n = 2;
-    if (c == 0xE0) lo = 0xA0;
-    if (c == 0xED) hi = 0x9F;
-  } else if (c >= 0xF0 && c <= 0xF4) {
-    n = 3;
-    if (c == 0xF0) lo = 0x90;
-    if (c == 0xF4) hi = 0x8F;
-  } else {
-    return 0;
-  }
-  if (e - p <= n || p[1] < lo || p[1] > hi) return 0;
-  for (int k = 2; k <= n; ++k)
-    if ((p[k] & 0xC0) != 0x80) return 0;
-  return n + 1;
-}
-
 bool IsUtf8(std::string_view b) {
   const auto* p = reinterpret_cast<const unsigned char*>(b.data());
   const auto* e = p + b.size();
   while (p < e) {
-    const int n = Utf8Length(p, e);
+    const int n = internal::Utf8SequenceLength(p, e);
     if (n == 0) return false;
     p += n;
   }
@@ -99,7 +76,7 @@ Text Decode(std::string_view b, const std::string& name) {
       continue;
     }
     if (!cp1252) {
-      const int n = Utf8Length(p, e);
+      const int n = internal::Utf8SequenceLength(p, e);
       if (n == 0) throw InputError(name, line, col, "invalid UTF-8 after a UTF-8 byte-order mark");
       t.utf8.append(reinterpret_cast<const char*>(p), static_cast<std::size_t>(n));
       p += n;
