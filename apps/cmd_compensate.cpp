@@ -9,6 +9,7 @@
 // z) + z_cmd_mm (the command: z' - dz(z') = z_mm by default, z_mm + dz_mm with --eq9).
 // --forward: input z_cmd_mm instead of z_mm; output adds z_mm and dz_mm.
 #include <charconv>
+#include <cmath>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -32,6 +33,7 @@ struct Args {
   bool refuse = false;
   bool exact = false;  // the default since contract v1.1; accepted for scripts
   bool eq9 = false;
+  bool lag_filter = false;  // run the lag channels' filters over the rows in t_s order
   double max_dz_mm = rt::CompensatorOptions{}.max_abs_dz_mm;
 };
 
@@ -46,6 +48,7 @@ int Run(const Args& a) {
   options.envelope_policy = a.refuse ? rt::EnvelopePolicy::kRefuse : rt::EnvelopePolicy::kClamp;
   options.max_abs_dz_mm = a.max_dz_mm;
   options.eq9 = a.eq9;
+  if (a.lag_filter) options.lag_filter = rt::LagFilter::kCompensator;
   std::string why;
   if (!options.IsValid(&why)) throw InputError("", 0, 0, "invalid option: " + why);
   libfit::io::OutputSet outputs;
@@ -70,12 +73,20 @@ int Run(const Args& a) {
   const int cz = t.Require(a.forward ? "z_cmd_mm" : "z_mm", a.forward ? "--forward" : "compensate");
   const int cx = t.Require("x_mm", need);
   const int ct = t.Require("theta_deg", need);
+  const int ctime = a.lag_filter ? t.Require("t_s", "--lag-filter") : -1;
   std::vector<int> cch;
   for (const auto& name : comp.channel_names()) {
+    // --lag-filter: the slot of "COLUMN:lag<tau>s" takes COLUMN's raw
+    // readings and the compensator filters them over the rows' t_s, as the
+    // controller does per cycle (docs/runtime.md).
+    std::string column;
+    if (a.lag_filter && libfit::model::ParseLagChannel(name, &column, nullptr)) {
+      cch.push_back(t.Require(column, "--lag-filter of " + name));
+      continue;
+    }
     // A lagged channel "COLUMN:lag<tau>s" (model/lag.hpp) absent from the
     // input: each row is a static pose, at steady state, where the lag's
     // output equals its input, so COLUMN itself is used.
-    std::string column;
     if (t.Find(name) < 0 && libfit::model::ParseLagChannel(name, &column, nullptr) && t.Find(column) >= 0) {
       std::cerr << "deflect: note: " << name << " is not in " << t.name() << "; each pose is taken at steady state, "
                 << "where it equals " << column << "\n";
@@ -95,10 +106,28 @@ int Run(const Args& a) {
   for (const auto& name : added) out += "," + name;
   out += "\n";
   std::vector<double> ch(cch.size());
-  long clamped = 0, capped = 0, first_clamped = 0, first_capped = 0;
+  long clamped = 0, capped = 0, held = 0, first_clamped = 0, first_capped = 0, first_held = 0;
+  double t_prev_s = 0.0;
   for (std::size_t r = 0; r < t.rows(); ++r) {
     const double z = t.Number(r, cz), x = t.Number(r, cx), th = t.Number(r, ct);
     for (std::size_t k = 0; k < cch.size(); ++k) ch[k] = t.Number(r, cch[k]);
+    if (a.lag_filter) {
+      const double t_s = t.Number(r, ctime);
+      if (!std::isfinite(t_s))
+        throw InputError(t.name(), t.Line(r), t.Column(r, ctime), "t_s is not a number (--lag-filter)");
+      if (r > 0 && t_s < t_prev_s)
+        throw InputError(t.name(), t.Line(r), t.Column(r, ctime),
+                         "t_s goes back in time: --lag-filter needs the rows in time order");
+      const double dt_s = r > 0 ? t_s - t_prev_s : 0.0;
+      t_prev_s = t_s;
+      for (rt::Compensator* c : {&comp, &at_z}) {
+        if (!c->loaded()) continue;
+        const rt::StepResult sr = c->Step(dt_s, ch.data());
+        if (static_cast<int>(sr.status) < 0)
+          throw InputError(t.name(), t.Line(r), 0, std::string("lag filter failed: ") + rt::ToString(sr.status));
+        if (c == &comp && (sr.flags & rt::kFlagSensorHeld) && held++ == 0) first_held = t.Line(r);
+      }
+    }
     comp.Reset();
     rt::Status st;
     std::uint32_t flags;
@@ -143,6 +172,10 @@ int Run(const Args& a) {
     std::cerr << "deflect: warning: " << clamped << " of " << t.rows()
               << " rows outside the compensation envelope; dz evaluated at the nearest envelope point (first: "
               << t.name() << ":" << first_clamped << ")\n";
+  if (held > 0)
+    std::cerr << "deflect: warning: " << held << " of " << t.rows()
+              << " rows had a lag channel's sensor reading missing; its filter held its state (first: " << t.name()
+              << ":" << first_held << ")\n";
   if (capped > 0)
     std::cerr << "deflect: warning: " << capped << " of " << t.rows() << " rows had |dz| capped at "
               << Shortest(options.max_abs_dz_mm) << " mm (first: " << t.name() << ":" << first_capped << ")\n";
@@ -164,6 +197,10 @@ DEFLECT_COMMAND("compensate", "Apply a compensation file to poses (z' = z + dz w
   auto* eq9 = sub.add_flag("--eq9", a->eq9,
                            "Paper Eq. 9, z' = z_r + dz(z_r) (default: exact, z' - dz(z') = z_r with dz the fitted sag "
                            "at the motor z)");
+  sub.add_flag("--lag-filter", a->lag_filter,
+               "The rows are a time series (t_s column, in time order): a lagged channel COLUMN:lag<tau>s is "
+               "filtered from COLUMN's readings as the controller does (default: each row a static pose at steady "
+               "state)");
   sub.add_flag("--exact", a->exact, "The exact inverse (the default; kept for scripts)")->excludes(eq9);
   return std::function<int()>([a] { return Run(*a); });
 });

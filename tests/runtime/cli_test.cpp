@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -168,6 +169,52 @@ TEST_F(Cli, LaggedChannelOfAStaticPoseIsItsSensor) {
   WriteAll(dir_ + "/bare.csv", "z_mm,x_mm,theta_deg,arm_id\n1000,800,10,1\n");
   EXPECT_EQ(Run("compensate lag.json --in bare.csv --out bare_out.csv", &err), 2);
   EXPECT_NE(err.find("payload_kg:lag600s"), std::string::npos) << err;
+}
+
+// --lag-filter: the rows are a time series and each lagged channel is
+// filtered from its sensor over t_s. Truth: the closed-form step response of
+// the lag, fed to the runtime as caller-computed values (LagFilter::kCaller,
+// dz at z as the printed dz_mm is).
+TEST_F(Cli, LagFilterRunsTheFiltersOverTheRows) {
+  std::ofstream(dir_ + "/lag.json", std::ios::binary) << SerializeCompFile(testing::TempLagComp());
+  std::string in = "t_s,z_mm,x_mm,theta_deg,temp_C,arm_id\n0,1000,1200,10,20,1\n";  // steady at 20 degC
+  for (int k = 1; k <= 40; ++k) in += std::to_string(60 * k) + ",1000,1200,10,30,1\n";  // a step to 30 degC
+  WriteAll(dir_ + "/series.csv", in);
+  std::string err;
+  ASSERT_EQ(Run("compensate lag.json --lag-filter --in series.csv --out f.csv", &err), 0) << err;
+  ASSERT_EQ(Run("compensate lag.json --in series.csv --out s.csv", &err), 0) << err;  // static poses
+  const Csv f = ParseCsv(ReadAll(dir_ + "/f.csv")), st = ParseCsv(ReadAll(dir_ + "/s.csv"));
+  ASSERT_EQ(f.rows.size(), 41u);
+  const int jf = f.Col("dz_mm"), js = st.Col("dz_mm");
+  ASSERT_GE(jf, 0);
+  CompensatorOptions o;
+  o.eq9 = true;  // dz at the row's z
+  Compensator ref;
+  LoadError e;
+  ASSERT_EQ(ref.Load(testing::TempLagComp(), o, &e), LoadStatus::kOk) << e.Format();
+  auto closed = [](double t_s, double tau_s) { return 30.0 - 10.0 * std::exp(-t_s / tau_s); };
+  for (std::size_t k = 0; k < f.rows.size(); ++k) {
+    const double t = 60.0 * static_cast<double>(k);
+    const double ch[3] = {closed(t, 600.0), 1.0, closed(t, 1200.0)};  // temp_C:lag600s, arm_id, temp_C:lag1200s
+    ref.Reset();
+    const InverseResult r = ref.Inverse(1000.0, 1200.0, 10.0, ch);
+    ASSERT_GE(static_cast<int>(r.status), 0);
+    EXPECT_NEAR(std::stod(f.rows[k][static_cast<std::size_t>(jf)]), r.dz_mm, 1e-9) << "row " << k;
+  }
+  // The static reading takes 30 degC at once: after the step it differs.
+  EXPECT_GT(std::abs(std::stod(f.rows[1][static_cast<std::size_t>(jf)]) - std::stod(st.rows[1][static_cast<std::size_t>(js)])),
+            1e-3);
+
+  // Rows out of time order and a log without t_s: exit 2, named.
+  WriteAll(dir_ + "/back.csv", "t_s,z_mm,x_mm,theta_deg,temp_C,arm_id\n0,1000,1200,10,20,1\n60,1000,1200,10,20,1\n"
+                               "30,1000,1200,10,20,1\n");
+  EXPECT_EQ(Run("compensate lag.json --lag-filter --in back.csv --out b.csv", &err), 2);
+  EXPECT_NE(err.find("back.csv:4:1"), std::string::npos) << err;
+  EXPECT_NE(err.find("goes back in time"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/b.csv"));
+  WriteAll(dir_ + "/notime.csv", "z_mm,x_mm,theta_deg,temp_C,arm_id\n1000,1200,10,20,1\n");
+  EXPECT_EQ(Run("compensate lag.json --lag-filter --in notime.csv --out n.csv", &err), 2);
+  EXPECT_NE(err.find("t_s"), std::string::npos) << err;
 }
 
 // The default (and --exact): the printed command satisfies z' - dz(z') = z
