@@ -86,7 +86,7 @@ int Run(const Args& a) {
   std::vector<std::vector<io::SampleClass>> classes;
   for (auto& l : logs) {
     prep::AddDerivedChannels(l);
-    prep::AddLagChannels(l, prep::DefaultLagTimes());  // as deflect fit: a lagged sensor the file reads
+    prep::AddLagChannelsFor(l, cf.model.variables());  // the lagged sensors the file reads, as deflect fit made them
     prep::ClassifySummary cs;
     classes.push_back(prep::ClassifySamples(l, prep::ClassifyOptionsFor(l), &cs));
     for (const std::string& w : cs.warnings) std::cerr << "deflect check: warning: " << w << "\n";
