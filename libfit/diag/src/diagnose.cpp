@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <set>
 #include <sstream>
 
 #include "libfit/diag/stats.hpp"
@@ -214,7 +215,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       {"residual", "vertical residual per dwell group (measured - predicted height, mm; + = fork higher than the model)"},
       {"units", "dwell groups are the units of the fit; sweeps (runs of groups at one station, theta, z, T) of the standard errors"},
       {"screen", "the fit linearised at its solution; each candidate's 3-D design columns, with every fit parameter projected out, regressed on the whitened residual; F statistic"},
-      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors; among accepted candidates within one standard error of the best: compensable, then main effect, then fewer coefficients"}};
+      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors; among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients"}};
   dj["options"] = {{"max_effects", o.max_effects}, {"holdouts_per_round", o.holdouts_per_round},
                    {"screen_p_max", o.screen_p_max}, {"min_explained_floor", o.min_explained_floor},
                    {"min_explained_rms_mm", o.min_explained_rms_mm},
@@ -334,10 +335,18 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       break;
     }
     const auto& hb = hs[static_cast<std::size_t>(best)];
+    // Channels the model already uses: the paper's axes and the accepted effects'.
+    std::set<std::string> in_model = {"z_mm", "x_mm", "theta_deg"};
+    for (const auto& e : out.effects) in_model.insert(e.candidate.channels.begin(), e.candidate.channels.end());
+    auto new_channels = [&](const Candidate& c) {
+      return std::count_if(c.channels.begin(), c.channels.end(), [&](const std::string& ch) { return !in_model.count(ch); });
+    };
     auto better = [&](const CandidateHoldout& a, const CandidateHoldout& b) {  // preference, not error
       const Candidate& ca = cands[static_cast<std::size_t>(a.candidate)];
       const Candidate& cb = cands[static_cast<std::size_t>(b.candidate)];
       if (ca.compensable != cb.compensable) return ca.compensable;
+      // A new shape of a cause already found before a new cause.
+      if (const auto na = new_channels(ca), nb = new_channels(cb); na != nb) return na < nb;
       if (ca.order != cb.order) return ca.order < cb.order;
       const int na = CandidateSize(ca), nb = CandidateSize(cb);
       if (na != nb) return na < nb;

@@ -17,8 +17,10 @@
 //     lower the hold-out rms by min_relative_improvement, and its hold-out
 //     mean-square gain must be min_z standard errors (sweeps as units). Among
 //     the accepted candidates whose hold-out rms is within the best's plus its
-//     standard error, the compensable one, then the main effect, then the one
-//     with fewer coefficients is taken (one-standard-error rule).
+//     standard error, the compensable one, then the one with fewer channels
+//     the model does not use yet (a new shape of a cause already found before
+//     a new cause), then the main effect, then the one with fewer
+//     coefficients is taken (one-standard-error rule).
 //  4. the chosen candidate is refitted by the nonlinear solver.
 // These thresholds are calibrated by simulation, not assumed from a p-value:
 // docs/validation.md gives the false-discovery rate on clean logs and the
