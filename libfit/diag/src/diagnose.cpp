@@ -148,6 +148,9 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(min_relative_improvement >= 0.0 && min_relative_improvement < 1.0))
     return fail("min_relative_improvement must be in [0, 1)");
   if (!(min_z >= 0.0)) return fail("min_z must be >= 0");
+  if (!(dominant_explained_floors >= 0.0)) return fail("dominant_explained_floors must be >= 0");
+  if (!(dominant_relative_improvement > 0.0 && dominant_relative_improvement <= 1.0))
+    return fail("dominant_relative_improvement must be in (0, 1]");
   if (!(max_downweighted_fraction >= 0.0 && max_downweighted_fraction <= 1.0))
     return fail("max_downweighted_fraction must be in [0, 1]");
   return true;
@@ -215,11 +218,13 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       {"residual", "vertical residual per dwell group (measured - predicted height, mm; + = fork higher than the model)"},
       {"units", "dwell groups are the units of the fit; sweeps (runs of groups at one station, theta, z, T) of the standard errors"},
       {"screen", "the fit linearised at its solution; each candidate's 3-D design columns, with every fit parameter projected out, regressed on the whitened residual; F statistic"},
-      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors; among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients"}};
+      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors (or, dominant structure, explains >= dominant_explained_floors noise floors and lowers it by dominant_relative_improvement); among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients"}};
   dj["options"] = {{"max_effects", o.max_effects}, {"holdouts_per_round", o.holdouts_per_round},
                    {"screen_p_max", o.screen_p_max}, {"min_explained_floor", o.min_explained_floor},
                    {"min_explained_rms_mm", o.min_explained_rms_mm},
                    {"min_relative_improvement", o.min_relative_improvement}, {"min_z", o.min_z},
+                   {"dominant_explained_floors", o.dominant_explained_floors},
+                   {"dominant_relative_improvement", o.dominant_relative_improvement},
                    {"max_downweighted_fraction", o.max_downweighted_fraction},
                    {"motion_inputs", o.candidates.motion_inputs}, {"holdout_folds", fit::ToString(baseline.holdout.kind)}};
   if (!baseline.fit.summary.usable || !std::isfinite(baseline.holdout.rms_mm)) {
@@ -307,8 +312,11 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       ch.relative_improvement = d.ms_a_mm2 > 0 ? 1.0 - std::sqrt(d.ms_b_mm2 / d.ms_a_mm2) : 0.0;
       ch.z = d.se_mm2 > 0 ? d.diff_mm2 / d.se_mm2 : (d.diff_mm2 > 0 ? INFINITY : 0.0);
       const bool complete = h.groups == h0.groups && h.unidentifiable_folds == h0.unidentifiable_folds;
+      const bool dominant = o.dominant_explained_floors > 0.0 && floor > 0.0 &&
+                            ch.explained_rms_mm >= o.dominant_explained_floors * floor &&
+                            ch.relative_improvement >= o.dominant_relative_improvement;
       ch.accepted = complete && std::isfinite(h.rms_mm) && ch.explained_rms_mm >= min_explained &&
-                    ch.relative_improvement >= o.min_relative_improvement && ch.z >= o.min_z;
+                    ch.relative_improvement >= o.min_relative_improvement && (ch.z >= o.min_z || dominant);
       tj.push_back({{"name", c.name}, {"holdout_rms_mm", Num(h.rms_mm)}, {"explained_rms_mm", ch.explained_rms_mm},
                     {"relative_improvement", Num(ch.relative_improvement)}, {"z", Num(ch.z)},
                     {"unidentifiable_folds", h.unidentifiable_folds}, {"accepted", ch.accepted}});

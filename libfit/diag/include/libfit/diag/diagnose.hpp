@@ -15,7 +15,9 @@
 //  3. accept: the candidate must explain at least min_explained_floor noise
 //     floors of hold-out rms (sqrt(before^2 - after^2)) and min_explained_rms_mm,
 //     lower the hold-out rms by min_relative_improvement, and its hold-out
-//     mean-square gain must be min_z standard errors (sweeps as units). Among
+//     mean-square gain must be min_z standard errors (sweeps as units), or it
+//     must explain dominant_explained_floors noise floors and lower the
+//     hold-out rms by dominant_relative_improvement. Among
 //     the accepted candidates whose hold-out rms is within the best's plus its
 //     standard error, the compensable one, then the one with fewer channels
 //     the model does not use yet (a new shape of a cause already found before
@@ -50,6 +52,14 @@ struct DiagnosisOptions {
   double min_explained_rms_mm = 0.002;
   double min_relative_improvement = 0.05;  // (before - after) / before of the hold-out rms
   double min_z = 3.0;                // hold-out mean-square gain / its standard error
+  // Dominant structure: a candidate that explains at least this many noise
+  // floors of hold-out rms and lowers it by dominant_relative_improvement is
+  // accepted without min_z. With two strong effects each single candidate's
+  // gain is uneven over the sweeps and its z stays low although the residual
+  // is many floors above the noise (a clean log cannot get here: its
+  // residual is about one floor). 0: off.
+  double dominant_explained_floors = 10.0;
+  double dominant_relative_improvement = 0.25;
   // More down-weighted groups than this share means the robust loss is
   // absorbing misfit: candidates are then screened at full weight.
   double max_downweighted_fraction = 0.05;
