@@ -213,8 +213,23 @@ def markdown(recs, title):
     return "\n".join(out) + "\n"
 
 
-def document(res, gens, known, argv):
-    """The head of docs/validation.md: how it was made, the targets, the summary per generator."""
+def reading_section(path):
+    """The hand-written "## Reading the table" section of an existing document (kept across runs), or ""."""
+    try:
+        with open(path) as f:
+            text = f.read()
+    except OSError:
+        return ""
+    i = text.find("\n## Reading the table")
+    if i < 0:
+        return ""
+    j = text.find("\n## ", i + 1)
+    return text[i + 1:j + 1 if j >= 0 else len(text)]
+
+
+def document(res, gens, known, argv, reading=""):
+    """The head of docs/validation.md: how it was made, the targets, the summary per generator, and the
+    hand-written reading of the table carried over from the previous document."""
     recs = res["runs"]
     keep, skip = [], False
     for a in argv:  # the command without this machine's paths (--deflect, --json, --markdown)
@@ -226,7 +241,7 @@ def document(res, gens, known, argv):
             keep.append(a)
     args = " ".join(keep + ["--markdown", "docs/validation.md"])
     out = ["# Validation of the closed loop on logs it was not written from", "",
-           "Written by `scripts/validate_loop.py` (do not edit by hand):", "",
+           "Written by `scripts/validate_loop.py` (do not edit by hand, except the section \"Reading the table\", which it keeps):", "",
            f"    /usr/bin/python3 scripts/validate_loop.py {args}", "",
            "Generators: `independent` is ../shared/sim/independent_sim.py (a generator of the same robot written "
            "without the toolkit's code), `blind` is tests/blind/ (24 scenarios written from the physics and frozen "
@@ -255,6 +270,8 @@ def document(res, gens, known, argv):
                    f"{fmt(m.get('after_max_worst_mm'))} | {fmt(m.get('landing_max_worst_mm'))} / "
                    f"{fmt(m.get('landing_eq9_max_worst_mm'))} | {pct(m.get('verdict_matches_expected'))} | "
                    f"{fmt(m.get('median_fit_s'), 1)} |")
+    if reading:
+        out += ["", reading.rstrip("\n")]
     if known:
         out += ["", "## Known misses (not counted in the summary; their rows are marked below)", "",
                 "| scenario | why |", "|---|---|"]
@@ -359,7 +376,7 @@ def main():
     if o.json:
         with open(o.json, "w") as f:
             json.dump(res, f, indent=1)
-    md = document(res, gens, known, sys.argv[1:]) + "".join(
+    md = document(res, gens, known, sys.argv[1:], reading_section(o.markdown) if o.markdown else "") + "".join(
         markdown([r for r in recs if r["generator"] == g], g) + "\n" for g in gens)
     if o.markdown:
         with open(o.markdown, "w") as f:

@@ -148,6 +148,8 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
       c.z_mm = q.z_mm;
       c.x_mm = q.x_mm;
       c.theta_deg = q.theta_deg;
+      c.channel = q.slot >= 0 ? m.variables()[static_cast<std::size_t>(q.slot)] : std::string();
+      c.channel_value = q.slot >= 0 ? q.value : 0.0;
     }
   }
   if (sig.empty()) return c;
@@ -305,6 +307,13 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   v.downweighted_groups, v.groups, 100.0 * v.downweighted_fraction);
     v.message += b;
   }
+  // The channel the grid moved to an end of its measured range there, if any.
+  std::string at_channel;
+  if (!v.coverage.channel.empty()) {
+    std::snprintf(b, sizeof b, " with %s at %.6g (an end of its measured range)", v.coverage.channel.c_str(),
+                  v.coverage.channel_value);
+    at_channel = b;
+  }
   if (!v.coverage.computed) {
     v.message += "; the uncertainty of the compensation over its envelope could not be computed (no covariance)";
   } else if (!v.coverage.determined && v.coverage.max_null_dz_mm > v.coverage.limit_mm) {
@@ -315,12 +324,13 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   std::isfinite(v.coverage.max_null_dz_mm) ? Mm(v.coverage.max_null_dz_mm).c_str() : "an unbounded amount",
                   v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm);
     v.message += b;
+    v.message += at_channel;
   } else if (!v.coverage.determined) {
     std::snprintf(b, sizeof b,
                   "; the compensation is not determined everywhere in its envelope: dz +- %s (1 sigma) at theta "
-                  "%.1f deg, x %.0f mm, z %.0f mm, above the %s limit",
+                  "%.1f deg, x %.0f mm, z %.0f mm%s, above the %s limit",
                   Mm(v.coverage.max_dz_sigma_mm).c_str(), v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm,
-                  Mm(v.coverage.limit_mm).c_str());
+                  at_channel.c_str(), Mm(v.coverage.limit_mm).c_str());
     v.message += b;
   }
   if (v.explained && v.coverage.computed && !v.coverage.determined) {
@@ -373,9 +383,13 @@ nlohmann::json ToJson(const Verdict& v) {
           {"coverage", {{"computed", v.coverage.computed},
                         {"max_dz_sigma_mm", v.coverage.computed ? Num(v.coverage.max_dz_sigma_mm) : json(nullptr)},
                         {"median_dz_sigma_mm", v.coverage.computed ? Num(v.coverage.median_dz_sigma_mm) : json(nullptr)},
-                        {"at", v.coverage.computed ? json{{"z_mm", v.coverage.z_mm}, {"x_mm", v.coverage.x_mm},
-                                                          {"theta_deg", v.coverage.theta_deg}}
-                                                   : json(nullptr)},
+                        {"at", !v.coverage.computed ? json(nullptr)
+                               : v.coverage.channel.empty()
+                                   ? json{{"z_mm", v.coverage.z_mm}, {"x_mm", v.coverage.x_mm},
+                                          {"theta_deg", v.coverage.theta_deg}}
+                                   : json{{"z_mm", v.coverage.z_mm}, {"x_mm", v.coverage.x_mm},
+                                          {"theta_deg", v.coverage.theta_deg}, {"channel", v.coverage.channel},
+                                          {"value", v.coverage.channel_value}}},
                         {"null_dz_mm", v.coverage.computed ? Num(v.coverage.max_null_dz_mm) : json(nullptr)},
                         {"limit_mm", Num(v.coverage.limit_mm)},
                         {"determined", v.coverage.determined}}},

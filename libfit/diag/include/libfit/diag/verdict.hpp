@@ -56,6 +56,8 @@ struct Coverage {
   bool computed = false;                  // false without a coefficient covariance
   double max_dz_sigma_mm = 0.0;           // largest 1-sigma of dz on the grid
   double z_mm = 0.0, x_mm = 0.0, theta_deg = 0.0;  // where
+  std::string channel;                    // and the model channel at the end of its range there ("": all at their mean)
+  double channel_value = 0.0;
   double median_dz_sigma_mm = 0.0;
   // Part of the largest sigma from directions the fit cannot identify
   // (rank-deficient: FitResult::coefficient_null_directions); inf when no
