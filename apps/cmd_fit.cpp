@@ -1,6 +1,7 @@
 // deflect fit LOG.csv [LOG2.csv ...] --out COMP.json --report REPORT.json
 //   [--tracker T.csv [--tracker T2.csv ...] --controller C.csv] [--model paper|auto] [--no-diagnose]
 // Joint tracker registration + deflection fit (docs/cli.md, docs/formats.md).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -32,6 +33,7 @@
 #include "libfit/io/tracker_input.hpp"
 #include "libfit/prep/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
+#include "libfit/runtime/envelope_grid.hpp"
 #include <filesystem>
 
 #include "libfit/plot/from_fit.hpp"  // --plots, --html
@@ -245,6 +247,21 @@ int Run(const Args& a) {
     if (name == "t_s" || name == "station" || name == "comp_mm") continue;
     if (name.find(':') != std::string::npos && !used.count(name)) continue;
     cf.envelope.push_back({name, range.first, range.second});
+    if (name == "theta_deg" && libfit::runtime::ThetaPeriodic(cf.model)) {
+      // Directions all around the circle (e.g. every 45 deg): the gap from
+      // the last back to the first is measured like the others, so a
+      // periodic model holds there as well and the envelope is the full turn.
+      std::vector<double> th;
+      for (const auto& g : problem.groups) {
+        double d = std::fmod(g.theta_deg - range.first, 360.0);  // into [first, first + 360)
+        if (d < 0.0) d += 360.0;
+        if (std::isfinite(d)) th.push_back(range.first + d);
+      }
+      std::sort(th.begin(), th.end());
+      double widest = 0.0;
+      for (std::size_t k = 1; k < th.size(); ++k) widest = std::max(widest, th[k] - th[k - 1]);
+      if (!th.empty() && 360.0 - (range.second - range.first) <= widest + 1e-6) cf.envelope.back().max = range.first + 360.0;
+    }
   }
   auto& prov = cf.provenance;
   prov.created_utc = NowUtc();
