@@ -8,7 +8,6 @@
 #include <ctime>
 #include <iostream>
 #include <memory>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -33,7 +32,7 @@
 #include "libfit/io/tracker_input.hpp"
 #include "libfit/prep/station_merge.hpp"
 #include "libfit/runtime/comp_file.hpp"
-#include "libfit/runtime/envelope_grid.hpp"
+#include "libfit/export/envelope.hpp"
 #include <filesystem>
 
 #include "libfit/plot/from_fit.hpp"  // --plots, --html
@@ -201,6 +200,7 @@ int Run(const Args& a) {
   ri.final_fit = pr.final_fit;
   ri.candidates = pr.candidates;
   ri.selection_folds = pr.selection_folds;
+  ri.selected = pr.final_fit.name;
   ri.between_directions_rms_mm = pr.between_directions_rms_mm;
   ri.inputs = inputs;
   ri.clock = clock;
@@ -237,32 +237,9 @@ int Run(const Args& a) {
   cf.model = ri.final_fit.fit.model;
   cf.x_max_mm = problem.x_max_mm;
   cf.z_max_mm = problem.z_max_mm;
-  // Envelope: the measured range of every channel a controller knows, and of
-  // the derived channels (lagged sensors, directions) the exported model reads.
-  std::set<std::string> used;
-  for (const auto& b : cf.model.blocks())
-    if (b.compensable)
-      for (const auto& f : b.factors) used.insert(cf.model.variables()[static_cast<std::size_t>(f.variable)]);
-  for (const auto& [name, range] : problem.ranges) {
-    if (name == "t_s" || name == "station" || name == "comp_mm") continue;
-    if (name.find(':') != std::string::npos && !used.count(name)) continue;
-    cf.envelope.push_back({name, range.first, range.second});
-    if (name == "theta_deg" && libfit::runtime::ThetaPeriodic(cf.model)) {
-      // Directions all around the circle (e.g. every 45 deg): the gap from
-      // the last back to the first is measured like the others, so a
-      // periodic model holds there as well and the envelope is the full turn.
-      std::vector<double> th;
-      for (const auto& g : problem.groups) {
-        double d = std::fmod(g.theta_deg - range.first, 360.0);  // into [first, first + 360)
-        if (d < 0.0) d += 360.0;
-        if (std::isfinite(d)) th.push_back(range.first + d);
-      }
-      std::sort(th.begin(), th.end());
-      double widest = 0.0;
-      for (std::size_t k = 1; k < th.size(); ++k) widest = std::max(widest, th[k] - th[k - 1]);
-      if (!th.empty() && 360.0 - (range.second - range.first) <= widest + 1e-6) cf.envelope.back().max = range.first + 360.0;
-    }
-  }
+  std::vector<double> group_theta_deg;
+  for (const auto& g : problem.groups) group_theta_deg.push_back(g.theta_deg);
+  cf.envelope = libfit::exporter::MakeEnvelope(cf.model, problem.ranges, group_theta_deg);
   auto& prov = cf.provenance;
   prov.created_utc = NowUtc();
   prov.toolkit_version = deflect::kVersion;

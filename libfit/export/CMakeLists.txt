@@ -5,6 +5,7 @@
 find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(libfit_export
   src/comp_file_writer.cpp
+  src/envelope.cpp
   src/legacy.cpp)
 add_library(libfit::export ALIAS libfit_export)
 target_include_directories(libfit_export PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -27,7 +27,9 @@ std::vector<Basis> AllKinds() {
           Basis::PeriodicSpline(12),
           Basis::Fourier(4),
           Basis::CubicSpline({0.0, 500.0, 1200.0, 2000.0, 3000.0}),
-          Basis::Indicator({0.0, 1.0, 3.0})};
+          Basis::Indicator({0.0, 1.0, 3.0}),
+          Basis::FourierAc(3),
+          Basis::Cosine(3, -150.0)};
 }
 
 // Input range for a basis (deg for periodic ones).
@@ -40,7 +42,7 @@ double Draw(const Basis& b, std::mt19937_64& rng) {
 }  // namespace
 
 TEST(Basis, KindNamesRoundTrip) {
-  for (int k = 0; k <= static_cast<int>(BasisKind::kIndicator); ++k) {
+  for (int k = 0; k <= static_cast<int>(BasisKind::kCosine); ++k) {
     BasisKind out{};
     ASSERT_TRUE(BasisKindFromString(ToString(static_cast<BasisKind>(k)), &out));
     EXPECT_EQ(static_cast<int>(out), k);
@@ -113,6 +115,9 @@ TEST(Basis, FactoriesRejectBadInput) {
   EXPECT_THROW(Basis::CubicSpline({2.0, 1.0}), std::invalid_argument);
   EXPECT_THROW(Basis::Indicator({0.5}), std::invalid_argument);
   EXPECT_THROW(Basis::Indicator({1.0, 1.0}), std::invalid_argument);
+  EXPECT_THROW(Basis::Cosine(0, 0.0), std::invalid_argument);
+  EXPECT_THROW(Basis::Cosine(3, NAN), std::invalid_argument);
+  EXPECT_THROW(Basis::Cosine(3, 400.0), std::invalid_argument);
 }
 
 TEST(Basis, NonFiniteInputGivesNaN) {
@@ -187,7 +192,7 @@ TEST(Basis, CardinalBasesInterpolateAndSumToOne) {
 
 TEST(Basis, PeriodicBasesRepeatEvery360Deg) {
   std::mt19937_64 rng(libfit::test::Seed() + 3);
-  for (const Basis& b : {Basis::PaperSextic(), Basis::PeriodicSpline(7), Basis::Fourier(5)}) {
+  for (const Basis& b : {Basis::PaperSextic(), Basis::PeriodicSpline(7), Basis::Fourier(5), Basis::Cosine(3, 37.5)}) {
     ASSERT_TRUE(b.periodic());
     for (int s = 0; s < libfit::test::Sweeps(); ++s) {
       const double v = std::uniform_real_distribution<double>(-180.0, 180.0)(rng);
@@ -206,7 +211,8 @@ TEST(Basis, PeriodicBasesRepeatEvery360Deg) {
 TEST(Basis, ThetaBasesAreC1AcrossTheWrap) {
   // Jumps of value and slope across +-180 deg, sampled at 180 - e and -180 + e
   // and extrapolated linearly to e = 0 (2 D(e) - D(2 e)): zero for a C1 basis.
-  for (const Basis& b : {Basis::PaperSextic(), Basis::PeriodicSpline(5), Basis::PeriodicSpline(24), Basis::Fourier(3)}) {
+  for (const Basis& b : {Basis::PaperSextic(), Basis::PeriodicSpline(5), Basis::PeriodicSpline(24), Basis::Fourier(3),
+                         Basis::Cosine(3, 37.5)}) {
     auto jumps = [&](double e, double* dv, double* dd) {
       double l[kMaxBasisSize], dl[kMaxBasisSize], r[kMaxBasisSize], dr[kMaxBasisSize];
       b.Evaluate(180.0 - e, l, dl);
@@ -317,6 +323,20 @@ TEST(Basis, ClosedFormReferences) {
     EXPECT_EQ(out[0], 1.0);
     EXPECT_NEAR(out[1], std::pow(v / 250.0, 2), 1e-12 * std::pow(v / 250.0, 2));
     EXPECT_NEAR(out[2], std::pow(v / 250.0, 5), 1e-12 * std::abs(std::pow(v / 250.0, 5)));
+  }
+  // cos(n (th - phase)): at N = 2 n equally spaced directions from the phase
+  // it alternates +1, -1; between them it is 0.
+  const Basis cs = Basis::Cosine(3, -180.0);
+  for (int k = 0; k < 12; ++k) {
+    double c[1];
+    cs.Evaluate(-180.0 + 30.0 * k, c, nullptr);
+    EXPECT_NEAR(c[0], k % 2 == 1 ? 0.0 : (k / 2) % 2 == 0 ? 1.0 : -1.0, 1e-12) << k;
+  }
+  for (int s = 0; s < libfit::test::Sweeps(); ++s) {
+    const double th = std::uniform_real_distribution<double>(-1000.0, 1000.0)(rng);
+    double c[1];
+    Basis::Cosine(2, 25.0).Evaluate(th, c, nullptr);
+    EXPECT_NEAR(c[0], std::cos(2 * (th - 25.0) * kPi / 180), 1e-12);
   }
   const Basis ind = Basis::Indicator({-1.0, 0.0, 2.0});
   double out[kMaxBasisSize], d[kMaxBasisSize];

@@ -110,6 +110,49 @@ std::string LoadMessage(const std::string& text, LoadStatus* st) {
   return e.Format();
 }
 
+// Every theta basis a fit can export (the base models and the diagnosis'
+// runout terms) survives the file: same dz at random poses, same bytes; a
+// cosine's phase is kept, and a bad one is refused with its position.
+TEST(CompFile, RoundTripThetaBases) {
+  CompFile f = PaperComp();
+  model::Model& m = f.model;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  int k = 0;
+  for (const model::Basis& b : {model::Basis::Fourier(2), model::Basis::FourierAc(3), model::Basis::PeriodicSpline(6),
+                                model::Basis::Cosine(3, -120.0)}) {
+    model::Block blk;
+    blk.name = "theta term " + std::to_string(k++);
+    blk.factors.push_back({model::kSlotX, model::Basis::Power({2}, f.x_max_mm)});
+    blk.factors.push_back({model::kSlotTheta, b});
+    const int i = m.AddBlock(std::move(blk));
+    const auto& added = m.blocks()[static_cast<std::size_t>(i)];
+    for (int c = 0; c < added.size; ++c) m.coefficients()[static_cast<std::size_t>(added.offset + c)] = u(rng);
+  }
+  const std::string text = SerializeCompFile(f);
+  CompFile g;
+  LoadError e;
+  ASSERT_EQ(LoadCompFile(text, &g, &e), LoadStatus::kOk) << e.Format();
+  EXPECT_EQ(SerializeCompFile(g), text);
+  const model::Basis& cs = g.model.blocks().back().factors.back().basis;
+  ASSERT_EQ(cs.kind(), model::BasisKind::kCosine);
+  EXPECT_EQ(cs.order(), 3);
+  EXPECT_EQ(cs.phase_deg(), -120.0);
+  std::uniform_real_distribution<double> z(0.0, f.z_max_mm), x(0.0, f.x_max_mm), th(-180.0, 180.0);
+  for (int s = 0; s < 200; ++s) {
+    const double in[3] = {z(rng), x(rng), th(rng)};
+    EXPECT_NEAR(g.model.Evaluate(in), f.model.Evaluate(in), 1e-12);
+  }
+  Json d = Parsed(text);
+  Json& fac = M(M(d, "model"), "blocks").array().back();
+  Json& cos_factor = M(fac, "factors").array().back();
+  cos_factor.Set("order", 0.0);
+  LoadStatus st;
+  const std::string bad = Sign(d);
+  EXPECT_NE(LoadMessage(bad, &st).find(".order\" out of range: 0"), std::string::npos) << LoadMessage(bad, &st);
+  EXPECT_EQ(st, LoadStatus::kInvalidValue);
+}
+
 TEST(CompFile, ChecksumIsShaOfCompactContent) {
   const std::string text = SerializeCompFile(PaperComp());
   Json doc = Parsed(text);

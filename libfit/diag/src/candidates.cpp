@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "libfit/fit/identify.hpp"
+#include "libfit/io/channel_levels.hpp"
 #include "libfit/model/lag.hpp"
 
 namespace libfit::diag {
@@ -41,7 +42,7 @@ ChannelInfo Info(const fit::FitProblem& p, int c) {
   ci.lo = v.front();
   ci.hi = v.back();
   for (double x : v)
-    if (std::abs(x - std::round(x)) > 1e-6) ci.integer = false;
+    if (!io::IsIntegerValue(x)) ci.integer = false;
   const double tol = theta ? 0.05 : std::max(1e-6 * (ci.hi - ci.lo), 1e-9);
   for (double x : v) {
     if (ci.integer) x = std::round(x);  // levels of a categorical channel are exact integers
@@ -78,6 +79,10 @@ struct Fn {
   std::string label;  // e.g. "f3(T_mm)"
   Factors factors;
   int size = 1;
+  // theta: a harmonic no base model holds (the Nyquist one), so offered
+  // with the sag's x^2 shapes too. Any other harmonic times x^2 is partly
+  // in the base block's span, which leaves every hold-out fold singular.
+  bool beyond_base = false;
 };
 
 }  // namespace
@@ -175,6 +180,15 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
     if (theta) {
       for (int h = 1; 2 * h <= nth - 1 && h <= 3; ++h)
         fns.push_back({"h" + std::to_string(h) + "(theta)", {{ch, model::Basis::FourierAc(h)}}, 2 * h});
+      // An even number N >= 6 of directions: harmonic N/2 is seen at them as
+      // cos N/2 (theta - theta_1), alternating in sign (its sine vanishes at
+      // every one), but a fold that leaves a direction out cannot choose it,
+      // so the base model lacks it (fit::DirectionSpecs). Offered with the
+      // sag's own shapes below; one function, so no null direction between.
+      if (nth >= 6 && nth % 2 == 0) {
+        const int h = nth / 2;
+        fns.push_back({"cos" + std::to_string(h) + "(theta)", {{ch, model::Basis::Cosine(h, ti.levels.front())}}, 1, true});
+      }
     } else if (categorical) {
       std::vector<double> others(ci.estimable.begin() + 1, ci.estimable.end());
       const std::string label = direction ? "dir(" + ch.substr(0, ch.size() - 10) + ")" : "levels(" + ch + ")";
@@ -204,7 +218,7 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       // theta and z up to z^2 times (x/xm)^2: those are not offered.
       for (int k : {1, 2, 3}) {
         if (xi.num_levels < 2) break;
-        if (k == 2 && theta) continue;
+        if (k == 2 && theta && !fn.beyond_base) continue;
         Factors f = fn.factors;
         std::string label = fn.label;
         if (k == 2 && ch == "z_mm") {
@@ -221,7 +235,7 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       // Growth along the column: the channel times z (a temperature, a load
       // on the z carriage), alone and with the fork's x^2.
       const ChannelInfo& zi = zinfo;
-      if (ch != "z_mm" && !theta && zi.num_levels >= 2) {
+      if (ch != "z_mm" && (!theta || fn.beyond_base) && zi.num_levels >= 2) {
         Factors f = fn.factors;
         f.emplace_back("z_mm", model::Basis::Power({0, 1}, zm));
         finish({fn.label + "*(1,z/zm)", "interaction", {ch, "z_mm"}, true, adv, f});

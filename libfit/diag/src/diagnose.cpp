@@ -151,6 +151,9 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(dominant_explained_floors >= 0.0)) return fail("dominant_explained_floors must be >= 0");
   if (!(dominant_relative_improvement > 0.0 && dominant_relative_improvement <= 1.0))
     return fail("dominant_relative_improvement must be in (0, 1]");
+  if (!(majority_explained_floors >= 0.0)) return fail("majority_explained_floors must be >= 0");
+  if (!(majority_relative_improvement > 0.0 && majority_relative_improvement <= 1.0))
+    return fail("majority_relative_improvement must be in (0, 1]");
   if (!(max_downweighted_fraction >= 0.0 && max_downweighted_fraction <= 1.0))
     return fail("max_downweighted_fraction must be in [0, 1]");
   return true;
@@ -218,13 +221,15 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       {"residual", "vertical residual per dwell group (measured - predicted height, mm; + = fork higher than the model)"},
       {"units", "dwell groups are the units of the fit; sweeps (runs of groups at one station, theta, z, T) of the standard errors"},
       {"screen", "the fit linearised at its solution; each candidate's 3-D design columns, with every fit parameter projected out, regressed on the whitened residual; F statistic"},
-      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors (or, dominant structure, explains >= dominant_explained_floors noise floors and lowers it by dominant_relative_improvement); among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients"}};
+      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors (or, dominant structure, explains >= dominant_explained_floors noise floors and lowers it by dominant_relative_improvement, or majority_explained_floors and majority_relative_improvement); among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients"}};
   dj["options"] = {{"max_effects", o.max_effects}, {"holdouts_per_round", o.holdouts_per_round},
                    {"screen_p_max", o.screen_p_max}, {"min_explained_floor", o.min_explained_floor},
                    {"min_explained_rms_mm", o.min_explained_rms_mm},
                    {"min_relative_improvement", o.min_relative_improvement}, {"min_z", o.min_z},
                    {"dominant_explained_floors", o.dominant_explained_floors},
                    {"dominant_relative_improvement", o.dominant_relative_improvement},
+                   {"majority_explained_floors", o.majority_explained_floors},
+                   {"majority_relative_improvement", o.majority_relative_improvement},
                    {"max_downweighted_fraction", o.max_downweighted_fraction},
                    {"motion_inputs", o.candidates.motion_inputs}, {"holdout_folds", fit::ToString(baseline.holdout.kind)}};
   if (!baseline.fit.summary.usable || !std::isfinite(baseline.holdout.rms_mm)) {
@@ -312,9 +317,12 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       ch.relative_improvement = d.ms_a_mm2 > 0 ? 1.0 - std::sqrt(d.ms_b_mm2 / d.ms_a_mm2) : 0.0;
       ch.z = d.se_mm2 > 0 ? d.diff_mm2 / d.se_mm2 : (d.diff_mm2 > 0 ? INFINITY : 0.0);
       const bool complete = h.groups == h0.groups && h.unidentifiable_folds == h0.unidentifiable_folds;
-      const bool dominant = o.dominant_explained_floors > 0.0 && floor > 0.0 &&
-                            ch.explained_rms_mm >= o.dominant_explained_floors * floor &&
-                            ch.relative_improvement >= o.dominant_relative_improvement;
+      auto large = [&](double floors, double relative) {
+        return floors > 0.0 && floor > 0.0 && ch.explained_rms_mm >= floors * floor &&
+               ch.relative_improvement >= relative;
+      };
+      const bool dominant = large(o.dominant_explained_floors, o.dominant_relative_improvement) ||
+                            large(o.majority_explained_floors, o.majority_relative_improvement);
       ch.accepted = complete && std::isfinite(h.rms_mm) && ch.explained_rms_mm >= min_explained &&
                     ch.relative_improvement >= o.min_relative_improvement && (ch.z >= o.min_z || dominant);
       tj.push_back({{"name", c.name}, {"holdout_rms_mm", Num(h.rms_mm)}, {"explained_rms_mm", ch.explained_rms_mm},
@@ -336,7 +344,12 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       os << "best candidate '" << cands[static_cast<std::size_t>(t.candidate)].name << "' explains "
          << 1e3 * t.explained_rms_mm << " um of hold-out rms (" << 100.0 * t.relative_improvement << " %, z "
          << t.z << "); needs " << 1e3 * min_explained << " um, " << 100.0 * o.min_relative_improvement << " % and z "
-         << o.min_z << ": not added";
+         << o.min_z;
+      for (const auto& [floors, relative] : {std::pair{o.dominant_explained_floors, o.dominant_relative_improvement},
+                                             std::pair{o.majority_explained_floors, o.majority_relative_improvement}})
+        if (floors > 0.0 && floor > 0.0)
+          os << ", or " << 1e3 * std::max(floors * floor, min_explained) << " um and " << 100.0 * relative << " %";
+      os << ": not added";
       stop = os.str();
       rj["result"] = stop;
       rounds.push_back(rj);
@@ -404,7 +417,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
 
   // Final model with covariance (parameters with uncertainty).
   if (!out.effects.empty()) {
-    std::string name = "paper";
+    std::string name = baseline.name;  // the model the diagnosis started from
     for (const auto& e : out.effects) name += "+" + e.candidate.kind;
     fit::PipelineOptions fo = o.pipeline;
     fo.holdout.kind = kind;
@@ -449,7 +462,15 @@ std::string FormatDiagnosisText(const json& d, const json& effects) {
     std::snprintf(s, sizeof s, "%.*f", prec, j.get<double>());
     return s;
   };
-  os << "\n  residual diagnosis: " << d.value("status", std::string("?")) << "\n";
+  // "ok" is that the diagnosis ran, not that the residual is explained: the
+  // verdict at the top of the report says that.
+  const std::string status = d.value("status", std::string("?"));
+  const int added = d.value("effects_added", 0);
+  if (status == "ok")
+    os << "\n  residual diagnosis: " << added << (added == 1 ? " effect" : " effects")
+       << " added (what remains: the verdict at the top)\n";
+  else
+    os << "\n  residual diagnosis: " << status << "\n";
   if (d.contains("errors")) {
     const auto& e = d["errors"];
     os << "    vertical error (mm)       rms      max |.|   hold-out rms\n";

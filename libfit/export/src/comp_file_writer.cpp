@@ -43,6 +43,10 @@ Json BasisToJson(const Basis& b) {
     case BasisKind::kPeriodicSpline:
     case BasisKind::kFourier:
     case BasisKind::kFourierAc: j.Set("order", b.order()); break;
+    case BasisKind::kCosine:
+      j.Set("order", b.order());
+      j.Set("phase_deg", b.phase_deg());
+      break;
     case BasisKind::kIndicator:
       j.Set("levels", Json::NumberArray(b.params().begin(), b.params().end()));
       break;

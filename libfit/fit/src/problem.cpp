@@ -4,11 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <set>
 #include <string_view>
 #include <tuple>
 #include <unordered_map>
 
+#include "libfit/io/channel_levels.hpp"
 #include "libfit/io/error.hpp"
 #include "libfit/model/basis.hpp"
 
@@ -118,6 +118,7 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       cols[c] = it != by_name.end() ? it->second : log.Find(p.channel_names[c]);
     }
     std::vector<int> split_cols;
+    std::vector<int> state_cols;  // integer states (of split_cols): another level is >= 1 away
     for (const auto& name : options.split_channels) {
       const int c = p.FindChannel(name);
       if (c >= kFixed) split_cols.push_back(c);
@@ -128,15 +129,11 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
         if (c < kFixed || ch.values.size() != n ||
             std::find(split_cols.begin(), split_cols.end(), c) != split_cols.end())
           continue;
-        std::set<double> levels;
-        bool integer = true;
-        for (double v : ch.values) {
-          if (!std::isfinite(v)) continue;
-          if (v != std::round(v)) integer = false;
-          if (!integer || (levels.insert(v), static_cast<int>(levels.size()) > options.split_integer_levels)) break;
-        }
-        if (integer && levels.size() >= 2 && static_cast<int>(levels.size()) <= options.split_integer_levels)
+        const io::LevelCount lc = io::CountLevels(ch.values, options.split_integer_levels);
+        if (lc.integer && lc.distinct >= 2 && lc.distinct <= options.split_integer_levels) {
           split_cols.push_back(c);
+          state_cols.push_back(c);
+        }
       }
     auto settled = [&](std::size_t i) {
       if (cls) return (*cls)[i] == io::SampleClass::kSettled;
@@ -168,7 +165,9 @@ FitProblem MakeFitProblem(const std::vector<io::Log>& logs,
       if (std::abs(model::WrapDeg(log.theta_deg[a] - log.theta_deg[b])) > options.theta_tol_deg) return false;
       for (int c : split_cols) {
         const double va = (*cols[static_cast<std::size_t>(c)])[a], vb = (*cols[static_cast<std::size_t>(c)])[b];
-        if (std::abs(va - vb) > 1e-9 * (1.0 + std::abs(va))) return false;  // NaN (channel off) never splits
+        const bool state = std::find(state_cols.begin(), state_cols.end(), c) != state_cols.end();
+        // NaN (channel off) never splits; a state's levels are integers (io::IsIntegerValue)
+        if (std::abs(va - vb) > (state ? 0.5 : 1e-9 * (1.0 + std::abs(va)))) return false;
       }
       return true;
     };

@@ -290,7 +290,7 @@ json BuildReport(const ReportInput& in) {
                    {"unidentifiable_folds", m.holdout.unidentifiable_folds}, {"notes", m.notes}});
     j["model_selection"] = {{"criterion", "hold-out rms by " + in.selection_folds +
                                               " folds; the fewest coefficients within the best rms plus its standard error"},
-                            {"folds", in.selection_folds}, {"candidates", c}, {"chosen", in.final_fit.name}};
+                            {"folds", in.selection_folds}, {"candidates", c}, {"chosen", in.selected.empty() ? in.final_fit.name : in.selected}};
     if (in.selection_folds == "theta")
       j["model_selection"]["between_directions_rms_mm"] = Num(in.between_directions_rms_mm);
   }
@@ -372,8 +372,13 @@ std::string FormatTextReport(const json& r) {
   };
   line("uncompensated", r["uncompensated"]["rms_mm"], r["uncompensated"]["max_abs_mm"], json());
   line("baseline (paper, 12 delta)", r["baseline"]["rms_mm"], r["baseline"]["max_abs_mm"], r["baseline"]["holdout_rms_mm"]);
-  line(("final (" + r["final"].value("name", std::string("?")) + ")").substr(0, 26).c_str(), r["final"]["rms_mm"],
-       r["final"]["max_abs_mm"], r["final"]["holdout_rms_mm"]);
+  const std::string final_name = r["final"].value("name", std::string("?"));
+  std::string final_label = "final (";
+  final_label += final_name + ")";
+  // A long model name goes on its own line: the column is 26 wide.
+  line(final_label.size() <= 26 ? final_label.c_str() : "final", r["final"]["rms_mm"], r["final"]["max_abs_mm"],
+       r["final"]["holdout_rms_mm"]);
+  if (final_label.size() > 26) os << "  final model: " << final_name << "\n";
   os << "  hold-out folds by " << r["final"]["holdout"]["folds_by"].get<std::string>() << " ("
      << r["final"]["holdout"]["folds"] << " folds)\n";
   if (r["final"].contains("eq9_second_order"))

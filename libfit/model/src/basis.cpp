@@ -99,12 +99,13 @@ const char* ToString(BasisKind kind) noexcept {
     case BasisKind::kCubicSpline: return "cubic_spline";
     case BasisKind::kIndicator: return "indicator";
     case BasisKind::kFourierAc: return "fourier_ac";
+    case BasisKind::kCosine: return "cosine";
   }
   return "unknown";
 }
 
 bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept {
-  for (int k = 0; k <= static_cast<int>(BasisKind::kFourierAc); ++k) {
+  for (int k = 0; k <= static_cast<int>(BasisKind::kCosine); ++k) {
     const auto b = static_cast<BasisKind>(k);
     if (name == ToString(b)) {
       if (kind) *kind = b;
@@ -116,7 +117,7 @@ bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept {
 
 bool Basis::periodic() const noexcept {
   return kind_ == BasisKind::kPaperSextic || kind_ == BasisKind::kPeriodicSpline || kind_ == BasisKind::kFourier ||
-         kind_ == BasisKind::kFourierAc;
+         kind_ == BasisKind::kFourierAc || kind_ == BasisKind::kCosine;
 }
 
 Basis Basis::Power(std::vector<int> powers, double scale) {
@@ -214,6 +215,18 @@ Basis Basis::FourierAc(int n_harmonics) {
   b.kind_ = BasisKind::kFourierAc;
   b.size_ = 2 * n_harmonics;
   b.order_ = n_harmonics;
+  return b;
+}
+
+Basis Basis::Cosine(int harmonic, double phase_deg) {
+  if (harmonic < 1 || harmonic > 1000) throw std::invalid_argument("basis cosine: harmonic must be 1..1000");
+  if (!std::isfinite(phase_deg) || phase_deg < -360.0 || phase_deg > 360.0)
+    throw std::invalid_argument("basis cosine: phase_deg must be in [-360, 360]");
+  Basis b;
+  b.kind_ = BasisKind::kCosine;
+  b.size_ = 1;
+  b.order_ = harmonic;
+  b.lo_ = phase_deg;
   return b;
 }
 
@@ -503,6 +516,13 @@ void Basis::Evaluate(double v, double* out, double* dout_dv) const noexcept {
         dout_dv[k] += w.da0;
         dout_dv[k + 1] += w.da1;
       }
+      return;
+    }
+    case BasisKind::kCosine: {
+      // The wrapped difference keeps n (theta - phase) small for any theta.
+      const double a = order_ * WrapDeg(v - lo_) * kDegToRad;
+      out[0] = std::cos(a);
+      if (dout_dv) dout_dv[0] = -order_ * std::sin(a) * kDegToRad;
       return;
     }
     case BasisKind::kIndicator: {

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <set>
 
+#include "libfit/io/channel_levels.hpp"
 #include "libfit/model/lag.hpp"
 
 namespace libfit::prep {
@@ -48,14 +48,8 @@ int AddLagChannels(Log& log, const std::vector<double>& taus) {
   const double duration = log.t_s.back() - log.t_s.front();
   std::vector<Channel> out;
   for (const Channel& c : log.extra) {
-    bool integer = true;
-    std::set<double> levels;
-    for (double v : c.values) {
-      if (!std::isfinite(v)) continue;
-      if (std::abs(v - std::round(v)) > 1e-6) integer = false;
-      if (levels.size() < kMinLevels) levels.insert(v);
-    }
-    if (integer || static_cast<int>(levels.size()) < kMinLevels) continue;
+    const io::LevelCount lc = io::CountLevels(c.values, kMinLevels);
+    if (lc.integer || lc.distinct < kMinLevels) continue;
     // A tau longer than the log: over it the lag is a ramp in time, which
     // the log cannot tell from a drift (t_s), nor tau from another.
     for (double tau : taus)

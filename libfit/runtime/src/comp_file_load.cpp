@@ -185,6 +185,13 @@ class Reader {
                  : kind == BasisKind::kFourierAc ? Basis::FourierAc(static_cast<int>(n))
                                                  : Basis::PeriodicSpline(static_cast<int>(n));
           break;
+        case BasisKind::kCosine:
+          if (!OnlyKeys(jf, path, {"variable", "basis", "order", "phase_deg"})) return false;
+          if (!Integer(jf, path, "order", &n) || !Number(jf, path, "phase_deg", &a)) return false;
+          if (n < 1 || n > 1000)
+            return Fail(LoadStatus::kInvalidValue, jf.Find("order"), "\"" + path + ".order\" out of range: " + Num(static_cast<double>(n)));
+          *out = Basis::Cosine(static_cast<int>(n), a);
+          break;
         case BasisKind::kIndicator:
           if (!OnlyKeys(jf, path, {"variable", "basis", "levels"})) return false;
           if (!NumberArray(jf, path, "levels", &v)) return false;

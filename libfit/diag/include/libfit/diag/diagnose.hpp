@@ -17,7 +17,8 @@
 //     lower the hold-out rms by min_relative_improvement, and its hold-out
 //     mean-square gain must be min_z standard errors (sweeps as units), or it
 //     must explain dominant_explained_floors noise floors and lower the
-//     hold-out rms by dominant_relative_improvement. Among
+//     hold-out rms by dominant_relative_improvement (or majority_explained_floors
+//     and majority_relative_improvement). Among
 //     the accepted candidates whose hold-out rms is within the best's plus its
 //     standard error, the compensable one, then the one with fewer channels
 //     the model does not use yet (a new shape of a cause already found before
@@ -60,6 +61,13 @@ struct DiagnosisOptions {
   // residual is about one floor). 0: off.
   double dominant_explained_floors = 10.0;
   double dominant_relative_improvement = 0.25;
+  // The same for a candidate that removes most of what is left: at least
+  // this many floors and the hold-out rms lowered by this share (0.5: rms
+  // halved). An effect present in a few sweeps only (a second fork used in
+  // some of them) has a gain that is large where it is and zero elsewhere,
+  // so its z stays low. 0: off.
+  double majority_explained_floors = 5.0;
+  double majority_relative_improvement = 0.5;
   // More down-weighted groups than this share means the robust loss is
   // absorbing misfit: candidates are then screened at full weight.
   double max_downweighted_fraction = 0.05;

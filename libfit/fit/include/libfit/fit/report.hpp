@@ -31,6 +31,7 @@ struct ReportInput {
   ModelFit final_fit;                          // what is exported
   std::vector<ModelFit> candidates;            // base model candidates (--model auto, >= 5 directions; may be empty)
   std::string selection_folds;                 // their hold-out folds
+  std::string selected;                        // the candidate chosen (before the diagnosis); empty: final_fit's name
   double between_directions_rms_mm = 0.0;      // theta folds: the chosen model's hold-out at unmeasured directions
   nlohmann::json effects = nlohmann::json::array();  // filled by the diagnosis; [] without it
   nlohmann::json diagnosis = nlohmann::json();       // diagnosis details (free form), null without it

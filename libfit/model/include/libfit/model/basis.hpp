@@ -26,6 +26,7 @@ enum class BasisKind : int {
   kCubicSpline = 6,     // natural cubic spline cardinal basis at nodes(); linear outside
   kIndicator = 7,       // categorical channel: 1 where round(v) == level, per level
   kFourierAc = 8,       // cos(th), sin(th), ..., cos(n th), sin(n th): Fourier without the constant, v in deg
+  kCosine = 9,          // cos(n (th - phase)): one harmonic at one phase, v and phase in deg
 };
 
 const char* ToString(BasisKind kind) noexcept;
@@ -45,6 +46,10 @@ class Basis {
   // Without the constant: a periodic function of theta that a tracker can
   // tell from the stations' vertical offsets (e.g. the axial runout of theta).
   static Basis FourierAc(int n_harmonics);
+  // One function, cos(n (theta - phase_deg)): the harmonic N/2 that N
+  // equally spaced directions see (alternating in sign at them) without its
+  // sine, which vanishes at every one of them and so is not in the data.
+  static Basis Cosine(int harmonic, double phase_deg);
   static Basis CubicSpline(std::vector<double> nodes);
   static Basis Indicator(std::vector<double> levels);
 
@@ -56,7 +61,8 @@ class Basis {
   double scale() const noexcept { return scale_; }  // kPower
   double lo() const noexcept { return lo_; }        // kChebyshev
   double hi() const noexcept { return hi_; }        // kChebyshev
-  int order() const noexcept { return order_; }     // kChebyshev n, kPeriodicSpline N, kFourier n
+  int order() const noexcept { return order_; }     // kChebyshev n, kPeriodicSpline N, kFourier n, kCosine n
+  double phase_deg() const noexcept { return lo_; } // kCosine
   bool periodic() const noexcept;                   // theta bases: input wraps every 360 deg
 
   // out[0..size()) = B_k(v); dout_dv (may be null) = dB_k/dv per unit of v.
