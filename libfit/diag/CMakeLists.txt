@@ -7,6 +7,6 @@ file(GLOB LIBFIT_DIAG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/
 add_library(libfit_diag ${LIBFIT_DIAG_SOURCES})
 add_library(libfit::diag ALIAS libfit_diag)
 target_include_directories(libfit_diag PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(libfit_diag PUBLIC libfit::fit libfit::model Eigen3::Eigen nlohmann_json::nlohmann_json
+target_link_libraries(libfit_diag PUBLIC libfit::fit libfit::model libfit::io Eigen3::Eigen nlohmann_json::nlohmann_json
                       PRIVATE Boost::headers)
 libfit_warnings(libfit_diag)

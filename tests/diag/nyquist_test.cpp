@@ -8,6 +8,7 @@
 // harmonic): docs/validation.md.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -55,9 +56,26 @@ TEST(Nyquist, SixDirectionsAreOfferedTheThirdHarmonicTheySee) {
   }
 }
 
-TEST(Nyquist, FourOrFiveDirectionsGetNone) {
+TEST(Nyquist, ADirectionAt180JitteringAcrossTheWrapIsOneDirection) {
+  sim::Scenario s = test::BaseScenario(17);
+  s.program.theta_deg = {-180.0, -120.0, -60.0, 0.0, 60.0, 120.0};
+  fit::FitProblem p = test::MakeProblem(s, 17);
+  const int ith = p.FindChannel("theta_deg");
+  int flipped = 0;
+  for (int g = 0; g < p.num_groups(); ++g) {
+    double& th = p.channels[static_cast<std::size_t>(g) * p.channel_names.size() + static_cast<std::size_t>(ith)];
+    if (std::abs(model::WrapDeg(th) + 180.0) < 0.01) th = (flipped++ % 2 == 0) ? 179.99 : -179.99;
+  }
+  ASSERT_GE(flipped, 2);
+  const auto cos = Cosines(BuildCandidates(p, CandidateOptions{}));
+  ASSERT_FALSE(cos.empty());
+  EXPECT_EQ(cos.front()->name.rfind("cos3(theta)", 0), 0u) << cos.front()->name;
+}
+
+TEST(Nyquist, FourFiveOrUnequallySpacedDirectionsGetNone) {
   for (const std::vector<double>& dirs :
-       {std::vector<double>{-90.0, 0.0, 90.0, 180.0}, std::vector<double>{-180.0, -108.0, -36.0, 36.0, 108.0}}) {
+       {std::vector<double>{-90.0, 0.0, 90.0, 180.0}, std::vector<double>{-180.0, -108.0, -36.0, 36.0, 108.0},
+        std::vector<double>{-180.0, -120.0, -60.0, 0.0, 45.0, 120.0}}) {
     sim::Scenario s = test::BaseScenario(18);
     s.program.theta_deg = dirs;
     const fit::FitProblem p = test::MakeProblem(s, 18);

@@ -53,6 +53,15 @@ TEST(Envelope, EightDirectionsAllAroundAreTheFullTurn) {
   EXPECT_DOUBLE_EQ(Theta(env).max, 225.0);  // the gap 180 -> 225 (= -135) is measured like the others
 }
 
+TEST(Envelope, JitteredDirectionsAreStillAllAround) {
+  // Each group's direction is its first sample's: 0.01-0.02 deg off.
+  std::vector<double> th = Directions(-135.0, 45.0, 8);
+  th[0] = -135.02;
+  th.back() = 180.01;
+  const auto env = MakeEnvelope(ThetaModel(true), WithTheta(-135.02, 180.01), th);
+  EXPECT_DOUBLE_EQ(Theta(env).max, -135.02 + 360.0);
+}
+
 TEST(Envelope, PaperDirectionsAreTheFullTurnForThePaperModel) {
   // -90, 0, 90, 180: the wrap-around gap 180 -> 270 is 90 deg like the others,
   // and the paper's sextic is C1 across the wrap (libfit/model/paper.hpp).

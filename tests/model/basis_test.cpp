@@ -118,6 +118,7 @@ TEST(Basis, FactoriesRejectBadInput) {
   EXPECT_THROW(Basis::Cosine(0, 0.0), std::invalid_argument);
   EXPECT_THROW(Basis::Cosine(3, NAN), std::invalid_argument);
   EXPECT_THROW(Basis::Cosine(3, 400.0), std::invalid_argument);
+  EXPECT_THROW(Basis::Cosine(kMaxCosineHarmonic + 1, 0.0), std::invalid_argument);
 }
 
 TEST(Basis, NonFiniteInputGivesNaN) {

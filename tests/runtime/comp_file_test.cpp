@@ -146,11 +146,23 @@ TEST(CompFile, RoundTripThetaBases) {
   Json d = Parsed(text);
   Json& fac = M(M(d, "model"), "blocks").array().back();
   Json& cos_factor = M(fac, "factors").array().back();
-  cos_factor.Set("order", 0.0);
   LoadStatus st;
-  const std::string bad = Sign(d);
-  EXPECT_NE(LoadMessage(bad, &st).find(".order\" out of range: 0"), std::string::npos) << LoadMessage(bad, &st);
-  EXPECT_EQ(st, LoadStatus::kInvalidValue);
+  for (double order : {0.0, 17.0}) {
+    cos_factor.Set("order", order);
+    const std::string bad = Sign(d);
+    const std::string msg = LoadMessage(bad, &st);
+    EXPECT_NE(msg.find(".order\" out of range: " + std::to_string(static_cast<int>(order)) + " (1..16)"), std::string::npos) << msg;
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+  }
+  cos_factor.Set("order", 3.0);
+  for (double phase : {400.0, -361.0}) {
+    cos_factor.Set("phase_deg", phase);
+    const std::string bad = Sign(d);
+    const std::string msg = LoadMessage(bad, &st);
+    EXPECT_NE(msg.find(".phase_deg\" out of range: "), std::string::npos) << msg;
+    EXPECT_EQ(msg.find(":0:"), std::string::npos) << "located: " << msg;
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+  }
 }
 
 TEST(CompFile, ChecksumIsShaOfCompactContent) {

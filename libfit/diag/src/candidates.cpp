@@ -75,6 +75,9 @@ Factors Poly(const std::string& ch, const ChannelInfo& ci, int n) {
 }
 
 // One function of a channel (a candidate's channel part) with its label.
+// Directions this close (deg) are one; equal spacing is checked to it.
+constexpr double kDirectionTolDeg = 0.05;
+
 struct Fn {
   std::string label;  // e.g. "f3(T_mm)"
   Factors factors;
@@ -180,15 +183,22 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
     if (theta) {
       for (int h = 1; 2 * h <= nth - 1 && h <= 3; ++h)
         fns.push_back({"h" + std::to_string(h) + "(theta)", {{ch, model::Basis::FourierAc(h)}}, 2 * h});
-      // An even number N >= 6 of directions: harmonic N/2 is seen at them as
+      // An even number N >= 6 of equally spaced directions: harmonic N/2 is seen at them as
       // cos N/2 (theta - theta_1), alternating in sign (its sine vanishes at
       // every one), but a fold that leaves a direction out cannot choose it,
       // so the base model lacks it (fit::DirectionSpecs). Offered with the
       // sag's own shapes below; one function, so no null direction between.
-      if (nth >= 6 && nth % 2 == 0) {
-        const int h = nth / 2;
-        fns.push_back({"cos" + std::to_string(h) + "(theta)", {{ch, model::Basis::Cosine(h, ti.levels.front())}}, 1, true});
+      std::vector<double> dirs = ti.levels;  // wrapped, sorted; one direction at +-180 is two levels
+      if (dirs.size() >= 2 && dirs.front() + 360.0 - dirs.back() <= kDirectionTolDeg) dirs.pop_back();
+      const int nd = static_cast<int>(dirs.size());
+      bool equal = nd >= 6 && nd % 2 == 0 && nd / 2 <= model::kMaxCosineHarmonic;
+      for (int k = 0; equal && k < nd; ++k) {
+        const double gap = k + 1 < nd ? dirs[static_cast<std::size_t>(k) + 1] - dirs[static_cast<std::size_t>(k)]
+                                      : dirs.front() + 360.0 - dirs.back();
+        equal = std::abs(gap - 360.0 / nd) <= kDirectionTolDeg;
       }
+      if (equal)
+        fns.push_back({"cos" + std::to_string(nd / 2) + "(theta)", {{ch, model::Basis::Cosine(nd / 2, dirs.front())}}, 1, true});
     } else if (categorical) {
       std::vector<double> others(ci.estimable.begin() + 1, ci.estimable.end());
       const std::string label = direction ? "dir(" + ch.substr(0, ch.size() - 10) + ")" : "levels(" + ch + ")";

@@ -219,7 +219,8 @@ Basis Basis::FourierAc(int n_harmonics) {
 }
 
 Basis Basis::Cosine(int harmonic, double phase_deg) {
-  if (harmonic < 1 || harmonic > 1000) throw std::invalid_argument("basis cosine: harmonic must be 1..1000");
+  if (harmonic < 1 || harmonic > kMaxCosineHarmonic)
+    throw std::invalid_argument("basis cosine: harmonic must be 1.." + std::to_string(kMaxCosineHarmonic));
   if (!std::isfinite(phase_deg) || phase_deg < -360.0 || phase_deg > 360.0)
     throw std::invalid_argument("basis cosine: phase_deg must be in [-360, 360]");
   Basis b;

@@ -188,8 +188,11 @@ class Reader {
         case BasisKind::kCosine:
           if (!OnlyKeys(jf, path, {"variable", "basis", "order", "phase_deg"})) return false;
           if (!Integer(jf, path, "order", &n) || !Number(jf, path, "phase_deg", &a)) return false;
-          if (n < 1 || n > 1000)
-            return Fail(LoadStatus::kInvalidValue, jf.Find("order"), "\"" + path + ".order\" out of range: " + Num(static_cast<double>(n)));
+          if (n < 1 || n > model::kMaxCosineHarmonic)
+            return Fail(LoadStatus::kInvalidValue, jf.Find("order"), "\"" + path + ".order\" out of range: " + Num(static_cast<double>(n)) +
+                        " (1.." + std::to_string(model::kMaxCosineHarmonic) + ")");
+          if (!(a >= -360.0 && a <= 360.0))
+            return Fail(LoadStatus::kInvalidValue, jf.Find("phase_deg"), "\"" + path + ".phase_deg\" out of range: " + Num(a) + " (-360..360)");
           *out = Basis::Cosine(static_cast<int>(n), a);
           break;
         case BasisKind::kIndicator:

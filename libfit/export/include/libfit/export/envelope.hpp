@@ -30,7 +30,9 @@ std::vector<runtime::ChannelRange> MakeEnvelope(const model::Model& model,
                                                 const std::map<std::string, std::pair<double, double>>& ranges,
                                                 const std::vector<double>& theta_deg);
 
-// Tolerance (deg) of the wrap-around gap against the widest interior gap.
-inline constexpr double kFullTurnGapToleranceDeg = 1e-6;
+// Tolerance (deg) of the wrap-around gap against the widest interior gap:
+// a group's direction is its first sample's, a few hundredths of a degree
+// off the commanded one.
+inline constexpr double kFullTurnGapToleranceDeg = 0.05;
 
 }  // namespace libfit::exporter

@@ -14,6 +14,10 @@ namespace libfit::model {
 
 // Bounds on the per-cycle scratch used by Evaluate callers (stack arrays).
 inline constexpr int kMaxBasisSize = 32;  // functions in one 1-D basis
+// Highest harmonic of a Cosine basis: N/2 of N <= kMaxBasisSize directions
+// (and the Fourier bases' own limit), so the load-time check of z' over a
+// theta grid (runtime comp_file.cpp) still samples it.
+inline constexpr int kMaxCosineHarmonic = kMaxBasisSize / 2;
 inline constexpr int kMaxFactors = 4;     // 1-D factors in one term block
 
 enum class BasisKind : int {
