@@ -20,6 +20,8 @@
 namespace libfit::diag {
 namespace {
 
+// Pointers into cs: a temporary would leave them dangling.
+std::vector<const Candidate*> Cosines(std::vector<Candidate>&&) = delete;
 std::vector<const Candidate*> Cosines(const std::vector<Candidate>& cs) {
   std::vector<const Candidate*> out;
   for (const auto& c : cs)
@@ -67,7 +69,8 @@ TEST(Nyquist, ADirectionAt180JitteringAcrossTheWrapIsOneDirection) {
     if (std::abs(model::WrapDeg(th) + 180.0) < 0.01) th = (flipped++ % 2 == 0) ? 179.99 : -179.99;
   }
   ASSERT_GE(flipped, 2);
-  const auto cos = Cosines(BuildCandidates(p, CandidateOptions{}));
+  const std::vector<Candidate> cs = BuildCandidates(p, CandidateOptions{});  // Cosines points into it
+  const auto cos = Cosines(cs);
   ASSERT_FALSE(cos.empty());
   EXPECT_EQ(cos.front()->name.rfind("cos3(theta)", 0), 0u) << cos.front()->name;
 }
@@ -80,7 +83,8 @@ TEST(Nyquist, FourFiveOrUnequallySpacedDirectionsGetNone) {
     s.program.theta_deg = dirs;
     const fit::FitProblem p = test::MakeProblem(s, 18);
     ASSERT_EQ(fit::DistinctLevels(p, p.FindChannel("theta_deg"), 0.05), static_cast<int>(dirs.size()));
-    EXPECT_TRUE(Cosines(BuildCandidates(p, CandidateOptions{})).empty()) << dirs.size() << " directions";
+    const std::vector<Candidate> cs = BuildCandidates(p, CandidateOptions{});
+    EXPECT_TRUE(Cosines(cs).empty()) << dirs.size() << " directions";
   }
 }
 
