@@ -3,7 +3,8 @@
 // fold singular), so harmonic 3 as the directions see it, cos 3 (theta -
 // theta_1), alternating in sign, is offered by the diagnosis: one function,
 // so no null direction between the directions (its sine vanishes at all
-// of them). Fewer or an odd number of directions get no such candidate.
+// of them). Fewer, an odd number or unequally spaced directions get no such
+// candidate, nor do eight (cos 4 is above the highest harmonic offered).
 // End to end (the blind generator's dirs6 scenario, whose sag has a third
 // harmonic): docs/validation.md.
 #include <gtest/gtest.h>
@@ -75,10 +76,12 @@ TEST(Nyquist, ADirectionAt180JitteringAcrossTheWrapIsOneDirection) {
   EXPECT_EQ(cos.front()->name.rfind("cos3(theta)", 0), 0u) << cos.front()->name;
 }
 
-TEST(Nyquist, FourFiveOrUnequallySpacedDirectionsGetNone) {
+TEST(Nyquist, FourFiveEightOrUnequallySpacedDirectionsGetNone) {
   for (const std::vector<double>& dirs :
        {std::vector<double>{-90.0, 0.0, 90.0, 180.0}, std::vector<double>{-180.0, -108.0, -36.0, 36.0, 108.0},
-        std::vector<double>{-180.0, -120.0, -60.0, 0.0, 45.0, 120.0}}) {
+        std::vector<double>{-180.0, -120.0, -60.0, 0.0, 45.0, 120.0},
+        // eight: their cos 4 is above the candidates' highest harmonic (3)
+        std::vector<double>{-180.0, -135.0, -90.0, -45.0, 0.0, 45.0, 90.0, 135.0}}) {
     sim::Scenario s = test::BaseScenario(18);
     s.program.theta_deg = dirs;
     const fit::FitProblem p = test::MakeProblem(s, 18);

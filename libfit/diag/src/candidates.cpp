@@ -77,6 +77,10 @@ Factors Poly(const std::string& ch, const ChannelInfo& ci, int n) {
 // One function of a channel (a candidate's channel part) with its label.
 // Directions this close (deg) are one; equal spacing is checked to it.
 constexpr double kDirectionTolDeg = 0.05;
+// Highest harmonic of theta a candidate has: a sag's dependence on the
+// direction is smooth, and higher ones fit what the directions alias
+// (8 directions' cos 4 took blind theta_wobble 7300 from 0.045 to 0.44 mm).
+constexpr int kMaxThetaHarmonic = 3;
 
 struct Fn {
   std::string label;  // e.g. "f3(T_mm)"
@@ -181,9 +185,9 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
     // The channel's functions.
     std::vector<Fn> fns;
     if (theta) {
-      for (int h = 1; 2 * h <= nth - 1 && h <= 3; ++h)
+      for (int h = 1; 2 * h <= nth - 1 && h <= kMaxThetaHarmonic; ++h)
         fns.push_back({"h" + std::to_string(h) + "(theta)", {{ch, model::Basis::FourierAc(h)}}, 2 * h});
-      // An even number N >= 6 of equally spaced directions: harmonic N/2 is seen at them as
+      // Six (an even number N >= 6, N/2 <= kMaxThetaHarmonic) equally spaced directions: harmonic N/2 is seen at them as
       // cos N/2 (theta - theta_1), alternating in sign (its sine vanishes at
       // every one), but a fold that leaves a direction out cannot choose it,
       // so the base model lacks it (fit::DirectionSpecs). Offered with the
@@ -191,7 +195,7 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       std::vector<double> dirs = ti.levels;  // wrapped, sorted; one direction at +-180 is two levels
       if (dirs.size() >= 2 && dirs.front() + 360.0 - dirs.back() <= kDirectionTolDeg) dirs.pop_back();
       const int nd = static_cast<int>(dirs.size());
-      bool equal = nd >= 6 && nd % 2 == 0 && nd / 2 <= model::kMaxCosineHarmonic;
+      bool equal = nd >= 6 && nd % 2 == 0 && nd / 2 <= kMaxThetaHarmonic;  // 6 directions: cos 3
       for (int k = 0; equal && k < nd; ++k) {
         const double gap = k + 1 < nd ? dirs[static_cast<std::size_t>(k) + 1] - dirs[static_cast<std::size_t>(k)]
                                       : dirs.front() + 360.0 - dirs.back();
