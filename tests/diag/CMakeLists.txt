@@ -5,3 +5,4 @@ libfit_test(diag_coverage_test coverage_test.cpp LIBS nlohmann_json::nlohmann_js
 libfit_test(diag_coverage_null_test coverage_null_test.cpp LIBS libfit::diag libfit::sim)
 libfit_test(diag_nyquist_test nyquist_test.cpp LIBS libfit::diag libfit::sim)
 libfit_test(diag_options_test options_test.cpp LIBS libfit::diag)
+libfit_test(diag_completion_test completion_test.cpp LIBS libfit::diag libfit::sim)

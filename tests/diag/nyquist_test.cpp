@@ -34,7 +34,7 @@ TEST(Nyquist, SixDirectionsAreOfferedTheThirdHarmonicTheySee) {
   sim::Scenario s = test::BaseScenario(17);
   s.program.theta_deg = {-180.0, -120.0, -60.0, 0.0, 60.0, 120.0};
   const fit::FitProblem p = test::MakeProblem(s, 17);
-  ASSERT_EQ(fit::DistinctLevels(p, p.FindChannel("theta_deg"), 0.05), 6);
+  ASSERT_EQ(fit::DistinctLevels(p, p.FindChannel("theta_deg"), fit::kDirectionTolDeg), 6);
   const std::vector<Candidate> cs = BuildCandidates(p, CandidateOptions{});
   const auto cos = Cosines(cs);
   std::vector<std::string> names;
@@ -85,7 +85,7 @@ TEST(Nyquist, FourFiveEightOrUnequallySpacedDirectionsGetNone) {
     sim::Scenario s = test::BaseScenario(18);
     s.program.theta_deg = dirs;
     const fit::FitProblem p = test::MakeProblem(s, 18);
-    ASSERT_EQ(fit::DistinctLevels(p, p.FindChannel("theta_deg"), 0.05), static_cast<int>(dirs.size()));
+    ASSERT_EQ(fit::DistinctLevels(p, p.FindChannel("theta_deg"), fit::kDirectionTolDeg), static_cast<int>(dirs.size()));
     const std::vector<Candidate> cs = BuildCandidates(p, CandidateOptions{});
     EXPECT_TRUE(Cosines(cs).empty()) << dirs.size() << " directions";
   }

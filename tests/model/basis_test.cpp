@@ -29,7 +29,8 @@ std::vector<Basis> AllKinds() {
           Basis::CubicSpline({0.0, 500.0, 1200.0, 2000.0, 3000.0}),
           Basis::Indicator({0.0, 1.0, 3.0}),
           Basis::FourierAc(3),
-          Basis::Cosine(3, -150.0)};
+          Basis::Cosine(3, -150.0),
+          Basis::Harmonics({{1, 90.0}, {2, 0.0}, {3, -120.0}})};
 }
 
 // Input range for a basis (deg for periodic ones).
@@ -42,7 +43,7 @@ double Draw(const Basis& b, std::mt19937_64& rng) {
 }  // namespace
 
 TEST(Basis, KindNamesRoundTrip) {
-  for (int k = 0; k <= static_cast<int>(BasisKind::kCosine); ++k) {
+  for (int k = 0; k <= static_cast<int>(BasisKind::kHarmonics); ++k) {
     BasisKind out{};
     ASSERT_TRUE(BasisKindFromString(ToString(static_cast<BasisKind>(k)), &out));
     EXPECT_EQ(static_cast<int>(out), k);
@@ -119,6 +120,10 @@ TEST(Basis, FactoriesRejectBadInput) {
   EXPECT_THROW(Basis::Cosine(3, NAN), std::invalid_argument);
   EXPECT_THROW(Basis::Cosine(3, 400.0), std::invalid_argument);
   EXPECT_THROW(Basis::Cosine(kMaxCosineHarmonic + 1, 0.0), std::invalid_argument);
+  EXPECT_THROW(Basis::Harmonics({}), std::invalid_argument);
+  EXPECT_THROW(Basis::Harmonics({{2, 0.0}, {0, 0.0}}), std::invalid_argument);
+  EXPECT_THROW(Basis::Harmonics({{2, 0.0}, {1, -400.0}}), std::invalid_argument);
+  EXPECT_THROW(Basis::Harmonics(std::vector<std::pair<int, double>>(kMaxBasisSize + 1, {1, 0.0})), std::invalid_argument);
 }
 
 TEST(Basis, NonFiniteInputGivesNaN) {
@@ -193,7 +198,8 @@ TEST(Basis, CardinalBasesInterpolateAndSumToOne) {
 
 TEST(Basis, PeriodicBasesRepeatEvery360Deg) {
   std::mt19937_64 rng(libfit::test::Seed() + 3);
-  for (const Basis& b : {Basis::PaperSextic(), Basis::PeriodicSpline(7), Basis::Fourier(5), Basis::Cosine(3, 37.5)}) {
+  for (const Basis& b : {Basis::PaperSextic(), Basis::PeriodicSpline(7), Basis::Fourier(5), Basis::Cosine(3, 37.5),
+                         Basis::Harmonics({{1, 90.0}, {3, 37.5}})}) {
     ASSERT_TRUE(b.periodic());
     for (int s = 0; s < libfit::test::Sweeps(); ++s) {
       const double v = std::uniform_real_distribution<double>(-180.0, 180.0)(rng);
@@ -213,7 +219,7 @@ TEST(Basis, ThetaBasesAreC1AcrossTheWrap) {
   // Jumps of value and slope across +-180 deg, sampled at 180 - e and -180 + e
   // and extrapolated linearly to e = 0 (2 D(e) - D(2 e)): zero for a C1 basis.
   for (const Basis& b : {Basis::PaperSextic(), Basis::PeriodicSpline(5), Basis::PeriodicSpline(24), Basis::Fourier(3),
-                         Basis::Cosine(3, 37.5)}) {
+                         Basis::Cosine(3, 37.5), Basis::Harmonics({{2, 45.0}, {3, -10.0}})}) {
     auto jumps = [&](double e, double* dv, double* dd) {
       double l[kMaxBasisSize], dl[kMaxBasisSize], r[kMaxBasisSize], dr[kMaxBasisSize];
       b.Evaluate(180.0 - e, l, dl);
@@ -338,7 +344,17 @@ TEST(Basis, ClosedFormReferences) {
     double c[1];
     Basis::Cosine(2, 25.0).Evaluate(th, c, nullptr);
     EXPECT_NEAR(c[0], std::cos(2 * (th - 25.0) * kPi / 180), 1e-12);
+    // Harmonics: each function its own cosine; phase 90 / n is sin n theta.
+    double hv[3];
+    Basis::Harmonics({{1, 90.0}, {2, 0.0}, {3, 30.0}}).Evaluate(th, hv, nullptr);
+    EXPECT_NEAR(hv[0], std::sin(th * kPi / 180), 1e-12);
+    EXPECT_NEAR(hv[1], std::cos(2 * th * kPi / 180), 1e-12);
+    EXPECT_NEAR(hv[2], std::sin(3 * th * kPi / 180), 1e-12);
   }
+  const Basis hs = Basis::Harmonics({{2, 0.0}, {3, -120.0}});
+  EXPECT_EQ(hs.size(), 2);
+  EXPECT_EQ(hs.order(), 3);
+  EXPECT_EQ(hs.params(), (std::vector<double>{2.0, 0.0, 3.0, -120.0}));
   const Basis ind = Basis::Indicator({-1.0, 0.0, 2.0});
   double out[kMaxBasisSize], d[kMaxBasisSize];
   ind.Evaluate(1.6, out, d);

@@ -165,6 +165,55 @@ TEST(CompFile, RoundTripThetaBases) {
   }
 }
 
+// The diagnosis' completion of a base at the measured directions
+// (Basis::Harmonics) survives the file; a bad harmonic, phase or length is
+// refused at the element that is wrong.
+TEST(CompFile, RoundTripHarmonics) {
+  CompFile f = PaperComp();
+  model::Model& m = f.model;
+  model::Block blk;
+  blk.name = "cos{1@90,2}(theta)*(x/xm)^2*(1,z/zm)";
+  blk.factors.push_back({model::kSlotTheta, model::Basis::Harmonics({{1, 90.0}, {2, 0.0}, {3, -120.0}})});
+  blk.factors.push_back({model::kSlotX, model::Basis::Power({2}, f.x_max_mm)});
+  blk.factors.push_back({model::kSlotZ, model::Basis::Power({0, 1}, f.z_max_mm)});
+  const int i = m.AddBlock(std::move(blk));
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  const auto& added = m.blocks()[static_cast<std::size_t>(i)];
+  for (int c = 0; c < added.size; ++c) m.coefficients()[static_cast<std::size_t>(added.offset + c)] = u(rng);
+  const std::string text = SerializeCompFile(f);
+  CompFile g;
+  LoadError e;
+  ASSERT_EQ(LoadCompFile(text, &g, &e), LoadStatus::kOk) << e.Format();
+  EXPECT_EQ(SerializeCompFile(g), text);
+  const model::Basis& hb = g.model.blocks().back().factors.front().basis;
+  ASSERT_EQ(hb.kind(), model::BasisKind::kHarmonics);
+  EXPECT_EQ(hb.params(), (std::vector<double>{1.0, 90.0, 2.0, 0.0, 3.0, -120.0}));
+  std::uniform_real_distribution<double> z(0.0, f.z_max_mm), x(0.0, f.x_max_mm), th(-180.0, 180.0);
+  for (int s = 0; s < 200; ++s) {
+    const double in[3] = {z(rng), x(rng), th(rng)};
+    EXPECT_NEAR(g.model.Evaluate(in), f.model.Evaluate(in), 1e-12);
+  }
+  struct Bad {
+    const char* key;
+    std::vector<double> value;
+    std::string expect;
+  };
+  for (const Bad& b : {Bad{"harmonics", {1, 2, 17}, ".harmonics[2]\" must be an integer in 1..16, found 17"},
+                       Bad{"harmonics", {1, 2.5, 3}, ".harmonics[1]\" must be an integer in 1..16, found 2.5"},
+                       Bad{"phases_deg", {90, 0, 361}, ".phases_deg[2]\" out of range: 361 (-360..360)"},
+                       Bad{"phases_deg", {90, 0}, "must have the same length, 1..32, found 3 and 2"}}) {
+    Json d = Parsed(text);
+    Json& fac = M(M(M(d, "model"), "blocks").array().back(), "factors").array().front();
+    fac.Set(b.key, Json::NumberArray(b.value.begin(), b.value.end()));
+    LoadStatus st;
+    const std::string msg = LoadMessage(Sign(d), &st);
+    EXPECT_NE(msg.find(b.expect), std::string::npos) << msg;
+    EXPECT_EQ(msg.find(":0:"), std::string::npos) << "located: " << msg;
+    EXPECT_EQ(st, LoadStatus::kInvalidValue);
+  }
+}
+
 TEST(CompFile, ChecksumIsShaOfCompactContent) {
   const std::string text = SerializeCompFile(PaperComp());
   Json doc = Parsed(text);

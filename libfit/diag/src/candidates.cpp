@@ -1,7 +1,10 @@
 #include "libfit/diag/candidates.hpp"
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <stdexcept>
 
@@ -13,6 +16,7 @@ namespace libfit::diag {
 namespace {
 
 using Factors = std::vector<std::pair<std::string, model::Basis>>;
+using fit::kDirectionTolDeg;  // directions this close are one; equal spacing is checked to it
 
 bool IsDerived(const std::string& ch) { return ch.find(':') != std::string::npos; }
 bool EndsWith(const std::string& s, const std::string& t) {
@@ -43,7 +47,7 @@ ChannelInfo Info(const fit::FitProblem& p, int c) {
   ci.hi = v.back();
   for (double x : v)
     if (!io::IsIntegerValue(x)) ci.integer = false;
-  const double tol = theta ? 0.05 : std::max(1e-6 * (ci.hi - ci.lo), 1e-9);
+  const double tol = theta ? kDirectionTolDeg : std::max(1e-6 * (ci.hi - ci.lo), 1e-9);
   for (double x : v) {
     if (ci.integer) x = std::round(x);  // levels of a categorical channel are exact integers
     if (ci.levels.empty() || x - ci.levels.back() > tol) ci.levels.push_back(x);
@@ -75,12 +79,14 @@ Factors Poly(const std::string& ch, const ChannelInfo& ci, int n) {
 }
 
 // One function of a channel (a candidate's channel part) with its label.
-// Directions this close (deg) are one; equal spacing is checked to it.
-constexpr double kDirectionTolDeg = 0.05;
 // Highest harmonic of theta a candidate has: a sag's dependence on the
 // direction is smooth, and higher ones fit what the directions alias
 // (8 directions' cos 4 took blind theta_wobble 7300 from 0.045 to 0.44 mm).
 constexpr int kMaxThetaHarmonic = 3;
+// A harmonic joins a completion candidate when at least this fraction of its
+// norm over the directions lies outside the base's theta functions and the
+// harmonics kept before it (below it the coefficient is ill-conditioned).
+constexpr double kMinCompletionFraction = 0.1;
 
 struct Fn {
   std::string label;  // e.g. "f3(T_mm)"
@@ -91,6 +97,29 @@ struct Fn {
   // in the base block's span, which leaves every hold-out fold singular.
   bool beyond_base = false;
 };
+
+// The measured theta directions, one per direction (a direction at +-180 seen
+// on both sides of the wrap is one), and the Nyquist harmonic N/2 when there
+// are N >= 6 (even, N/2 <= kMaxThetaHarmonic) equally spaced ones, else 0.
+struct Directions {
+  std::vector<double> deg;  // wrapped, sorted
+  int nyquist = 0;
+};
+
+Directions MeasuredDirections(const ChannelInfo& ti) {
+  Directions d;
+  d.deg = ti.levels;
+  if (d.deg.size() >= 2 && d.deg.front() + 360.0 - d.deg.back() <= kDirectionTolDeg) d.deg.pop_back();
+  const int nd = static_cast<int>(d.deg.size());
+  bool equal = nd >= 6 && nd % 2 == 0 && nd / 2 <= kMaxThetaHarmonic;
+  for (int k = 0; equal && k < nd; ++k) {
+    const double gap = k + 1 < nd ? d.deg[static_cast<std::size_t>(k) + 1] - d.deg[static_cast<std::size_t>(k)]
+                                  : d.deg.front() + 360.0 - d.deg.back();
+    equal = std::abs(gap - 360.0 / nd) <= kDirectionTolDeg;
+  }
+  if (equal) d.nyquist = nd / 2;
+  return d;
+}
 
 }  // namespace
 
@@ -192,17 +221,9 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       // every one), but a fold that leaves a direction out cannot choose it,
       // so the base model lacks it (fit::DirectionSpecs). Offered with the
       // sag's own shapes below; one function, so no null direction between.
-      std::vector<double> dirs = ti.levels;  // wrapped, sorted; one direction at +-180 is two levels
-      if (dirs.size() >= 2 && dirs.front() + 360.0 - dirs.back() <= kDirectionTolDeg) dirs.pop_back();
-      const int nd = static_cast<int>(dirs.size());
-      bool equal = nd >= 6 && nd % 2 == 0 && nd / 2 <= kMaxThetaHarmonic;  // 6 directions: cos 3
-      for (int k = 0; equal && k < nd; ++k) {
-        const double gap = k + 1 < nd ? dirs[static_cast<std::size_t>(k) + 1] - dirs[static_cast<std::size_t>(k)]
-                                      : dirs.front() + 360.0 - dirs.back();
-        equal = std::abs(gap - 360.0 / nd) <= kDirectionTolDeg;
-      }
-      if (equal)
-        fns.push_back({"cos" + std::to_string(nd / 2) + "(theta)", {{ch, model::Basis::Cosine(nd / 2, dirs.front())}}, 1, true});
+      const Directions d = MeasuredDirections(ti);
+      if (d.nyquist > 0)
+        fns.push_back({"cos" + std::to_string(d.nyquist) + "(theta)", {{ch, model::Basis::Cosine(d.nyquist, d.deg.front())}}, 1, true});
     } else if (categorical) {
       std::vector<double> others(ci.estimable.begin() + 1, ci.estimable.end());
       const std::string label = direction ? "dir(" + ch.substr(0, ch.size() - 10) + ")" : "levels(" + ch + ")";
@@ -288,6 +309,87 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       finish(k);
     }
   }
+  return out;
+}
+
+std::vector<Candidate> CompletionCandidates(const fit::FitProblem& p, const model::Model& base, const CandidateOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("CandidateOptions: " + why);
+  std::vector<Candidate> out;
+  const int ith = p.FindChannel("theta_deg");
+  if (ith < 0 || base.blocks().empty()) return out;
+  const model::Block& b0 = base.blocks().front();
+  const model::Basis* tb = nullptr;
+  model::Factor xf{-1, {}}, zf{-1, {}};
+  for (const auto& f : b0.factors) {
+    const std::string& v = base.variables()[static_cast<std::size_t>(f.variable)];
+    if (v == "theta_deg") tb = &f.basis;
+    else if (v == "x_mm") xf = f;
+    else if (v == "z_mm") zf = f;
+  }
+  if (tb == nullptr || xf.variable < 0) return out;
+  const Directions d = MeasuredDirections(Info(p, ith));
+  const int nd = static_cast<int>(d.deg.size());
+  if (nd < 5) return out;  // 4 directions: the paper's block interpolates them
+  // The base's theta functions at the directions, orthonormalised.
+  Eigen::MatrixXd B(nd, tb->size());
+  std::vector<double> row(static_cast<std::size_t>(tb->size()));
+  for (int k = 0; k < nd; ++k) {
+    tb->Evaluate(d.deg[static_cast<std::size_t>(k)], row.data(), nullptr);
+    for (int j = 0; j < tb->size(); ++j) B(k, j) = row[static_cast<std::size_t>(j)];
+  }
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(B);
+  qr.setThreshold(1e-9);
+  Eigen::MatrixXd Q = Eigen::MatrixXd(qr.householderQ()).leftCols(qr.rank());
+  // Harmonics in order (low first: a sag's dependence on the direction is
+  // smooth), each kept when enough of it lies outside what is kept already.
+  std::vector<std::pair<int, double>> family;
+  for (int h = 1; 2 * h + 1 <= nd && h <= kMaxThetaHarmonic; ++h) {
+    family.emplace_back(h, 0.0);
+    family.emplace_back(h, 90.0 / h);  // sin h theta
+  }
+  if (d.nyquist > 0) family.emplace_back(d.nyquist, d.deg.front());
+  std::vector<std::pair<int, double>> kept;
+  std::string label;
+  for (const auto& [h, phase] : family) {
+    if (Q.cols() >= nd) break;
+    const model::Basis one = model::Basis::Cosine(h, phase);
+    Eigen::VectorXd f(nd);
+    for (int k = 0; k < nd; ++k) one.Evaluate(d.deg[static_cast<std::size_t>(k)], &f[k], nullptr);
+    const Eigen::VectorXd r = f - Q * (Q.transpose() * f);
+    if (r.norm() < kMinCompletionFraction * f.norm()) continue;
+    Q.conservativeResize(Eigen::NoChange, Q.cols() + 1);
+    Q.col(Q.cols() - 1) = r / r.norm();
+    kept.emplace_back(h, phase);
+    char t[48];
+    std::snprintf(t, sizeof t, phase == 0.0 ? "%d" : "%d@%g", h, phase);
+    label += (label.empty() ? "" : ",");
+    label += t;
+  }
+  if (kept.empty()) return out;
+  const model::Basis hb = model::Basis::Harmonics(kept);
+  const std::string fn = "cos{" + label + "}(theta)";
+  const double zm = p.z_max_mm > 0 ? p.z_max_mm : 1.0;
+  const std::string xs = xf.basis.kind() == model::BasisKind::kPower && xf.basis.size() == 1
+                             ? "(x/xm)^" + std::to_string(static_cast<int>(xf.basis.params().front()))
+                             : std::string("x-shape");
+  auto add = [&](const std::string& shape, std::vector<std::pair<std::string, model::Basis>> factors) {
+    Candidate c;
+    c.name = fn + "*" + shape;
+    c.kind = "harmonics";
+    c.channels = {"theta_deg", "x_mm"};
+    if (factors.size() > 1) c.channels.push_back("z_mm");
+    c.factors = {{"theta_deg", hb}};
+    for (auto& f : factors) c.factors.push_back(std::move(f));
+    c.order = 2;
+    c.compensable = ChannelKnownAtRunTime("theta_deg", o);
+    out.push_back(std::move(c));
+  };
+  // The Nyquist cosine alone times x^2 is BuildCandidates' cos3(theta)*(x/xm)^2.
+  const bool nyquist_only = kept.size() == 1 && d.nyquist > 0 && kept.front().first == d.nyquist;
+  if (!nyquist_only) add(xs, {{"x_mm", xf.basis}});
+  add(xs + "*(1,z/zm)", {{"x_mm", xf.basis}, {"z_mm", model::Basis::Power({0, 1}, zm)}});
+  if (zf.variable >= 0 && zf.basis.size() > 2) add(xs + "*sag(z)", {{"x_mm", xf.basis}, {"z_mm", zf.basis}});
   return out;
 }
 

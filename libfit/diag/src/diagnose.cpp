@@ -245,7 +245,8 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   fit::FoldKind kind = hopt.kind;
   const std::vector<int> fold = fit::MakeFolds(p, hopt, &kind);
 
-  const std::vector<Candidate> cands = BuildCandidates(p, o.candidates);
+  std::vector<Candidate> cands = BuildCandidates(p, o.candidates);
+  for (auto& c : CompletionCandidates(p, baseline.fit.model, o.candidates)) cands.push_back(std::move(c));
   json cj = json::array();
   for (const auto& c : cands)
     cj.push_back({{"name", c.name}, {"kind", c.kind}, {"channels", c.channels}, {"compensable", c.compensable}, {"order", c.order}});

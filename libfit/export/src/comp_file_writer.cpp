@@ -47,6 +47,16 @@ Json BasisToJson(const Basis& b) {
       j.Set("order", b.order());
       j.Set("phase_deg", b.phase_deg());
       break;
+    case BasisKind::kHarmonics: {
+      std::vector<double> n, phase;
+      for (std::size_t k = 0; k + 1 < b.params().size(); k += 2) {
+        n.push_back(b.params()[k]);
+        phase.push_back(b.params()[k + 1]);
+      }
+      j.Set("harmonics", Json::NumberArray(n.begin(), n.end()));
+      j.Set("phases_deg", Json::NumberArray(phase.begin(), phase.end()));
+      break;
+    }
     case BasisKind::kIndicator:
       j.Set("levels", Json::NumberArray(b.params().begin(), b.params().end()));
       break;

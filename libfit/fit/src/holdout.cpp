@@ -10,6 +10,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "libfit/fit/identify.hpp"
 #include "libfit/model/basis.hpp"
 
 namespace libfit::fit {
@@ -90,8 +91,8 @@ std::vector<int> MakeFolds(const FitProblem& problem, const HoldoutOptions& opti
     case FoldKind::kTheta: {
       std::map<long, int> ids;
       for (int g = 0; g < G; ++g) {
-        long key = std::lround(model::WrapDeg(problem.groups[static_cast<std::size_t>(g)].theta_deg) / 0.05);
-        if (key == std::lround(180.0 / 0.05)) key = std::lround(-180.0 / 0.05);
+        long key = std::lround(model::WrapDeg(problem.groups[static_cast<std::size_t>(g)].theta_deg) / kDirectionTolDeg);
+        if (key == std::lround(180.0 / kDirectionTolDeg)) key = std::lround(-180.0 / kDirectionTolDeg);
         auto it = ids.emplace(key, static_cast<int>(ids.size())).first;
         fold[static_cast<std::size_t>(g)] = it->second;
       }

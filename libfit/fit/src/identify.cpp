@@ -103,7 +103,7 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
     for (std::size_t fi = 0; !refuse && fi < (tied ? 1 : block.factors.size()); ++fi) {
       auto& f = block.factors[fi];
       const std::string& var = spec.variables()[static_cast<std::size_t>(f.variable)];
-      const double tol = var == "theta_deg" ? 0.05 : 0.5;
+      const double tol = var == "theta_deg" ? kDirectionTolDeg : 0.5;
       const int levels = DistinctLevels(problem, chmap[static_cast<std::size_t>(f.variable)], tol, mask);
       if (f.basis.size() <= levels) continue;
       model::Basis reduced;
@@ -211,7 +211,7 @@ model::Model PaperSpec(const FitProblem& problem) {
 
 std::vector<model::Model> DirectionSpecs(const FitProblem& problem) {
   std::vector<model::Model> out;
-  const int nth = DistinctLevels(problem, problem.FindChannel("theta_deg"), 0.05);
+  const int nth = DistinctLevels(problem, problem.FindChannel("theta_deg"), kDirectionTolDeg);
   const model::Model paper = PaperSpec(problem);
   const auto& pf = paper.blocks().front().factors;  // x^2, Lagrange z, sextic theta
   std::vector<std::pair<std::string, model::Basis>> thetas = {{"paper sextic", model::Basis::PaperSextic()}};
@@ -231,7 +231,7 @@ std::vector<model::Model> DirectionSpecs(const FitProblem& problem) {
 std::vector<model::Model> CandidateSpecs(const FitProblem& problem) {
   std::vector<model::Model> out;
   const int ith = problem.FindChannel("theta_deg"), iz = problem.FindChannel("z_mm");
-  const int nth = DistinctLevels(problem, ith, 0.05);
+  const int nth = DistinctLevels(problem, ith, kDirectionTolDeg);
   const int nz = std::min(3, DistinctLevels(problem, iz, 0.5));
   const std::vector<std::vector<int>> xpows = {{2}, {2, 3}, {2, 3, 4}};
   std::vector<int> zp;

@@ -51,10 +51,10 @@ PipelineResult RunFit(const FitProblem& problem, const PipelineOptions& options)
   if (!options.IsValid(&why)) throw std::invalid_argument("PipelineOptions: " + why);
   const std::string file = problem.sessions.empty() ? std::string() : problem.sessions.front();
   const int ith = problem.FindChannel("theta_deg"), iz = problem.FindChannel("z_mm");
-  const int nth = DistinctLevels(problem, ith, 0.05), nz = DistinctLevels(problem, iz, 0.5);
+  const int nth = DistinctLevels(problem, ith, kDirectionTolDeg), nz = DistinctLevels(problem, iz, 0.5);
   if (nth < 4)
     throw io::InputError(file, 0, 0, std::to_string(nth) + " theta direction" + (nth == 1 ? "" : "s") + " measured (" +
-                                         Levels(problem, ith, 0.05) + " deg), the model needs 4: add a direction");
+                                         Levels(problem, ith, kDirectionTolDeg) + " deg), the model needs 4: add a direction");
   if (nz < 3)
     throw io::InputError(file, 0, 0, std::to_string(nz) + " z level" + (nz == 1 ? "" : "s") + " measured (" +
                                          Levels(problem, iz, 0.5) + " mm), the model needs 3: add a z level");

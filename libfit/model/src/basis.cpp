@@ -100,12 +100,13 @@ const char* ToString(BasisKind kind) noexcept {
     case BasisKind::kIndicator: return "indicator";
     case BasisKind::kFourierAc: return "fourier_ac";
     case BasisKind::kCosine: return "cosine";
+    case BasisKind::kHarmonics: return "harmonics";
   }
   return "unknown";
 }
 
 bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept {
-  for (int k = 0; k <= static_cast<int>(BasisKind::kCosine); ++k) {
+  for (int k = 0; k <= static_cast<int>(BasisKind::kHarmonics); ++k) {
     const auto b = static_cast<BasisKind>(k);
     if (name == ToString(b)) {
       if (kind) *kind = b;
@@ -117,7 +118,7 @@ bool BasisKindFromString(const std::string& name, BasisKind* kind) noexcept {
 
 bool Basis::periodic() const noexcept {
   return kind_ == BasisKind::kPaperSextic || kind_ == BasisKind::kPeriodicSpline || kind_ == BasisKind::kFourier ||
-         kind_ == BasisKind::kFourierAc || kind_ == BasisKind::kCosine;
+         kind_ == BasisKind::kFourierAc || kind_ == BasisKind::kCosine || kind_ == BasisKind::kHarmonics;
 }
 
 Basis Basis::Power(std::vector<int> powers, double scale) {
@@ -228,6 +229,20 @@ Basis Basis::Cosine(int harmonic, double phase_deg) {
   b.size_ = 1;
   b.order_ = harmonic;
   b.lo_ = phase_deg;
+  return b;
+}
+
+Basis Basis::Harmonics(const std::vector<std::pair<int, double>>& harmonic_phase_deg) {
+  CheckSize(static_cast<int>(harmonic_phase_deg.size()), "harmonics");
+  Basis b;
+  b.kind_ = BasisKind::kHarmonics;
+  b.size_ = static_cast<int>(harmonic_phase_deg.size());
+  for (const auto& [n, phase] : harmonic_phase_deg) {
+    const Basis one = Cosine(n, phase);  // the same checks as a single cosine
+    b.params_.push_back(one.order());
+    b.params_.push_back(one.phase_deg());
+    b.order_ = std::max(b.order_, n);
+  }
   return b;
 }
 
@@ -526,6 +541,14 @@ void Basis::Evaluate(double v, double* out, double* dout_dv) const noexcept {
       if (dout_dv) dout_dv[0] = -order_ * std::sin(a) * kDegToRad;
       return;
     }
+    case BasisKind::kHarmonics:
+      for (int k = 0; k < n; ++k) {
+        const double h = params_[2 * k];
+        const double a = h * WrapDeg(v - params_[2 * k + 1]) * kDegToRad;
+        out[k] = std::cos(a);
+        if (dout_dv) dout_dv[k] = -h * std::sin(a) * kDegToRad;
+      }
+      return;
     case BasisKind::kIndicator: {
       const double r = std::round(v);
       for (int k = 0; k < n; ++k) {

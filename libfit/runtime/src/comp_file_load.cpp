@@ -195,6 +195,29 @@ class Reader {
             return Fail(LoadStatus::kInvalidValue, jf.Find("phase_deg"), "\"" + path + ".phase_deg\" out of range: " + Num(a) + " (-360..360)");
           *out = Basis::Cosine(static_cast<int>(n), a);
           break;
+        case BasisKind::kHarmonics: {
+          if (!OnlyKeys(jf, path, {"variable", "basis", "harmonics", "phases_deg"})) return false;
+          std::vector<double> ph;
+          if (!NumberArray(jf, path, "harmonics", &v) || !NumberArray(jf, path, "phases_deg", &ph)) return false;
+          if (v.empty() || v.size() != ph.size() || v.size() > static_cast<std::size_t>(model::kMaxBasisSize))
+            return Fail(LoadStatus::kInvalidValue, jf.Find("phases_deg"),
+                        "\"" + path + ".harmonics\" and \"phases_deg\" must have the same length, 1.." +
+                            std::to_string(model::kMaxBasisSize) + ", found " + std::to_string(v.size()) + " and " +
+                            std::to_string(ph.size()));
+          std::vector<std::pair<int, double>> hp;
+          for (std::size_t k = 0; k < v.size(); ++k) {
+            if (v[k] != std::floor(v[k]) || v[k] < 1.0 || v[k] > model::kMaxCosineHarmonic)
+              return Fail(LoadStatus::kInvalidValue, &jf.Find("harmonics")->array()[k],
+                          "\"" + path + ".harmonics[" + std::to_string(k) + "]\" must be an integer in 1.." + std::to_string(model::kMaxCosineHarmonic) +
+                              ", found " + Num(v[k]));
+            if (!(ph[k] >= -360.0 && ph[k] <= 360.0))
+              return Fail(LoadStatus::kInvalidValue, &jf.Find("phases_deg")->array()[k],
+                          "\"" + path + ".phases_deg[" + std::to_string(k) + "]\" out of range: " + Num(ph[k]) + " (-360..360)");
+            hp.emplace_back(static_cast<int>(v[k]), ph[k]);
+          }
+          *out = Basis::Harmonics(hp);
+          break;
+        }
         case BasisKind::kIndicator:
           if (!OnlyKeys(jf, path, {"variable", "basis", "levels"})) return false;
           if (!NumberArray(jf, path, "levels", &v)) return false;

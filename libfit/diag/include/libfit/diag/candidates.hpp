@@ -15,7 +15,9 @@
 // Functions of c are polynomials without a constant (c q(c), q Chebyshev) or
 // the levels of a categorical channel beyond the first: a constant is the
 // stations' vertical offset (gauge). Shapes that the paper's block already
-// spans (theta or z with (x/xm)^2 up to z^2) are not offered.
+// spans (theta or z with (x/xm)^2 up to z^2) are not offered; with 5 or more
+// directions, what the base block lacks of them at the measured directions
+// is (CompletionCandidates).
 //
 // order 1: a function of one variable (main effect); 2: an interaction. The
 // selection prefers main effects when they explain as much.
@@ -71,5 +73,18 @@ bool ChannelKnownAtRunTime(const std::string& channel, const CandidateOptions& o
 
 // The candidates for this problem (channels with too few levels are skipped).
 std::vector<Candidate> BuildCandidates(const fit::FitProblem& problem, const CandidateOptions& options);
+
+// Completion of the base block at the measured directions: the harmonics of
+// theta (low first, up to 3, and the Nyquist cosine of N >= 6 equally spaced
+// directions) that the block's theta basis lacks there, as one
+// Basis::Harmonics, times the block's x shape, times (1, z/zm), and times its
+// z shape. With the last, the base interpolates every measured direction at
+// every z: a fold that leaves a direction out (the base's selection) cannot
+// choose those harmonics, a sweep fold can. Without redundant coefficients,
+// unlike a harmonic times (x/xm)^2 of the full family (partly in the base's
+// span, so every hold-out fold is singular). Empty with fewer than 5
+// directions or when the base already interpolates them.
+std::vector<Candidate> CompletionCandidates(const fit::FitProblem& problem, const model::Model& base,
+                                            const CandidateOptions& options);
 
 }  // namespace libfit::diag

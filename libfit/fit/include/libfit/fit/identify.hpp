@@ -33,6 +33,11 @@ struct ModelCheck {
 ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec,
                              const std::vector<char>* mask = nullptr, double rank_tol = 1e-9);
 
+// Theta directions this close (deg) are one direction: the tolerance of every
+// count, fold and candidate of directions (DistinctLevels on theta, theta
+// folds, the diagnosis' harmonics).
+inline constexpr double kDirectionTolDeg = 0.05;
+
 // Distinct levels of a channel over the (masked) groups: theta wrapped, with
 // tolerance tol in the channel's unit.
 int DistinctLevels(const FitProblem& problem, int channel, double tol, const std::vector<char>* mask = nullptr);

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace libfit::model {
@@ -31,6 +32,7 @@ enum class BasisKind : int {
   kIndicator = 7,       // categorical channel: 1 where round(v) == level, per level
   kFourierAc = 8,       // cos(th), sin(th), ..., cos(n th), sin(n th): Fourier without the constant, v in deg
   kCosine = 9,          // cos(n (th - phase)): one harmonic at one phase, v and phase in deg
+  kHarmonics = 10,      // cos(n_k (th - phase_k)), k = 0..size-1: chosen harmonics at chosen phases, deg
 };
 
 const char* ToString(BasisKind kind) noexcept;
@@ -54,18 +56,24 @@ class Basis {
   // equally spaced directions see (alternating in sign at them) without its
   // sine, which vanishes at every one of them and so is not in the data.
   static Basis Cosine(int harmonic, double phase_deg);
+  // Several such functions, cos(n_k (theta - phase_k)) for the given
+  // (n_k, phase_k deg) pairs (sin n theta is phase 90 / n): the harmonics a
+  // base model's theta basis lacks at the measured directions (diag's
+  // completion candidates), no more.
+  static Basis Harmonics(const std::vector<std::pair<int, double>>& harmonic_phase_deg);
   static Basis CubicSpline(std::vector<double> nodes);
   static Basis Indicator(std::vector<double> levels);
 
   BasisKind kind() const noexcept { return kind_; }
   int size() const noexcept { return size_; }
   // Parameters as stored in the compensation file: powers (kPower), nodes
-  // (kLagrange, kCubicSpline), levels (kIndicator), else empty.
+  // (kLagrange, kCubicSpline), levels (kIndicator), n_0, phase_0 deg, n_1,
+  // phase_1, ... (kHarmonics), else empty.
   const std::vector<double>& params() const noexcept { return params_; }
   double scale() const noexcept { return scale_; }  // kPower
   double lo() const noexcept { return lo_; }        // kChebyshev
   double hi() const noexcept { return hi_; }        // kChebyshev
-  int order() const noexcept { return order_; }     // kChebyshev n, kPeriodicSpline N, kFourier n, kCosine n
+  int order() const noexcept { return order_; }     // kChebyshev n, kPeriodicSpline N, kFourier n, kCosine n, kHarmonics max n
   double phase_deg() const noexcept { return lo_; } // kCosine
   bool periodic() const noexcept;                   // theta bases: input wraps every 360 deg
 
