@@ -54,6 +54,7 @@ struct Args {
   double level_sigma_arcsec = fit::FitOptions{}.level_sigma_arcsec;
   bool no_diagnose = false, quiet = false, require_explained = false, motion_inputs = false, verbose = false;
   double max_dz_sigma_mm = libfit::diag::VerdictOptions{}.coverage_limit_mm;
+  double max_x_extrapolation = libfit::diag::VerdictOptions{}.max_x_extrapolation;
 };
 
 std::string NowUtc() {
@@ -227,6 +228,7 @@ int Run(const Args& a) {
     if (!e.candidate.compensable) advice.push_back(e.candidate.name + ": " + e.candidate.advice);
   libfit::diag::VerdictOptions verdict_options;
   verdict_options.coverage_limit_mm = a.max_dz_sigma_mm;
+  verdict_options.max_x_extrapolation = a.max_x_extrapolation;
   const libfit::diag::Verdict verdict =
       libfit::diag::MakeVerdict(problem, ri.final_fit, noise, po.fit, advice, verdict_options);
   ri.noise = &noise;
@@ -348,5 +350,9 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                   sub.add_option("--max-dz-sigma", a->max_dz_sigma_mm,
                                  "Largest 1-sigma of the exported dz over the envelope (mm) for a determined compensation "
                                  "(verdict.coverage; default 0.05)");
+                  sub.add_option("--max-x-extrapolation", a->max_x_extrapolation,
+                                 "A direction measured only up to x_max / this is not determined (verdict.coverage.x_reach; "
+                                 "default 2)")
+                      ->check(CLI::Range(1.0, 1e9));
                   return std::function<int()>([a] { return Run(*a); });
                 });

@@ -6,3 +6,4 @@ libfit_test(diag_coverage_null_test coverage_null_test.cpp LIBS libfit::diag lib
 libfit_test(diag_nyquist_test nyquist_test.cpp LIBS libfit::diag libfit::sim)
 libfit_test(diag_options_test options_test.cpp LIBS libfit::diag)
 libfit_test(diag_completion_test completion_test.cpp LIBS libfit::diag libfit::sim)
+libfit_test(diag_coverage_reach_test coverage_reach_test.cpp LIBS libfit::diag libfit::sim)

@@ -47,10 +47,21 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   std::vector<int> chan(static_cast<std::size_t>(nv), -1);
   for (int k = 0; k < nv; ++k) chan[static_cast<std::size_t>(k)] = p.FindChannel(m.variables()[static_cast<std::size_t>(k)]);
   int used = 0;
+  std::vector<double> reach;  // per direction: its largest measured x (mm)
+  const int ix = p.FindChannel("x_mm");
   for (int g = 0; g < p.num_groups(); ++g) {
     if (!(g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active)) continue;
     const double th = p.groups[static_cast<std::size_t>(g)].theta_deg;
-    if (std::none_of(thetas.begin(), thetas.end(), [&](double t) { return std::abs(t - th) < 0.01; })) thetas.push_back(th);
+    auto it = std::find_if(thetas.begin(), thetas.end(), [&](double t) { return std::abs(t - th) < 0.01; });
+    if (it == thetas.end()) {
+      thetas.push_back(th);
+      reach.push_back(-std::numeric_limits<double>::infinity());
+      it = thetas.end() - 1;
+    }
+    if (ix >= 0) {
+      double& r = reach[static_cast<std::size_t>(it - thetas.begin())];
+      r = std::max(r, p.channel(g, ix));
+    }
     for (int k = model::kSlotTheta + 1; k < nv; ++k)
       if (chan[static_cast<std::size_t>(k)] >= 0)
         mean[static_cast<std::size_t>(k)] += p.channels[static_cast<std::size_t>(g) * p.channel_names.size() +
@@ -59,6 +70,16 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   }
   if (used == 0) return c;
   for (double& v : mean) v /= used;
+  // The direction measured least far in x, against the envelope's x max.
+  c.x_envelope_max_mm = xr.second;
+  for (std::size_t k = 0; k < thetas.size(); ++k) {
+    const double e = reach[k] > 0.0 ? xr.second / reach[k] : std::numeric_limits<double>::infinity();
+    if (xr.second > 0.0 && e > c.x_extrapolation) {
+      c.x_extrapolation = e;
+      c.x_extrapolation_theta_deg = thetas[k];
+      c.x_measured_max_mm = reach[k];
+    }
+  }
   const std::size_t nb = m.blocks().size();
   const std::unique_ptr<bool[]> mask(new bool[nb]);
   for (std::size_t b = 0; b < nb; ++b) mask[b] = m.blocks()[b].compensable;
@@ -173,6 +194,7 @@ bool VerdictOptions::IsValid(std::string* error) const {
   if (!(correlate_p_max > 0.0 && correlate_p_max <= 1.0)) return fail("correlate_p_max must be in (0, 1]");
   if (coverage_levels < 2) return fail("coverage_levels must be >= 2");
   if (!(coverage_limit_mm > 0.0)) return fail("coverage_limit_mm must be > 0");
+  if (!(max_x_extrapolation >= 1.0)) return fail("max_x_extrapolation must be >= 1");
   return profile.IsValid(error);
 }
 
@@ -255,8 +277,16 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
 
   v.coverage = MeasureCoverage(p, m.fit, o.coverage_levels);
   v.coverage.limit_mm = o.coverage_limit_mm;
+  v.coverage.x_extrapolation_limit = o.max_x_extrapolation;
   // Without a covariance nothing says the compensation is determined.
-  v.coverage.determined = v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm;
+  const bool extrapolated = v.coverage.x_extrapolation > o.max_x_extrapolation;
+  v.coverage.determined = v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm && !extrapolated;
+  if (extrapolated && v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm) {
+    // Where to measure: that direction at the envelope's x.
+    v.coverage.theta_deg = v.coverage.x_extrapolation_theta_deg;
+    v.coverage.x_mm = v.coverage.x_envelope_max_mm;
+    v.coverage.channel.clear();
+  }
 
   // What the remaining residual depends on.
   if (static_cast<int>(m.holdout.vertical_mm.size()) == p.num_groups()) {
@@ -325,12 +355,20 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm);
     v.message += b;
     v.message += at_channel;
-  } else if (!v.coverage.determined) {
+  } else if (!v.coverage.determined && v.coverage.max_dz_sigma_mm > v.coverage.limit_mm) {
     std::snprintf(b, sizeof b,
                   "; the compensation is not determined everywhere in its envelope: dz +- %s (1 sigma) at theta "
                   "%.1f deg, x %.0f mm, z %.0f mm%s, above the %s limit",
                   Mm(v.coverage.max_dz_sigma_mm).c_str(), v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm,
                   at_channel.c_str(), Mm(v.coverage.limit_mm).c_str());
+    v.message += b;
+  } else if (!v.coverage.determined) {
+    std::snprintf(b, sizeof b,
+                  "; the compensation is extrapolated at theta %.1f deg: measured there only up to x %.0f mm of "
+                  "the %.0f mm exported (%.1fx, limit %.3gx; a misfit at the last measured x grows %.0fx with "
+                  "(x/xm)^2)",
+                  v.coverage.x_extrapolation_theta_deg, v.coverage.x_measured_max_mm, v.coverage.x_envelope_max_mm,
+                  v.coverage.x_extrapolation, o.max_x_extrapolation, v.coverage.x_extrapolation * v.coverage.x_extrapolation);
     v.message += b;
   }
   if (v.explained && v.coverage.computed && !v.coverage.determined) {
@@ -392,6 +430,11 @@ nlohmann::json ToJson(const Verdict& v) {
                                           {"value", v.coverage.channel_value}}},
                         {"null_dz_mm", v.coverage.computed ? Num(v.coverage.max_null_dz_mm) : json(nullptr)},
                         {"limit_mm", Num(v.coverage.limit_mm)},
+                        {"x_reach", {{"theta_deg", v.coverage.x_extrapolation_theta_deg},
+                                     {"measured_x_max_mm", v.coverage.x_measured_max_mm},
+                                     {"envelope_x_max_mm", v.coverage.x_envelope_max_mm},
+                                     {"extrapolation", Num(v.coverage.x_extrapolation)},
+                                     {"limit", v.coverage.x_extrapolation_limit}}},
                         {"determined", v.coverage.determined}}},
           {"message", v.message},
           {"next_step", v.next_step}};

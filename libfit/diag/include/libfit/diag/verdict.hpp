@@ -34,6 +34,13 @@ struct VerdictOptions {
   double correlate_p_max = 1e-3;            // a channel the residual depends on (binned ANOVA, groups as units)
   int coverage_levels = 9;                  // z and x levels of the coverage grid
   double coverage_limit_mm = 0.05;          // determined when the largest 1-sigma of dz is at most this (mm)
+  // Not determined either when a measured direction was measured only up to
+  // x_max / this while the file is exported up to x_max (x of the whole
+  // log): there the compensation is the (x/xm)^2 shape's extrapolation,
+  // which multiplies any misfit at the last measured x by this squared and
+  // more, whatever the covariance says (blind warm-up drift 4715: 0.11 mm
+  // with dz sigma 0.046 mm, direction measured to x 1100 of 3697 mm).
+  double max_x_extrapolation = 2.0;
   ProfileOptions profile;
   bool IsValid(std::string* error) const;
 };
@@ -64,6 +71,12 @@ struct Coverage {
   // data constrain one. Included in max_dz_sigma_mm.
   double max_null_dz_mm = 0.0;
   double limit_mm = 0.0;                  // determined when max_dz_sigma_mm <= limit_mm
+  // The measured direction with the shortest reach in x: envelope x max /
+  // that direction's largest measured x (1: every direction measured to
+  // the end). Determined needs it <= VerdictOptions::max_x_extrapolation.
+  double x_extrapolation = 1.0;
+  double x_extrapolation_theta_deg = 0.0, x_measured_max_mm = 0.0, x_envelope_max_mm = 0.0;
+  double x_extrapolation_limit = 0.0;
   bool determined = true;
 };
 
