@@ -178,6 +178,7 @@ def one(gen, name, expected, also, expected_verdict, flags, seed, deflect, work)
     cov = v.get("coverage", {}) if isinstance(v, dict) else {}
     rec["max_dz_sigma_mm"] = cov.get("max_dz_sigma_mm")
     rec["determined"] = cov.get("determined", True)
+    rec["x_reach"] = cov.get("x_reach")
     rec["after"] = truth_eval(gen, deflect, comp, truth)
     cb, rb = os.path.join(work, "cb.json"), os.path.join(work, "rb.json")
     p, _ = run([deflect, "fit", log, "--out", cb, "--report", rb, "--quiet", "--no-diagnose"])
@@ -186,6 +187,13 @@ def one(gen, name, expected, also, expected_verdict, flags, seed, deflect, work)
     rec["found"] = (not expected and not primary) or (bool(expected) and all(c in primary for c in expected))
     rec["wrong"] = [c for c in primary if c not in expected and c not in also]
     return rec
+
+
+def reach(r):
+    """", x reach R" when the verdict's x-reach rule (verdict.coverage.x_reach) is what flags the run."""
+    x = r.get("x_reach") or {}
+    e, lim = x.get("extrapolation"), x.get("limit")
+    return f", x reach {e:.1f}x" if isinstance(e, (int, float)) and isinstance(lim, (int, float)) and e > lim else ""
 
 
 def fmt(v, d=4):
@@ -209,7 +217,7 @@ def markdown(recs, title):
             eff += " (known miss)"
         out.append(f"| {r['generator']} | {r['scenario']} | {r['seed']} | {eff} | {'yes' if r['found'] and not r['wrong'] else 'no'} | "
                    f"{fmt(b.get('work_max_mm'))} / {fmt(b.get('work_rms_mm'))} | {fmt(a.get('work_max_mm'))} / {fmt(a.get('work_rms_mm'))} | "
-                   f"{fmt(a.get('between_max_mm'))} | {land} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}){'' if r.get('determined', True) else ', not determined: dz sigma ' + fmt(r.get('max_dz_sigma_mm'))} | {r['fit_s']} |")
+                   f"{fmt(a.get('between_max_mm'))} | {land} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}){'' if r.get('determined', True) else ', not determined: dz sigma ' + fmt(r.get('max_dz_sigma_mm')) + reach(r)} | {r['fit_s']} |")
     return "\n".join(out) + "\n"
 
 
