@@ -83,6 +83,8 @@ const CLI::Validator kStrokeMm(
 int Run(const Args& a) {
   if (a.out.empty() || a.report.empty()) throw io::InputError("", 0, 0, "fit: --out COMP.json and --report REPORT.json are required");
   if (!(a.max_dz_sigma_mm > 0.0)) throw io::InputError("", 0, 0, "fit: --max-dz-sigma must be > 0 mm");
+  if (!(a.max_x_extrapolation >= 1.0) || !std::isfinite(a.max_x_extrapolation))
+    throw io::InputError("", 0, 0, "fit: --max-x-extrapolation must be a finite number >= 1");
   if (a.logs.empty() && (a.trackers.empty() || a.controller.empty()))
     throw io::InputError("", 0, 0, "fit: give LOG.csv files and/or --tracker T.csv --controller C.csv");
   if (a.trackers.empty() != a.controller.empty())
@@ -352,7 +354,6 @@ DEFLECT_COMMAND("fit", "Fit the deflection model and tracker registration; write
                                  "(verdict.coverage; default 0.05)");
                   sub.add_option("--max-x-extrapolation", a->max_x_extrapolation,
                                  "A direction measured only up to x_max / this is not determined (verdict.coverage.x_reach; "
-                                 "default 2)")
-                      ->check(CLI::Range(1.0, 1e9));
+                                 "default 2)");
                   return std::function<int()>([a] { return Run(*a); });
                 });

@@ -193,6 +193,8 @@ def reach(r):
     """", x reach R" when the verdict's x-reach rule (verdict.coverage.x_reach) is what flags the run."""
     x = r.get("x_reach") or {}
     e, lim = x.get("extrapolation"), x.get("limit")
+    if isinstance(lim, (int, float)) and e is None and x:
+        return ", x reach: a direction not measured in x"  # an infinite ratio is null in the JSON
     return f", x reach {e:.1f}x" if isinstance(e, (int, float)) and isinstance(lim, (int, float)) and e > lim else ""
 
 

@@ -59,7 +59,7 @@ TEST(CoverageReach, ADirectionMeasuredOnlyAtShortXIsNotDetermined) {
   EXPECT_NEAR(v.coverage.x_extrapolation, p.ranges.at("x_mm").second / reach90, 1e-9);
   EXPECT_FALSE(v.coverage.determined);
   EXPECT_NE(v.message.find("extrapolated at theta 90.0 deg"), std::string::npos) << v.message;
-  EXPECT_NE(v.next_step.find("theta 90.0 deg, x " + std::to_string(static_cast<int>(std::lround(v.coverage.x_envelope_max_mm))) + " mm"),
+  EXPECT_NE(v.next_step.find("theta 90.0 deg out to x " + std::to_string(static_cast<int>(std::lround(v.coverage.x_envelope_max_mm))) + " mm"),
             std::string::npos)
       << v.next_step;
   const nlohmann::json j = ToJson(v);
@@ -73,10 +73,47 @@ TEST(CoverageReach, ADirectionMeasuredOnlyAtShortXIsNotDetermined) {
 }
 
 TEST(CoverageReach, EveryDirectionMeasuredToTheEndIsNotExtrapolated) {
-  const Verdict v = VerdictOf(false, 2.0);
+  fit::FitProblem p;
+  const Verdict v = VerdictOf(false, 2.0, &p);
   ASSERT_TRUE(v.coverage.computed);
   EXPECT_NEAR(v.coverage.x_extrapolation, 1.0, 0.01);
   EXPECT_EQ(v.message.find("extrapolated"), std::string::npos) << v.message;
+  // The direction reported is a measured one, with what it reached.
+  EXPECT_NEAR(v.coverage.x_measured_max_mm, v.coverage.x_envelope_max_mm / v.coverage.x_extrapolation, 1e-9);
+  EXPECT_GT(v.coverage.x_measured_max_mm, 0.5 * p.ranges.at("x_mm").second);
+  bool measured = false;
+  for (const auto& g : p.groups)
+    measured = measured || std::abs(model::WrapDeg(g.theta_deg - v.coverage.x_extrapolation_theta_deg)) < 0.05;
+  EXPECT_TRUE(measured) << v.coverage.x_extrapolation_theta_deg;
+}
+
+// One direction across the wrap: the groups at 180 deg logged as 179.99
+// (long x) and -179.99 (short x) are one direction that reaches the end.
+TEST(CoverageReach, ADirectionAcrossTheWrapIsOneDirection) {
+  const sim::Scenario s = test::BaseScenario(31);
+  sim::SimOutput out = sim::Simulate(s, 31);
+  prep::AddDerivedChannels(out.log);
+  std::vector<std::vector<io::SampleClass>> cls = {prep::ClassifySamples(out.log, prep::ClassifyOptions{})};
+  fit::FitProblem p = fit::MakeFitProblem({out.log}, cls, fit::GroupingOptions{}, s.robot.x_max_mm, s.robot.z_max_mm);
+  const fit::PipelineResult r = fit::RunFit(p, fit::PipelineOptions{});
+  ASSERT_TRUE(r.final_fit.fit.summary.usable);
+  const int ix = p.FindChannel("x_mm"), ith = p.FindChannel("theta_deg");
+  int shortx = 0, longx = 0;
+  for (int g = 0; g < p.num_groups(); ++g) {
+    auto& gr = p.groups[static_cast<std::size_t>(g)];
+    if (std::abs(model::WrapDeg(gr.theta_deg + 180.0)) > 0.01) continue;
+    const bool is_short = p.channel(g, ix) < 1200.0;
+    gr.theta_deg = is_short ? -179.99 : 179.99;
+    p.channels[static_cast<std::size_t>(g) * p.channel_names.size() + static_cast<std::size_t>(ith)] = gr.theta_deg;
+    (is_short ? shortx : longx)++;
+  }
+  ASSERT_GT(shortx, 0);
+  ASSERT_GT(longx, 0);
+  const fit::NoiseFloor nf = fit::EstimateNoiseFloor(p, r.final_fit.fit);
+  const Verdict v = MakeVerdict(p, r.final_fit, nf, fit::PipelineOptions{}.fit, {}, VerdictOptions{});
+  ASSERT_TRUE(v.coverage.computed);
+  EXPECT_LT(v.coverage.x_extrapolation, 1.5) << "theta " << v.coverage.x_extrapolation_theta_deg << " reached only "
+                                             << v.coverage.x_measured_max_mm << " mm";
 }
 
 TEST(CoverageReach, OptionIsChecked) {

@@ -3,6 +3,8 @@
 // check of the legacy table (the projection itself: tests/export).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cstring>
 
 #include <cstdio>
@@ -195,22 +197,29 @@ TEST(CompFile, RoundTripHarmonics) {
     EXPECT_NEAR(g.model.Evaluate(in), f.model.Evaluate(in), 1e-12);
   }
   struct Bad {
-    const char* key;
+    const char* key;  // the array changed
     std::vector<double> value;
     std::string expect;
+    const char* at;   // the key whose line the error names
   };
-  for (const Bad& b : {Bad{"harmonics", {1, 2, 17}, ".harmonics[2]\" must be an integer in 1..16, found 17"},
-                       Bad{"harmonics", {1, 2.5, 3}, ".harmonics[1]\" must be an integer in 1..16, found 2.5"},
-                       Bad{"phases_deg", {90, 0, 361}, ".phases_deg[2]\" out of range: 361 (-360..360)"},
-                       Bad{"phases_deg", {90, 0}, "must have the same length, 1..32, found 3 and 2"}}) {
+  for (const Bad& b : {Bad{"harmonics", {1, 2, 17}, ".harmonics[2]\" must be an integer in 1..16, found 17", "harmonics"},
+                       Bad{"harmonics", {1, 2.5, 3}, ".harmonics[1]\" must be an integer in 1..16, found 2.5", "harmonics"},
+                       Bad{"phases_deg", {90, 0, 361}, ".phases_deg[2]\" out of range: 361 (-360..360)", "phases_deg"},
+                       Bad{"phases_deg", {90, 0}, "must have the same length, 1..32, found 3 and 2", "phases_deg"},
+                       Bad{"harmonics", {}, "must have the same length, 1..32, found 0 and 3", "harmonics"}}) {
     Json d = Parsed(text);
     Json& fac = M(M(M(d, "model"), "blocks").array().back(), "factors").array().front();
     fac.Set(b.key, Json::NumberArray(b.value.begin(), b.value.end()));
+    const std::string bad = Sign(d);
     LoadStatus st;
-    const std::string msg = LoadMessage(Sign(d), &st);
+    const std::string msg = LoadMessage(bad, &st);
     EXPECT_NE(msg.find(b.expect), std::string::npos) << msg;
-    EXPECT_EQ(msg.find(":0:"), std::string::npos) << "located: " << msg;
     EXPECT_EQ(st, LoadStatus::kInvalidValue);
+    // Located at the wrong array's line: the last line naming that key.
+    const std::size_t at = bad.rfind(std::string("\"") + b.at + "\"");
+    ASSERT_NE(at, std::string::npos);
+    const long line = 1 + static_cast<long>(std::count(bad.begin(), bad.begin() + static_cast<std::ptrdiff_t>(at), '\n'));
+    EXPECT_EQ(msg.rfind(std::to_string(line) + ":", 0), 0u) << "expected line " << line << ": " << msg;
   }
 }
 

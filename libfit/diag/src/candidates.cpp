@@ -344,7 +344,8 @@ std::vector<Candidate> CompletionCandidates(const fit::FitProblem& p, const mode
   // Harmonics in order (low first: a sag's dependence on the direction is
   // smooth), each kept when enough of it lies outside what is kept already.
   std::vector<std::pair<int, double>> family;
-  for (int h = 1; 2 * h + 1 <= nd && h <= kMaxThetaHarmonic; ++h) {
+  for (int h = 1; 2 * h <= nd && h <= kMaxThetaHarmonic; ++h) {
+    if (2 * h == nd && d.nyquist == h) continue;  // equally spaced: the Nyquist cosine below is all they see of it
     family.emplace_back(h, 0.0);
     family.emplace_back(h, 90.0 / h);  // sin h theta
   }
@@ -356,6 +357,7 @@ std::vector<Candidate> CompletionCandidates(const fit::FitProblem& p, const mode
     const model::Basis one = model::Basis::Cosine(h, phase);
     Eigen::VectorXd f(nd);
     for (int k = 0; k < nd; ++k) one.Evaluate(d.deg[static_cast<std::size_t>(k)], &f[k], nullptr);
+    if (f.norm() < 1e-9 * std::sqrt(static_cast<double>(nd))) continue;  // vanishes at every direction
     const Eigen::VectorXd r = f - Q * (Q.transpose() * f);
     if (r.norm() < kMinCompletionFraction * f.norm()) continue;
     Q.conservativeResize(Eigen::NoChange, Q.cols() + 1);

@@ -10,6 +10,7 @@
 #include <Eigen/QR>
 
 #include "libfit/fit/holdout.hpp"
+#include "libfit/fit/identify.hpp"
 #include "libfit/fit/linearized.hpp"
 #include "libfit/model/kinematics.hpp"
 
@@ -40,7 +41,7 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   };
   std::pair<double, double> zr, xr;
   if (!range("z_mm", &zr) || !range("x_mm", &xr)) return c;
-  // Measured directions (0.01 deg apart) and the mean of every other slot.
+  // Measured directions (wrapped, fit::kDirectionTolDeg apart) and the mean of every other slot.
   std::vector<double> thetas;
   const int nv = m.num_variables();
   std::vector<double> mean(static_cast<std::size_t>(nv), 0.0);
@@ -51,8 +52,9 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   const int ix = p.FindChannel("x_mm");
   for (int g = 0; g < p.num_groups(); ++g) {
     if (!(g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active)) continue;
-    const double th = p.groups[static_cast<std::size_t>(g)].theta_deg;
-    auto it = std::find_if(thetas.begin(), thetas.end(), [&](double t) { return std::abs(t - th) < 0.01; });
+    const double th = model::WrapDeg(p.groups[static_cast<std::size_t>(g)].theta_deg);
+    auto it = std::find_if(thetas.begin(), thetas.end(),
+                           [&](double t) { return std::abs(model::WrapDeg(t - th)) <= fit::kDirectionTolDeg; });
     if (it == thetas.end()) {
       thetas.push_back(th);
       reach.push_back(-std::numeric_limits<double>::infinity());
@@ -73,11 +75,14 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   // The direction measured least far in x, against the envelope's x max.
   c.x_envelope_max_mm = xr.second;
   for (std::size_t k = 0; k < thetas.size(); ++k) {
-    const double e = reach[k] > 0.0 ? xr.second / reach[k] : std::numeric_limits<double>::infinity();
-    if (xr.second > 0.0 && e > c.x_extrapolation) {
+    // A direction measured only at x <= 0 (or at no finite x) reaches nothing.
+    const double e = !(xr.second > 0.0) ? 1.0
+                     : reach[k] > 0.0   ? xr.second / reach[k]
+                                        : std::numeric_limits<double>::infinity();
+    if (k == 0 || e > c.x_extrapolation) {
       c.x_extrapolation = e;
       c.x_extrapolation_theta_deg = thetas[k];
-      c.x_measured_max_mm = reach[k];
+      c.x_measured_max_mm = std::isfinite(reach[k]) ? reach[k] : 0.0;
     }
   }
   const std::size_t nb = m.blocks().size();
@@ -281,12 +286,8 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   // Without a covariance nothing says the compensation is determined.
   const bool extrapolated = v.coverage.x_extrapolation > o.max_x_extrapolation;
   v.coverage.determined = v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm && !extrapolated;
-  if (extrapolated && v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm) {
-    // Where to measure: that direction at the envelope's x.
-    v.coverage.theta_deg = v.coverage.x_extrapolation_theta_deg;
-    v.coverage.x_mm = v.coverage.x_envelope_max_mm;
-    v.coverage.channel.clear();
-  }
+  // Not determined by the reach alone (the covariance is small everywhere).
+  const bool reach_only = extrapolated && v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm;
 
   // What the remaining residual depends on.
   if (static_cast<int>(m.holdout.vertical_mm.size()) == p.num_groups()) {
@@ -362,7 +363,13 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   Mm(v.coverage.max_dz_sigma_mm).c_str(), v.coverage.theta_deg, v.coverage.x_mm, v.coverage.z_mm,
                   at_channel.c_str(), Mm(v.coverage.limit_mm).c_str());
     v.message += b;
-  } else if (!v.coverage.determined) {
+  } else if (reach_only && !std::isfinite(v.coverage.x_extrapolation)) {
+    std::snprintf(b, sizeof b,
+                  "; the compensation is extrapolated at theta %.1f deg: measured there only at x <= 0 mm, exported "
+                  "up to %.0f mm",
+                  v.coverage.x_extrapolation_theta_deg, v.coverage.x_envelope_max_mm);
+    v.message += b;
+  } else if (reach_only) {
     std::snprintf(b, sizeof b,
                   "; the compensation is extrapolated at theta %.1f deg: measured there only up to x %.0f mm of "
                   "the %.0f mm exported (%.1fx, limit %.3gx; a misfit at the last measured x grows %.0fx with "
@@ -371,7 +378,14 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   v.coverage.x_extrapolation, o.max_x_extrapolation, v.coverage.x_extrapolation * v.coverage.x_extrapolation);
     v.message += b;
   }
-  if (v.explained && v.coverage.computed && !v.coverage.determined) {
+  if (v.explained && reach_only) {
+    std::snprintf(b, sizeof b,
+                  "measure dwells at theta %.1f deg out to x %.0f mm (the reflector must be visible there: another "
+                  "station, or `deflect plan` for the poses that determine the model) and refit; until then the "
+                  "compensation there is an extrapolation",
+                  v.coverage.x_extrapolation_theta_deg, v.coverage.x_envelope_max_mm);
+    v.next_step = b;
+  } else if (v.explained && v.coverage.computed && !v.coverage.determined) {
     std::snprintf(b, sizeof b,
                   "measure dwells near theta %.1f deg, x %.0f mm, z %.0f mm (the reflector must be visible there: "
                   "another station, or `deflect plan` for the poses that determine the model) and refit; until then "
@@ -430,9 +444,9 @@ nlohmann::json ToJson(const Verdict& v) {
                                           {"value", v.coverage.channel_value}}},
                         {"null_dz_mm", v.coverage.computed ? Num(v.coverage.max_null_dz_mm) : json(nullptr)},
                         {"limit_mm", Num(v.coverage.limit_mm)},
-                        {"x_reach", {{"theta_deg", v.coverage.x_extrapolation_theta_deg},
-                                     {"measured_x_max_mm", v.coverage.x_measured_max_mm},
-                                     {"envelope_x_max_mm", v.coverage.x_envelope_max_mm},
+                        {"x_reach", {{"theta_deg", Num(v.coverage.x_extrapolation_theta_deg)},
+                                     {"measured_x_max_mm", Num(v.coverage.x_measured_max_mm)},
+                                     {"envelope_x_max_mm", Num(v.coverage.x_envelope_max_mm)},
                                      {"extrapolation", Num(v.coverage.x_extrapolation)},
                                      {"limit", v.coverage.x_extrapolation_limit}}},
                         {"determined", v.coverage.determined}}},

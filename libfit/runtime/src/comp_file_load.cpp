@@ -200,7 +200,9 @@ class Reader {
           std::vector<double> ph;
           if (!NumberArray(jf, path, "harmonics", &v) || !NumberArray(jf, path, "phases_deg", &ph)) return false;
           if (v.empty() || v.size() != ph.size() || v.size() > static_cast<std::size_t>(model::kMaxBasisSize))
-            return Fail(LoadStatus::kInvalidValue, jf.Find("phases_deg"),
+            return Fail(LoadStatus::kInvalidValue,
+                        v.empty() || v.size() > static_cast<std::size_t>(model::kMaxBasisSize) ? jf.Find("harmonics")
+                                                                                              : jf.Find("phases_deg"),
                         "\"" + path + ".harmonics\" and \"phases_deg\" must have the same length, 1.." +
                             std::to_string(model::kMaxBasisSize) + ", found " + std::to_string(v.size()) + " and " +
                             std::to_string(ph.size()));

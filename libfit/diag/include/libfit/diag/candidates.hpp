@@ -78,12 +78,13 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& problem, const Can
 // theta (low first, up to 3, and the Nyquist cosine of N >= 6 equally spaced
 // directions) that the block's theta basis lacks there, as one
 // Basis::Harmonics, times the block's x shape, times (1, z/zm), and times its
-// z shape. With the last, the base interpolates every measured direction at
-// every z: a fold that leaves a direction out (the base's selection) cannot
-// choose those harmonics, a sweep fold can. Without redundant coefficients,
+// z shape. With the last, the base spans every harmonic up to 3 at the
+// measured directions at every z (with 5-7 directions: interpolates them): a
+// fold that leaves a direction out (the base's selection) cannot choose
+// those harmonics, a sweep fold can. Without redundant coefficients,
 // unlike a harmonic times (x/xm)^2 of the full family (partly in the base's
 // span, so every hold-out fold is singular). Empty with fewer than 5
-// directions or when the base already interpolates them.
+// directions or when the base already spans those harmonics there.
 std::vector<Candidate> CompletionCandidates(const fit::FitProblem& problem, const model::Model& base,
                                             const CandidateOptions& options);
 
