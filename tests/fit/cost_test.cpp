@@ -1,5 +1,6 @@
 // The group cost's analytic Jacobians against numeric differentiation
-// (ceres::GradientChecker, quaternion manifold) and SagOf against a direct root.
+// (ceres::GradientChecker, quaternion manifold; with horizontal blocks too) and
+// SagOf against a direct root.
 #include <gtest/gtest.h>
 
 #include <ceres/gradient_checker.h>
@@ -22,13 +23,30 @@ model::Model RandomPaper(std::mt19937_64& rng) {
   return model::PaperModel(3600.0, 2400.0, d);
 }
 
+// The paper model plus horizontal blocks (model::Block::axis) in X and Y: the
+// cost then moves the reflector sideways too.
+model::Model WithHorizontal(model::Model m, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  for (int axis : {model::kAxisX, model::kAxisY}) {
+    model::Block h{axis == model::kAxisX ? "hx" : "hy",
+                   {{model::kSlotZ, model::Basis::Power({0, 1}, 2400.0)}, {model::kSlotTheta, model::Basis::Fourier(1)}},
+                   false, 0, 0};
+    h.axis = axis;
+    const int b = m.AddBlock(h);
+    for (int k = 0; k < m.blocks()[static_cast<std::size_t>(b)].size; ++k)
+      m.coefficients()[static_cast<std::size_t>(m.blocks()[static_cast<std::size_t>(b)].offset + k)] = u(rng);
+  }
+  return m;
+}
+
 TEST(GroupCost, GradientCheck) {
   std::mt19937_64 rng(libfit::test::Seed());
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const int n = std::min(libfit::test::Sweeps(), 200);
-  for (bool implicit : {false, true}) {
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool implicit = variant == 1, horizontal = variant == 2;
     for (int k = 0; k < n; ++k) {
-      model::Model m = RandomPaper(rng);
+      model::Model m = horizontal ? WithHorizontal(RandomPaper(rng), rng) : RandomPaper(rng);
       const std::vector<double> in = {1200.0 + 1000.0 * u(rng), 1800.0 + 1700.0 * u(rng), 180.0 * u(rng)};
       const Eigen::Vector3d meas(5000 * u(rng), 5000 * u(rng), 1000 * u(rng));
       const Eigen::Vector3d w(1.0 / 0.01, 1.0 / 0.02, 1.0 / 0.015);

@@ -57,13 +57,24 @@ Eigen::Vector3d Residual(const FitProblem& p, const FitResult& f, int g, const E
   const double th = gr.theta_deg * M_PI / 180.0;
   Eigen::Vector3d P;
   model::ReflectorPosition(gr.T_mm, gr.x_mm, std::cos(th), std::sin(th), gr.z_mm, r0, e, sag, P.data());
+  // A horizontal block moves P along its axis by its value, evaluated here as
+  // the same block would be as a sag (not through the fit's HorizontalOf).
+  for (const auto& b : m.blocks()) {
+    if (b.axis == model::kAxisSag) continue;
+    model::Model one(m.variables());
+    model::Block v = b;
+    v.axis = model::kAxisSag;
+    one.AddBlock(v);
+    for (int k = 0; k < b.size; ++k) one.coefficients()[static_cast<std::size_t>(k)] = m.coefficients()[static_cast<std::size_t>(b.offset + k)];
+    P[b.axis] += one.Evaluate(in.data());
+  }
   return (gr.mean_mm - R * P - t).cwiseQuotient(gr.sigma_mm);
 }
 
-TEST(Linearized, JacobianMatchesCentralDifferences) {
+void ExpectJacobianMatches(const model::Model& spec) {
   const auto& c = Shared();
   FitOptions o;
-  const FitResult f = Fit(c.problem, PaperSpec(c.problem), o);
+  const FitResult f = Fit(c.problem, spec, o);
   ASSERT_TRUE(f.summary.usable);
   const Linearization lin = Linearize(c.problem, f, o, WeightMode::kUnit);
   ASSERT_EQ(lin.num_params(), static_cast<int>(f.parameter_names.size()));
@@ -87,6 +98,22 @@ TEST(Linearized, JacobianMatchesCentralDifferences) {
   }
   std::printf("worst relative Jacobian error %.3g\n", worst);
   EXPECT_LT(worst, 1e-5);
+}
+
+TEST(Linearized, JacobianMatchesCentralDifferences) { ExpectJacobianMatches(PaperSpec(Shared().problem)); }
+
+// With horizontal blocks (the lateral part of a tilt) the coefficient columns
+// move the reflector in X and Y too.
+TEST(Linearized, JacobianWithHorizontalBlocksMatchesCentralDifferences) {
+  model::Model spec = PaperSpec(Shared().problem);
+  for (int axis : {model::kAxisX, model::kAxisY}) {
+    model::Block h{axis == model::kAxisX ? "hx" : "hy",
+                   {{model::kSlotZ, model::Basis::Power({1}, 2400.0)}, {model::kSlotTheta, model::Basis::Fourier(1)}},
+                   false, 0, 0};
+    h.axis = axis;
+    spec.AddBlock(h);
+  }
+  ExpectJacobianMatches(spec);
 }
 
 // The vertical residual of the linearisation at the solution is the fit's own.

@@ -250,3 +250,80 @@ TEST(FitSim, TwoSessionsOwnStations) {
 
 }  // namespace
 }  // namespace libfit::fit
+
+namespace libfit::fit {
+namespace {
+
+// Horizontal displacement of the fitted model's blocks on `axis` at group g,
+// each evaluated as the same block would be as a sag.
+double FittedHorizontal(const FitProblem& p, const FitResult& f, int g, int axis) {
+  const std::vector<int> chmap = ModelChannelMap(p, f.model);
+  std::vector<double> in(chmap.size());
+  for (std::size_t k = 0; k < chmap.size(); ++k) in[k] = p.channel(g, chmap[k]);
+  double h = 0.0;
+  for (const auto& b : f.model.blocks()) {
+    if (b.axis != axis) continue;
+    model::Model one(f.model.variables());
+    model::Block v = b;
+    v.axis = model::kAxisSag;
+    one.AddBlock(v);
+    for (int k = 0; k < b.size; ++k) one.coefficients()[static_cast<std::size_t>(k)] = f.model.coefficients()[static_cast<std::size_t>(b.offset + k)];
+    h += one.Evaluate(in.data());
+  }
+  return h;
+}
+
+// A lateral displacement of the reflector that grows with z (a tilt about a
+// pivot below the carriage moves it sideways by tilt x height), injected into
+// the tracker readings: unmodelled, it bends the stations' registration and
+// the sag fitted under it; with horizontal blocks of its shape the fit
+// recovers it and the sag of the log without it.
+TEST(FitSim, HorizontalBlocksRecoverALateralDisplacement) {
+  const auto& c = Shared();
+  FitOptions o;
+  o.loss = LossKind::kNone;
+  const model::Model paper = PaperSpec(c.problem);
+  const FitResult clean = Fit(c.problem, paper, o);
+  ASSERT_TRUE(clean.summary.usable);
+  const double zm = c.problem.z_max_mm;
+  auto truth = [&](const DwellGroup& g, int axis) {  // mm, robot frame
+    const double th = g.theta_deg * M_PI / 180.0, s = g.z_mm / zm;
+    return axis == model::kAxisX ? s * (0.25 + 0.4 * std::cos(th)) : -0.3 * s * std::sin(th);
+  };
+  FitProblem lateral = c.problem;
+  for (auto& g : lateral.groups) {
+    if (!clean.poses[static_cast<std::size_t>(g.station)].observed) continue;
+    const Eigen::Vector3d h(truth(g, model::kAxisX), truth(g, model::kAxisY), 0.0);
+    g.mean_mm += clean.poses[static_cast<std::size_t>(g.station)].q * h;  // R_s h: the registration is the clean fit's to ~urad
+  }
+  model::Model spec = paper;
+  for (int axis : {model::kAxisX, model::kAxisY}) {
+    model::Block h{axis == model::kAxisX ? "hx" : "hy",
+                   {{model::kSlotZ, model::Basis::Power({1}, zm)}, {model::kSlotTheta, model::Basis::Fourier(1)}}, false, 0, 0};
+    h.axis = axis;
+    spec.AddBlock(h);
+  }
+  const FitResult without = Fit(lateral, paper, o), with = Fit(lateral, spec, o);
+  ASSERT_TRUE(without.summary.usable);
+  ASSERT_TRUE(with.summary.usable);
+  double worst_h = 0.0, worst_sag_with = 0.0, worst_sag_without = 0.0;
+  for (int g = 0; g < lateral.num_groups(); ++g) {
+    const auto& r = with.residuals[static_cast<std::size_t>(g)];
+    if (!r.active) continue;
+    const DwellGroup& gr = lateral.groups[static_cast<std::size_t>(g)];
+    for (int axis : {model::kAxisX, model::kAxisY})
+      worst_h = std::max(worst_h, std::abs(FittedHorizontal(lateral, with, g, axis) - truth(gr, axis)));
+    const double s0 = clean.residuals[static_cast<std::size_t>(g)].sag_mm;
+    worst_sag_with = std::max(worst_sag_with, std::abs(r.sag_mm - s0));
+    worst_sag_without = std::max(worst_sag_without, std::abs(without.residuals[static_cast<std::size_t>(g)].sag_mm - s0));
+  }
+  std::printf("lateral recovered to %.2g mm; sag vs the clean log's: with the blocks %.2g mm, without %.2g mm\n", worst_h,
+              worst_sag_with, worst_sag_without);
+  // The injected displacement is up to 0.65 mm; the tracker noise a few um.
+  EXPECT_LT(worst_h, 0.01);
+  EXPECT_LT(worst_sag_with, 0.005);
+  EXPECT_GT(worst_sag_without, 10.0 * worst_sag_with);  // the case the blocks are for
+}
+
+}  // namespace
+}  // namespace libfit::fit

@@ -424,3 +424,88 @@ TEST(Model, NonFiniteInputs) {
   EXPECT_TRUE(std::isfinite(m.Evaluate(in)));
   EXPECT_EQ(m.Forward(in).status, ForwardStatus::kOk);
 }
+
+// A horizontal block (Block::axis X or Y) is not part of dz: Evaluate (compiled
+// and generic), its Jacobian, Forward and SolveMotorZ equal those of the model
+// without it, and the sag's design row is zero on it; its own design row is
+// the block's value, as a sag block of the same factors evaluates it.
+TEST(Model, HorizontalBlocksAreInvisibleToTheSag) {
+  std::mt19937_64 rng(libfit::test::Seed() + 21);
+  const int models = std::max(1, libfit::test::Sweeps() / 20);
+  for (int s = 0; s < models; ++s) {
+    Env env;
+    const Model sag = RandomModel(rng, s % 2 == 0, &env);
+    Model m = sag;
+    std::vector<Model> alone;  // per horizontal block: the same block as a sag block
+    for (int axis : {kAxisX, kAxisY}) {
+      Block h{axis == kAxisX ? "hx" : "hy", {{3, Basis::Chebyshev(3, 0.0, 100.0)}, {kSlotZ, Basis::Power({0, 1}, kZm)}},
+              false, 0, 0};
+      h.axis = axis;
+      m.AddBlock(h);
+      Block v = h;
+      v.axis = kAxisSag;
+      Model one(m.variables());
+      one.AddBlock(v);
+      std::normal_distribution<double> N(0.0, 0.1);
+      for (double& c : one.coefficients()) c = N(rng);
+      const Block& added = m.blocks().back();
+      for (int k = 0; k < added.size; ++k) m.coefficients()[static_cast<std::size_t>(added.offset + k)] = one.coefficients()[static_cast<std::size_t>(k)];
+      one.Compile();
+      alone.push_back(one);
+    }
+    m.Compile();
+    ASSERT_TRUE(m.HasHorizontal());
+    ASSERT_FALSE(sag.HasHorizontal());
+    EXPECT_EQ(m.QuadraticInZ(), sag.QuadraticInZ());
+    std::vector<double> row(static_cast<std::size_t>(m.num_coefficients()));
+    for (int p = 0; p < 20; ++p) {
+      double in[5], J[5], Js[5];
+      Draw(env, rng, in);
+      // The same blocks and coefficients; the compiled paths may sum in
+      // another order (the added blocks have no fixed kernel): rounding only.
+      auto near = [](double a, double b) { EXPECT_NEAR(a, b, 1e-12 * std::max(1.0, std::abs(b))); };
+      near(m.Evaluate(in, J), sag.Evaluate(in, Js));
+      for (int k = 0; k < 5; ++k) near(J[k], Js[k]);
+      EXPECT_EQ(m.EvaluateGeneric(in), sag.EvaluateGeneric(in));
+      near(m.EvaluateCompensable(in), sag.EvaluateCompensable(in));
+      const ForwardResult f = m.Forward(in), fs = sag.Forward(in);
+      EXPECT_EQ(f.status, fs.status);
+      if (f.status == ForwardStatus::kOk) {
+        near(f.z_r_mm, fs.z_r_mm);
+      }
+      const ForwardResult g = m.SolveMotorZ(in), gs = sag.SolveMotorZ(in);
+      EXPECT_EQ(g.status, gs.status);
+      if (g.status == ForwardStatus::kOk) {
+        near(g.z_r_mm, gs.z_r_mm);
+      }
+      m.DesignRow(in, row.data());
+      for (std::size_t b = sag.blocks().size(); b < m.blocks().size(); ++b)
+        for (int t = 0; t < m.blocks()[b].size; ++t) EXPECT_EQ(row[static_cast<std::size_t>(m.blocks()[b].offset + t)], 0.0);
+      for (int a = 0; a < 2; ++a) {
+        m.DesignRow(in, row.data(), nullptr, a == 0 ? kAxisX : kAxisY);
+        double h = 0.0;
+        for (int k = 0; k < m.num_coefficients(); ++k) h += row[static_cast<std::size_t>(k)] * m.coefficients()[static_cast<std::size_t>(k)];
+        EXPECT_NEAR(h, alone[static_cast<std::size_t>(a)].Evaluate(in), 1e-12);
+      }
+    }
+  }
+}
+
+TEST(Model, HorizontalBlockValidation) {
+  Model m;
+  Block h{"h", {{kSlotX, Basis::Power({1}, kXm)}}, false, 0, 0};
+  h.axis = kAxisX;
+  EXPECT_EQ(m.AddBlock(h), 0);
+  Block comp = h;
+  comp.compensable = true;  // a horizontal displacement is not a height the controller can raise
+  EXPECT_THROW(m.AddBlock(comp), std::invalid_argument);
+  Block bad = h;
+  bad.axis = 3;
+  EXPECT_THROW(m.AddBlock(bad), std::invalid_argument);
+  Block base{"base", {{kSlotX, Basis::Power({2}, kXm)}}, true, 0, 0};
+  m.AddBlock(base);
+  Block scale{"s", {{kSlotZ, Basis::Power({1}, kZm)}, {kSlotX, Basis::Power({2}, kXm)}}, false, 0, 0};
+  scale.scales = 1;
+  scale.axis = kAxisY;
+  EXPECT_THROW(m.AddBlock(scale), std::invalid_argument);
+}

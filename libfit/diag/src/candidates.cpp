@@ -158,6 +158,14 @@ model::Model WithCandidate(const model::Model& spec, const Candidate& c) {
     b.scales = 0;
   }
   m.AddBlock(b);
+  for (const auto& l : c.lateral) {
+    model::Block h;
+    h.name = c.name + (l.axis == model::kAxisX ? "[x]" : "[y]");
+    h.compensable = false;
+    h.axis = l.axis;
+    for (const auto& [var, basis] : l.factors) h.factors.push_back({m.AddVariable(var), basis});
+    m.AddBlock(h);
+  }
   return m;
 }
 
@@ -289,6 +297,17 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
         f.emplace_back("theta_deg", model::Basis::Fourier(1));
         if (f.size() <= static_cast<std::size_t>(model::kMaxFactors))
           finish({fn.label + "*lever", axis ? "tilt" : "interaction", {ch, "x_mm", "theta_deg"}, true, adv, f});
+        // The rail's roll and pitch about a pivot below the carriage also
+        // move the reflector by tilt(T) times its height (1, z/zm), in X and Y.
+        if (ch == "T_mm" && zinfo.num_levels >= 2 && f.size() <= static_cast<std::size_t>(model::kMaxFactors)) {
+          Candidate t{fn.label + "*lever3d", "tilt", {ch, "x_mm", "theta_deg", "z_mm"}, true, adv, f};
+          for (int a : {model::kAxisX, model::kAxisY}) {
+            Factors h = fn.factors;
+            h.emplace_back("z_mm", model::Basis::Power({0, 1}, zm));
+            t.lateral.push_back({a, h});
+          }
+          finish(t);
+        }
       }
     }
     // The sag scaled by the channel (payload, arm, temperature of the arm).

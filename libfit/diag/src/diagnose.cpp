@@ -51,6 +51,11 @@ Eigen::MatrixXd Design(const fit::FitProblem& p, const model::Model& m, const st
 int CandidateSize(const Candidate& c) {
   int n = 1;
   for (const auto& f : c.factors) n *= f.second.size();
+  for (const auto& l : c.lateral) {
+    int k = 1;
+    for (const auto& f : l.factors) k *= f.second.size();
+    n += k;
+  }
   return n;
 }
 
@@ -120,6 +125,35 @@ json BlockJson(const fit::FitProblem& p, const fit::ModelFit& m, const std::stri
                        {"basis", model::ToString(f.basis.kind())}, {"size", f.basis.size()}});
   j["factors"] = factors;
   return j;
+}
+
+// The lateral blocks of an added effect (Candidate::lateral): the horizontal
+// displacement each fitted over the active groups, mm. Not a height, so not
+// in the compensation; reported so the engineer sees the axis' tilt in full.
+json LateralJson(const fit::FitProblem& p, const fit::ModelFit& m, const std::string& name) {
+  const model::Model& mod = m.fit.model;
+  const std::vector<int> chmap = fit::ModelChannelMap(p, mod);
+  json out = json::array();
+  std::vector<double> in(static_cast<std::size_t>(mod.num_variables())), row(static_cast<std::size_t>(std::max(mod.num_coefficients(), 1)));
+  for (const auto& b : mod.blocks()) {
+    if (b.axis == model::kAxisSag || b.name.rfind(name + "[", 0) != 0) continue;
+    double ss = 0.0, mx = 0.0;
+    int n = 0;
+    for (int g = 0; g < p.num_groups(); ++g) {
+      if (!m.fit.residuals[static_cast<std::size_t>(g)].active) continue;
+      for (std::size_t k = 0; k < chmap.size(); ++k) in[k] = p.channel(g, chmap[k]);
+      mod.DesignRow(in.data(), row.data(), nullptr, b.axis);
+      double v = 0.0;
+      for (int k = 0; k < b.size; ++k) v += row[static_cast<std::size_t>(b.offset + k)] * mod.coefficients()[static_cast<std::size_t>(b.offset + k)];
+      if (!std::isfinite(v)) continue;
+      ss += v * v;
+      mx = std::max(mx, std::abs(v));
+      ++n;
+    }
+    out.push_back({{"block", b.name}, {"axis", b.axis == model::kAxisX ? "x" : "y"}, {"groups", n},
+                   {"rms_mm", n ? json(std::sqrt(ss / n)) : json(nullptr)}, {"max_abs_mm", n ? json(mx) : json(nullptr)}});
+  }
+  return out;
 }
 
 // Columns of a candidate on the linearisation (NaN rows: a channel missing).
@@ -439,6 +473,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     const json b = BlockJson(p, out.final_fit, e.candidate.name);
     for (const auto& [key, v] : b.items()) j[key] = v;
     j["exported"] = e.candidate.compensable;
+    if (!e.candidate.lateral.empty()) j["lateral"] = LateralJson(p, out.final_fit, e.candidate.name);
     if (!e.candidate.compensable) {
       j["advice"] = e.candidate.advice;
       advice.push_back(e.candidate.name + ": " + e.candidate.advice);
@@ -495,6 +530,10 @@ std::string FormatDiagnosisText(const json& d, const json& effects) {
     if (e.contains("contribution"))
       os << "      contribution rms " << f(e["contribution"]["rms_mm"]) << " mm, max " << f(e["contribution"]["max_abs_mm"])
          << " mm, +- " << f(e["contribution"]["sigma_rms_mm"]) << " mm (1 sigma)\n";
+    if (e.contains("lateral"))
+      for (const auto& l : e["lateral"])
+        os << "      lateral part in " << l.value("axis", std::string("?")) << " (fitted with it, not a height: not exported): rms "
+           << f(l["rms_mm"]) << " mm, max " << f(l["max_abs_mm"]) << " mm\n";
     if (e.contains("parameters"))
       for (const auto& q : e["parameters"])
         os << "      " << q["name"].get<std::string>() << " = " << f(q["value"], 5) << " +- " << f(q["std_error"], 5) << "\n";

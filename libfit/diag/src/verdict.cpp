@@ -240,9 +240,10 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   v.explained = std::isfinite(v.ratio) && v.ratio <= o.explained_factor;
 
   // The exported compensation's hold-out: nuisance blocks fitted, not applied.
+  // A horizontal block (the lateral part of a tilt) moves no height: not one.
   std::vector<int> nuisance;
   for (const auto& b : m.fit.model.blocks())
-    if (!b.compensable)
+    if (!b.compensable && b.axis == model::kAxisSag)
       for (int k = 0; k < b.size; ++k) nuisance.push_back(b.offset + k);
   if (nuisance.empty()) {
     v.exported_holdout = m.holdout;
@@ -264,7 +265,7 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   // not, so the status follows what the compensation leaves.
   const auto& vars = m.fit.model.variables();
   for (const auto& blk : m.fit.model.blocks()) {
-    if (blk.compensable) continue;
+    if (blk.compensable || blk.axis != model::kAxisSag) continue;
     bool recurs = false, beyond_axes = false;
     for (const auto& f : blk.factors) {
       if (f.variable <= model::kSlotTheta) continue;

@@ -49,6 +49,24 @@ double SagOf(const model::Model& model, const double* in, const double* c, doubl
   return sag;
 }
 
+std::array<double, 2> HorizontalOf(const model::Model& model, const double* in, const double* c, double* dh_dc,
+                                   std::vector<double>* scratch) {
+  const int n = model.num_coefficients();
+  if (!model.HasHorizontal()) {
+    if (dh_dc)
+      for (int k = 0; k < 2 * n; ++k) dh_dc[k] = 0.0;
+    return {0.0, 0.0};
+  }
+  scratch->resize(static_cast<std::size_t>(n));
+  std::array<double, 2> h{0.0, 0.0};
+  for (int a = 0; a < 2; ++a) {
+    double* row = dh_dc ? dh_dc + a * n : scratch->data();
+    model.DesignRow(in, row, nullptr, a == 0 ? model::kAxisX : model::kAxisY);
+    for (int k = 0; k < n; ++k) h[static_cast<std::size_t>(a)] += row[k] * c[k];
+  }
+  return h;
+}
+
 GroupCost::GroupCost(const model::Model* model, std::vector<double> in, double T_mm, double x_mm,
                      double theta_deg, const Eigen::Vector3d& measured_mm, const Eigen::Vector3d& inv_sigma, bool implicit_sag)
     : model_(model), in_(std::move(in)), T_(T_mm), x_(x_mm), m_(measured_mm), w_(inv_sigma), implicit_(implicit_sag) {
@@ -75,6 +93,14 @@ bool GroupCost::Evaluate(double const* const* parameters, double* residuals, dou
                              : 0.0;
   Eigen::Vector3d P;
   model::ReflectorPosition(T_, x_, cth_, sth_, in_[model::kSlotZ], r0, e, sag, P.data());
+  thread_local std::vector<double> dh_dc;
+  const bool horizontal = nc_ > 0 && model_->HasHorizontal();
+  if (horizontal) {
+    if (want_dc) dh_dc.resize(2 * static_cast<std::size_t>(nc_));
+    const auto h = HorizontalOf(*model_, in_.data(), parameters[3], want_dc ? dh_dc.data() : nullptr, &scratch);
+    P.x() += h[0];
+    P.y() += h[1];
+  }
   // Unit-quaternion rotation f(q) = p + 2w (v x p) + 2 v x (v x p); its
   // derivative on R^4 agrees with the normalised one in the tangent space.
   const Eigen::Vector3d v(q.x(), q.y(), q.z());
@@ -113,6 +139,11 @@ bool GroupCost::Evaluate(double const* const* parameters, double* residuals, dou
     Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> J(jacobians[3], 3, nc_);
     const Eigen::Vector3d col = W * R.col(2);
     for (int k = 0; k < nc_; ++k) J.col(k) = col * ds_dc[static_cast<std::size_t>(k)];
+    if (horizontal) {  // dP_xy/dc = dh/dc  ->  dr/dc -= W R (e_x dh_x + e_y dh_y)
+      const Eigen::Vector3d cx = W * R.col(0), cy = W * R.col(1);
+      for (int k = 0; k < nc_; ++k)
+        J.col(k) -= cx * dh_dc[static_cast<std::size_t>(k)] + cy * dh_dc[static_cast<std::size_t>(nc_ + k)];
+    }
   }
   return std::isfinite(r[0]) && std::isfinite(r[1]) && std::isfinite(r[2]);
 }

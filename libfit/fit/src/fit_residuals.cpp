@@ -34,7 +34,7 @@ void Residuals(FitState& st) {
     bool finite = true;
     for (int k = 0; k < nv; ++k) finite = finite && std::isfinite(st.in_of(g)[k]);
     rr.sag_mm = finite ? st.sag_of(g, st.coef->data()) : kNaN;
-    const Eigen::Vector3d P = NominalP(gr, res.r0_mm, res.e_mm, rr.sag_mm);
+    const Eigen::Vector3d P = st.P_of(g, res.r0_mm, res.e_mm, st.coef->data(), rr.sag_mm);
     rr.r_tracker_mm = gr.mean_mm - (pose.q * P + pose.t_mm);
     const Eigen::Vector3d Pm = pose.q.conjugate() * (gr.mean_mm - pose.t_mm);
     rr.vertical_mm = Pm.z() - P.z();

@@ -49,7 +49,7 @@ double RobustSigma(FitState& st) {
     const auto& qa = st.qs[static_cast<std::size_t>(gr.station)];
     const auto& ta = st.ts[static_cast<std::size_t>(gr.station)];
     const Eigen::Quaterniond q(qa[3], qa[0], qa[1], qa[2]);
-    const Eigen::Vector3d P = NominalP(gr, st.off[0], st.off[1], st.sag_of(g, st.coef->data()));
+    const Eigen::Vector3d P = st.P_of(g, st.off[0], st.off[1], st.coef->data(), st.sag_of(g, st.coef->data()));
     const Eigen::Vector3d r = (gr.mean_mm - q.normalized() * P - Eigen::Vector3d(ta[0], ta[1], ta[2])).cwiseQuotient(gr.sigma_mm);
     for (int a = 0; a < 3; ++a) comps.push_back(std::abs(r[a]));
   }

@@ -77,7 +77,7 @@ bool RegisterStations(FitState& st) {
     for (int g : st.active) {
       const auto& gr = st.problem.groups[static_cast<std::size_t>(g)];
       if (gr.station != s) continue;
-      src.push_back(NominalP(gr, res.r0_mm, res.e_mm, st.sag_of(g, st.coef->data())));
+      src.push_back(st.P_of(g, res.r0_mm, res.e_mm, st.coef->data(), st.sag_of(g, st.coef->data())));
       dst.push_back(gr.mean_mm);
     }
     if (!Kabsch(src, dst, &pose.q, &pose.t_mm)) {
@@ -122,9 +122,9 @@ void LinearStart(FitState& st) {
     const auto& gr = st.problem.groups[static_cast<std::size_t>(g)];
     const auto& pose = res.poses[static_cast<std::size_t>(gr.station)];
     const Eigen::Matrix3d R = pose.q.toRotationMatrix();
-    const double sag0 = col_c >= 0 ? 0.0 : st.sag_of(g, coef.data());
     const double r0 = options.fit_offsets ? 0.0 : res.r0_mm, e = options.fit_offsets ? 0.0 : res.e_mm;
-    const Eigen::Vector3d y = gr.mean_mm - R * NominalP(gr, r0, e, sag0);
+    // Coefficients fitted here start from zero: the sag and displacement they give are in Jg.
+    const Eigen::Vector3d y = gr.mean_mm - R * (col_c >= 0 ? NominalP(gr, r0, e, 0.0) : st.P_of(g, r0, e, coef.data(), st.sag_of(g, coef.data())));
     Jg.setZero();
     Jg.block<3, 3>(0, col_t[static_cast<std::size_t>(gr.station)]) = Eigen::Matrix3d::Identity();
     const double th = gr.theta_deg * M_PI / 180.0;
@@ -136,6 +136,11 @@ void LinearStart(FitState& st) {
       res.model.DesignRow(st.in_of(g), row.data());
       if (ties.any()) ties.FoldTiedRow(st.start_scales, row.data());  // scales held; tied columns zero
       for (int k = 0; k < nc; ++k) Jg.col(col_c + k) = -R.col(2) * row[static_cast<std::size_t>(k)];
+      for (int a : {model::kAxisX, model::kAxisY}) {  // horizontal blocks (never tied)
+        if (!res.model.HasHorizontal()) break;
+        res.model.DesignRow(st.in_of(g), row.data(), nullptr, a);
+        for (int k = 0; k < nc; ++k) Jg.col(col_c + k) += R.col(a) * row[static_cast<std::size_t>(k)];
+      }
     }
     const Eigen::Vector3d w = gr.sigma_mm.cwiseInverse();
     const Eigen::MatrixXd Jw = w.asDiagonal() * Jg;

@@ -82,6 +82,17 @@ struct FitState {
   double sag_of(int g, const double* c) {
     return nc > 0 ? SagOf(res.model, in_of(g), c, nullptr, &scratch, options.implicit_sag) : 0.0;
   }
+  // The reflector of group g for offsets r0, e (mm) and coefficients c: the
+  // sag and the horizontal blocks' displacement (cost.hpp HorizontalOf).
+  Eigen::Vector3d P_of(int g, double r0, double e, const double* c, double sag) {
+    Eigen::Vector3d P = NominalP(problem.groups[static_cast<std::size_t>(g)], r0, e, sag);
+    if (nc > 0 && res.model.HasHorizontal()) {
+      const auto h = HorizontalOf(res.model, in_of(g), c, nullptr, &scratch);
+      P.x() += h[0];
+      P.y() += h[1];
+    }
+    return P;
+  }
 };
 
 // Sizes, model and warm-start values, inputs and active groups, then the

@@ -1,6 +1,7 @@
 #include "libfit/fit/identify.hpp"
 
 #include <Eigen/Dense>
+#include <array>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -76,14 +77,18 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
     for (int k = 0; k < nv; ++k) finite = finite && std::isfinite(problem.channel(g, chmap[static_cast<std::size_t>(k)]));
     if (finite) rows.push_back(g);
   }
-  // Accepted design columns so far; the first is the constant (station offsets).
-  Eigen::MatrixXd accepted(static_cast<Eigen::Index>(rows.size()), 1);
-  accepted.setOnes();
-  accepted.col(0).normalize();
+  // Accepted design columns so far, per axis (model::Block::axis: X, Y, the
+  // sag); the first of each is the constant (the stations' offsets).
+  std::array<Eigen::MatrixXd, 3> accepted_of;
+  for (auto& a : accepted_of) {
+    a = Eigen::MatrixXd::Ones(static_cast<Eigen::Index>(rows.size()), 1);
+    a.col(0).normalize();
+  }
   std::vector<double> in(static_cast<std::size_t>(nv));
   std::vector<int> new_index;  // spec block -> out.model block (-1: refused)
   for (const auto& block0 : spec.blocks()) {
     model::Block block = block0;
+    Eigen::MatrixXd& accepted = accepted_of[static_cast<std::size_t>(block0.axis)];
     bool refuse = false;
     std::string reason;
     const bool tied = block0.scales >= 0;
@@ -137,7 +142,7 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
       std::vector<double> row(static_cast<std::size_t>(size));
       for (std::size_t r = 0; r < rows.size(); ++r) {
         for (int k = 0; k < nv; ++k) in[static_cast<std::size_t>(k)] = problem.channel(rows[r], chmap[static_cast<std::size_t>(k)]);
-        one.DesignRow(in.data(), row.data());
+        one.DesignRow(in.data(), row.data(), nullptr, ob.axis);
         for (int k = 0; k < m; ++k) {
           double v = 0.0;
           if (tied)
@@ -164,6 +169,9 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
            << " on the measured poses (not enough independent poses); refused";
         refuse = true;
         reason = os.str();
+      } else if (qc.rank() < m + 1 && block.axis != model::kAxisSag) {
+        refuse = true;
+        reason = "block '" + block.name + "': it can represent a constant horizontal offset, which is the tracker stations' (gauge); refused";
       } else if (qc.rank() < m + 1) {
         refuse = true;
         reason = "block '" + block.name +

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -79,6 +80,8 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
   lin.to_vertical.resize(static_cast<std::size_t>(n));
   const std::vector<int> chmap = ModelChannelMap(p, m);
   std::vector<double> in, scratch, ds_dc(static_cast<std::size_t>(std::max(nc, 1)));
+  const bool horizontal = m.HasHorizontal();
+  std::vector<double> dh_dc(horizontal ? 2 * static_cast<std::size_t>(m.num_coefficients()) : 0);
   for (int i = 0; i < n; ++i) {
     const int g = lin.groups[static_cast<std::size_t>(i)];
     const DwellGroup& gr = p.groups[static_cast<std::size_t>(g)];
@@ -93,6 +96,11 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
     const double c = std::cos(th), s = std::sin(th);
     Eigen::Vector3d P;
     model::ReflectorPosition(gr.T_mm, gr.x_mm, c, s, gr.z_mm, fit.r0_mm, fit.e_mm, sag, P.data());
+    if (horizontal) {
+      const auto h = HorizontalOf(m, in.data(), m.coefficients().data(), dh_dc.data(), &scratch);
+      P.x() += h[0];
+      P.y() += h[1];
+    }
     const Eigen::Vector3d w = gr.sigma_mm.cwiseInverse();
     const double sw = weights == WeightMode::kUnit ? 1.0 : std::sqrt(std::max(res.weight, 1e-12));
     lin.sqrt_weight[i] = sw;
@@ -110,6 +118,12 @@ Linearization Linearize(const FitProblem& p, const FitResult& fit, const FitOpti
     if (nt > 0) {
       const Eigen::RowVectorXd dt = Eigen::Map<const Eigen::RowVectorXd>(ds_dc.data(), nc) * dc_dt;
       for (int k = 0; k < nt; ++k) Ji.col(lin.coef_offset + k) = dz * dt[k];
+      if (horizontal) {  // P_xy += h: d r / d h = -W R e_x, -W R e_y
+        const Eigen::RowVectorXd hx = Eigen::Map<const Eigen::RowVectorXd>(dh_dc.data(), nc) * dc_dt;
+        const Eigen::RowVectorXd hy = Eigen::Map<const Eigen::RowVectorXd>(dh_dc.data() + nc, nc) * dc_dt;
+        const Eigen::Vector3d dx = sw * w.cwiseProduct(R.col(0)), dy = sw * w.cwiseProduct(R.col(1));
+        for (int k = 0; k < nt; ++k) Ji.col(lin.coef_offset + k) -= dx * hx[k] + dy * hy[k];
+      }
     }
     lin.to_vertical[static_cast<std::size_t>(i)] = (R.transpose() * gr.sigma_mm.asDiagonal()).row(2);
   }
@@ -145,6 +159,7 @@ Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Line
   const std::vector<int> chmap = ModelChannelMap(p, model);
   const double* c = model.coefficients().data();
   std::vector<double> in, row(static_cast<std::size_t>(std::max(model.num_coefficients(), 1)));
+  std::array<std::vector<double>, 2> hrow{row, row};  // X and Y rows of horizontal blocks
   for (int i = 0; i < n; ++i) {
     const int g = lin.groups[static_cast<std::size_t>(i)];
     const DwellGroup& gr = p.groups[static_cast<std::size_t>(g)];
@@ -156,11 +171,22 @@ Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Line
       continue;
     }
     model.DesignRow(in.data(), row.data());
+    if (model.HasHorizontal()) {
+      model.DesignRow(in.data(), hrow[0].data(), nullptr, model::kAxisX);
+      model.DesignRow(in.data(), hrow[1].data(), nullptr, model::kAxisY);
+    }
     const Eigen::Matrix3d R = fit.poses[static_cast<std::size_t>(gr.station)].q.toRotationMatrix();
-    const Eigen::Vector3d dz = lin.sqrt_weight[i] * gr.sigma_mm.cwiseInverse().cwiseProduct(R.col(2));
+    const Eigen::Vector3d w = lin.sqrt_weight[i] * gr.sigma_mm.cwiseInverse();
+    const Eigen::Vector3d dz = w.cwiseProduct(R.col(2));
     int col = 0;
     for (std::size_t b = static_cast<std::size_t>(first_block); b < blocks.size(); ++b) {
       const model::Block& blk = blocks[b];
+      if (blk.axis != model::kAxisSag) {  // P_xy += h: -W R e_axis per unit coefficient
+        const Eigen::Vector3d d = -w.cwiseProduct(R.col(blk.axis));
+        const std::vector<double>& hr = hrow[static_cast<std::size_t>(blk.axis)];
+        for (int k = 0; k < blk.size; ++k) K.block<3, 1>(3 * i, col++) = d * hr[static_cast<std::size_t>(blk.offset + k)];
+        continue;
+      }
       if (blk.scales < 0) {
         for (int k = 0; k < blk.size; ++k) K.block<3, 1>(3 * i, col++) = dz * row[static_cast<std::size_t>(blk.offset + k)];
         continue;

@@ -40,6 +40,7 @@ json ModelToJson(const model::Model& m) {
     json c = json::array();
     for (int k = 0; k < b.size; ++k) c.push_back(m.coefficients()[static_cast<std::size_t>(b.offset + k)]);
     blocks.push_back({{"name", b.name}, {"compensable", b.compensable}, {"factors", factors}, {"coefficients", c}});
+    if (b.axis != model::kAxisSag) blocks.back()["axis"] = b.axis == model::kAxisX ? "x" : "y";
   }
   return {{"variables", m.variables()}, {"blocks", blocks}, {"coefficients", m.num_coefficients()}};
 }

@@ -80,6 +80,7 @@ ForwardResult Model::ForwardQuadratic(const double* in, double sign) const noexc
   Values v;
   for (size_t bi = 0; bi < blocks_.size(); ++bi) {
     const Block& blk = blocks_[bi];
+    if (blk.axis != kAxisSag) continue;
     const int nf = static_cast<int>(blk.factors.size());
     const int zf = z_factor_[bi];
     EvalFactors(blk, in, v, nullptr);  // the z factor's values are not used
@@ -196,6 +197,7 @@ ForwardResult Model::ForwardFixed(const double* in, double sign) const noexcept 
   const double* T = tensor_.data();
   for (size_t bi = 0; bi < compiled_.size(); ++bi) {
     const CompiledBlock& cb = compiled_[bi];
+    if (blocks_[bi].axis != kAxisSag) continue;
     if (z_factor_[bi] < 0) {
       a[0] += cb.fixed_val(T + cb.tensor, cb, blocks_[bi], in, nullptr);
       continue;
@@ -236,6 +238,7 @@ ForwardResult Model::ForwardCompiled(const double* in, double sign) const noexce
   double val[kMaxTensor];
   for (size_t bi = 0; bi < compiled_.size(); ++bi) {
     const CompiledBlock& cb = compiled_[bi];
+    if (blocks_[bi].axis != kAxisSag) continue;
     const int nf = cb.nf;
     double t[kMaxFactors] = {}, p[kMaxFactors], dp[kMaxFactors], w[kMaxBasisSize];
     const int from = cb.z_first ? 1 : 0;  // z stays symbolic

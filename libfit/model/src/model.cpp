@@ -82,9 +82,20 @@ int Model::AddBlock(Block block) {
                                   "': a scaling block needs an earlier unscaled block and its factors after its own first one");
   }
   if (z_factors > 1) quadratic = false;  // a product of z polynomials may exceed degree 2
+  const bool horizontal = block.axis != kAxisSag;
+  if (horizontal && (block.axis != kAxisX && block.axis != kAxisY))
+    throw std::invalid_argument("model block '" + block.name + "': axis must be kAxisX, kAxisY or kAxisSag");
+  if (horizontal && (block.compensable || block.scales >= 0))
+    throw std::invalid_argument("model block '" + block.name + "': a horizontal block is neither compensable nor a scaling block");
+  if (horizontal) {  // not part of dz: no slots, no z polynomial
+    z_factors = 0;
+    quadratic = true;
+  }
   block.offset = num_coefficients();
   block.size = static_cast<int>(size);
-  for (const Factor& fac : block.factors) used_slots_ |= 1u << fac.variable;
+  if (!horizontal)
+    for (const Factor& fac : block.factors) used_slots_ |= 1u << fac.variable;
+  has_horizontal_ = has_horizontal_ || horizontal;
   z_factor_.push_back(z_factors == 1 ? zf : -1);
   z_poly_offset_.push_back(static_cast<int>(z_poly_.size()));
   if (z_factors == 1 && quadratic) {
@@ -119,7 +130,7 @@ double Model::EvaluateMasked(const double* in, double* J_dz_in, bool compensable
   Values v, dv;
   for (size_t bi = 0; bi < blocks_.size(); ++bi) {
     const Block& b = blocks_[bi];
-    if (compensable_only && !b.compensable) continue;
+    if ((compensable_only && !b.compensable) || b.axis != kAxisSag) continue;
     if (use_compiled && compiled_[bi].ok) {
       dz += EvaluateCompiledBlock(compiled_[bi], blocks_[bi], in, J_dz_in);
       continue;
@@ -154,12 +165,12 @@ double Model::EvaluateCompensable(const double* in, double* J_dz_in) const noexc
   return EvaluateMasked(in, J_dz_in, true, false);
 }
 
-void Model::DesignRow(const double* in, double* row, const bool* block_mask) const noexcept {
+void Model::DesignRow(const double* in, double* row, const bool* block_mask, int axis) const noexcept {
   Values v;
   for (size_t bi = 0; bi < blocks_.size(); ++bi) {
     const Block& b = blocks_[bi];
     double* r = row + b.offset;
-    if (block_mask && !block_mask[bi]) {
+    if ((block_mask && !block_mask[bi]) || b.axis != axis) {
       for (int t = 0; t < b.size; ++t) r[t] = 0.0;
       continue;
     }
@@ -219,6 +230,7 @@ Model::Model(const Model& o)
       blocks_(o.blocks_),
       coeffs_(o.coeffs_),
       quadratic_in_z_(o.quadratic_in_z_),
+      has_horizontal_(o.has_horizontal_),
       z_factor_(o.z_factor_),
       z_poly_offset_(o.z_poly_offset_),
       z_poly_(o.z_poly_),
@@ -238,6 +250,7 @@ Model::Model(Model&& o) noexcept
       blocks_(std::move(o.blocks_)),
       coeffs_(std::move(o.coeffs_)),
       quadratic_in_z_(o.quadratic_in_z_),
+      has_horizontal_(o.has_horizontal_),
       z_factor_(std::move(o.z_factor_)),
       z_poly_offset_(std::move(o.z_poly_offset_)),
       z_poly_(std::move(o.z_poly_)),
@@ -262,6 +275,7 @@ void Model::ClearMovedFrom() noexcept {
   z_poly_.clear();
   used_slots_ = 0;
   quadratic_in_z_ = true;
+  has_horizontal_ = false;
   compiled_.clear();
   mono_.clear();
   tensor_.clear();
@@ -285,6 +299,7 @@ Model& Model::operator=(Model&& o) noexcept {
   blocks_ = std::move(o.blocks_);
   coeffs_ = std::move(o.coeffs_);
   quadratic_in_z_ = o.quadratic_in_z_;
+  has_horizontal_ = o.has_horizontal_;
   z_factor_ = std::move(o.z_factor_);
   z_poly_offset_ = std::move(o.z_poly_offset_);
   z_poly_ = std::move(o.z_poly_);

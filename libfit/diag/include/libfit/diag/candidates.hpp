@@ -9,6 +9,8 @@
 //                rho of the reflector about the carriage (the tilts of an
 //                axis reach the vertical through them: roll * v, pitch * u,
 //                wobble * rho)
+//   lever3d      for T: lever plus the tilt's lateral part, c times
+//                (1, z/zm) in the base frame's X and in Y (Candidate::lateral)
 // plus the error motions of the axes themselves (x-only powers beyond the
 // paper's x^2, theta's axial runout and wobble) and, for channels other than
 // the axes, the sag scaled by the channel (a payload, a second arm).
@@ -63,9 +65,21 @@ struct Candidate {
   // The sag scaled by the channel: the block is factors (x) the model's first
   // block, its coefficients tied to that block's (Block::scales).
   bool scales_base = false;
+  // The effect's lateral part: a tilt of an axis moves the reflector sideways
+  // too (its rigid-body error motion, ISO 230-1), by the tilt times the
+  // reflector's height above the pivot. Blocks of horizontal displacement
+  // (model::Block::axis X or Y) fitted with the effect and never exported:
+  // unmodelled, that part bends the trackers' registration, which tilts the
+  // heights the sag is fitted to.
+  struct Lateral {
+    int axis = model::kAxisX;  // model::kAxisX or kAxisY
+    std::vector<std::pair<std::string, model::Basis>> factors;
+  };
+  std::vector<Lateral> lateral = {};
 };
 
-// Adds the candidate as one block (compensable flag set) to a copy of spec.
+// Adds the candidate as one block (compensable flag set), then its lateral
+// blocks (named NAME[x], NAME[y]), to a copy of spec.
 model::Model WithCandidate(const model::Model& spec, const Candidate& c);
 
 // Whether a controller knows this channel at run time.

@@ -4,12 +4,14 @@
 // Parameter blocks: q (4, Eigen order x, y, z, w; EigenQuaternionManifold),
 // t (3, mm), offsets (2: r0_mm, e_mm), then the model coefficients
 // (num_coefficients, omitted when the model has none).
-// Residuals (3): (M - R P - t) / sigma per axis.
+// Residuals (3): (M - R P - t) / sigma per axis; P includes the horizontal
+// blocks' displacement (HorizontalOf).
 #pragma once
 
 #include <ceres/cost_function.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <vector>
 
 #include "libfit/model/model.hpp"
@@ -22,6 +24,14 @@ namespace libfit::fit {
 // ds/dc = row(z_r) / (1 + d(dz)/d(z_r)). scratch: reused buffer.
 double SagOf(const model::Model& model, const double* in, const double* c, double* ds_dc,
              std::vector<double>* scratch, bool implicit = false);
+
+// Horizontal displacement (mm, robot base frame X and Y) of the model's
+// horizontal blocks (model::Block::axis) at in, for coefficients c; {0, 0}
+// without such blocks. dh_dc (may be null): 2 x num_coefficients, row-major,
+// the X row then the Y row. At the motor z (a tilt's lateral part is
+// micrometres; the sag's z shift does not move it measurably).
+std::array<double, 2> HorizontalOf(const model::Model& model, const double* in, const double* c, double* dh_dc,
+                                   std::vector<double>* scratch);
 
 class GroupCost final : public ceres::CostFunction {
  public:

@@ -29,6 +29,12 @@ inline constexpr int kSlotX = 1;      // x_mm
 inline constexpr int kSlotTheta = 2;  // theta_deg
 inline constexpr int kMaxVariables = 16;
 
+// What a block's value is (Block::axis): the sag (every exported block), or a
+// displacement of the reflector along the robot base frame's X or Y (mm).
+inline constexpr int kAxisX = 0;
+inline constexpr int kAxisY = 1;
+inline constexpr int kAxisSag = 2;
+
 struct Factor {
   int variable = 0;  // slot index
   Basis basis;
@@ -46,6 +52,12 @@ struct Block {
   // factors are that block's, and the fit ties its coefficients,
   // c[j n + i] = k_j c_scales[i] (n: that block's size, k_j free).
   int scales = -1;
+  // Fit-time structure too: kAxisX / kAxisY make the block a horizontal
+  // displacement of the reflector (the lateral part of an axis' tilt, ISO
+  // 230-1), which the fit estimates so that it does not bend the trackers'
+  // registration. Such a block is never compensable nor a scaling block, and
+  // Evaluate, Forward, SolveMotorZ and the sag's DesignRow do not see it.
+  int axis = kAxisSag;
 };
 
 enum class ForwardStatus : int {
@@ -105,8 +117,11 @@ class Model {
   }
 
   // The design row: row[k] = d(dz)/d(c_k), so dz = row . c (num_coefficients()).
-  // Blocks not in mask (mask may be null = all) get zeros.
-  void DesignRow(const double* in, double* row, const bool* block_mask = nullptr) const noexcept;
+  // Blocks not in mask (mask may be null = all) get zeros; so do blocks of
+  // another axis: axis kAxisX / kAxisY gives the horizontal displacement's row.
+  void DesignRow(const double* in, double* row, const bool* block_mask = nullptr, int axis = kAxisSag) const noexcept;
+  // Some block is a horizontal displacement (Block::axis).
+  bool HasHorizontal() const noexcept { return has_horizontal_; }
 
   // Same as Evaluate over the blocks with compensable == true only.
   double EvaluateCompensable(const double* in, double* J_dz_in = nullptr) const noexcept;
@@ -177,6 +192,7 @@ class Model {
   std::vector<Block> blocks_;
   std::vector<double> coeffs_;
   bool quadratic_in_z_ = true;
+  bool has_horizontal_ = false;
   // Per block: index of its z factor (-1: none) and the offset of that
   // factor's polynomial coefficients in z_poly_ (3 per function, Basis::QuadraticCoefficients).
   std::vector<int> z_factor_, z_poly_offset_;

@@ -26,11 +26,11 @@ inline double Model::EvaluateFixed(const double* in, double* J_dz_in, bool compe
   if (J_dz_in) {
     detail::ZeroSmall(J_dz_in, nv);
     for (; cb != end; ++cb, ++b)
-      if (!compensable_only || b->compensable) dz += cb->fixed_der(T + cb->tensor, *cb, *b, in, J_dz_in);
+      if ((!compensable_only || b->compensable) && b->axis == kAxisSag) dz += cb->fixed_der(T + cb->tensor, *cb, *b, in, J_dz_in);
     return dz;
   }
   for (; cb != end; ++cb, ++b)
-    if (!compensable_only || b->compensable) dz += cb->fixed_val(T + cb->tensor, *cb, *b, in, nullptr);
+    if ((!compensable_only || b->compensable) && b->axis == kAxisSag) dz += cb->fixed_val(T + cb->tensor, *cb, *b, in, nullptr);
   return dz;
 }
 
