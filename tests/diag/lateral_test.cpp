@@ -62,6 +62,7 @@ TEST(Lateral, RailTiltCandidatesCarryTheirSidewaysMove) {
       const auto& h = m.blocks()[base.blocks().size() + 1 + static_cast<std::size_t>(a)];
       EXPECT_EQ(h.axis, a == 0 ? model::kAxisX : model::kAxisY);
       EXPECT_FALSE(h.compensable);
+      EXPECT_EQ(h.name, LateralBlockName(c, c.lateral[static_cast<std::size_t>(a)]));
       EXPECT_EQ(h.name, c.name + (a == 0 ? "[x]" : "[y]"));
     }
     // Random coefficients: the exported model has no horizontal block and the same dz.
@@ -77,7 +78,8 @@ TEST(Lateral, RailTiltCandidatesCarryTheirSidewaysMove) {
       std::vector<double> in(chmap.size()), ein(emap.size());
       for (std::size_t k = 0; k < chmap.size(); ++k) in[k] = p.channel(g, chmap[k]);
       for (std::size_t k = 0; k < emap.size(); ++k) ein[k] = p.channel(g, emap[k]);
-      EXPECT_NEAR(exported.Evaluate(ein.data()), mc.EvaluateCompensable(in.data()), 1e-12);
+      // Evaluate, not EvaluateCompensable: the horizontal blocks are not in dz at all.
+      EXPECT_NEAR(exported.Evaluate(ein.data()), mc.Evaluate(in.data()), 1e-12);
     }
   }
   EXPECT_GE(with_lateral, 3);  // f1..f6 of seven T levels

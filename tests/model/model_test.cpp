@@ -10,6 +10,7 @@
 
 #include "libfit/model/invertibility.hpp"
 #include "libfit/model/model.hpp"
+#include "libfit/model/paper.hpp"
 #include "sweep.hpp"
 
 using namespace libfit::model;
@@ -508,4 +509,36 @@ TEST(Model, HorizontalBlockValidation) {
   scale.scales = 1;
   scale.axis = kAxisY;
   EXPECT_THROW(m.AddBlock(scale), std::invalid_argument);
+  Block of_h{"s", {{kSlotZ, Basis::Power({1}, kZm)}, {kSlotX, Basis::Power({1}, kXm)}}, false, 0, 0};
+  of_h.scales = 0;  // a sag scaling the horizontal block 0
+  EXPECT_THROW(m.AddBlock(of_h), std::invalid_argument);
+}
+
+// The fixed-kernel fast path too: the paper model plus a polynomial horizontal
+// block (which compiles to a fixed kernel as well) evaluates, inverts and
+// differentiates bit for bit as the paper model alone.
+TEST(Model, HorizontalBlocksAreInvisibleOnTheFixedPath) {
+  Deltas d{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) d[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] = 10.0 + i + 0.5 * j;
+  Model paper = PaperModel(kXm, kZm, d);
+  Model m = paper;
+  Block h{"h", {{kSlotX, Basis::Power({1}, kXm)}, {kSlotZ, Basis::Power({0, 1}, kZm)}}, false, 0, 0};
+  h.axis = kAxisY;
+  const int b = m.AddBlock(h);
+  for (int k = 0; k < m.blocks()[static_cast<std::size_t>(b)].size; ++k)
+    m.coefficients()[static_cast<std::size_t>(m.blocks()[static_cast<std::size_t>(b)].offset + k)] = 0.3 + k;
+  paper.Compile();
+  m.Compile();
+  std::mt19937_64 rng(libfit::test::Seed() + 23);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int p = 0; p < 200; ++p) {
+    const double in[3] = {kZm * u(rng), kXm * u(rng), 360.0 * u(rng) - 180.0};
+    double J[3], Jp[3];
+    EXPECT_EQ(m.Evaluate(in), paper.Evaluate(in));
+    EXPECT_EQ(m.Evaluate(in, J), paper.Evaluate(in, Jp));
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(J[k], Jp[k]);
+    EXPECT_EQ(m.Forward(in).z_r_mm, paper.Forward(in).z_r_mm);
+    EXPECT_EQ(m.SolveMotorZ(in).z_r_mm, paper.SolveMotorZ(in).z_r_mm);
+  }
 }

@@ -143,6 +143,10 @@ bool ChannelKnownAtRunTime(const std::string& ch, const CandidateOptions& o) {
   return true;
 }
 
+std::string LateralBlockName(const Candidate& c, const Candidate::Lateral& l) {
+  return c.name + (l.axis == model::kAxisX ? "[x]" : "[y]");
+}
+
 model::Model WithCandidate(const model::Model& spec, const Candidate& c) {
   model::Model m = spec;
   model::Block b;
@@ -160,7 +164,7 @@ model::Model WithCandidate(const model::Model& spec, const Candidate& c) {
   m.AddBlock(b);
   for (const auto& l : c.lateral) {
     model::Block h;
-    h.name = c.name + (l.axis == model::kAxisX ? "[x]" : "[y]");
+    h.name = LateralBlockName(c, l);
     h.compensable = false;
     h.axis = l.axis;
     for (const auto& [var, basis] : l.factors) h.factors.push_back({m.AddVariable(var), basis});

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -97,7 +98,9 @@ json BlockJson(const fit::FitProblem& p, const fit::ModelFit& m, const std::stri
   json est = json::array();
   const std::string prefix = name + "[";
   for (const auto& e : m.fit.estimates)
-    if (e.name.rfind(prefix, 0) == 0) est.push_back({{"name", e.name}, {"value", Num(e.value)}, {"std_error", Num(e.std_error)}});
+    // name[k], not the lateral blocks' name[x][k] (LateralJson reports those).
+    if (e.name.rfind(prefix, 0) == 0 && e.name.size() > prefix.size() && std::isdigit(static_cast<unsigned char>(e.name[prefix.size()])))
+      est.push_back({{"name", e.name}, {"value", Num(e.value)}, {"std_error", Num(e.std_error)}});
   j["parameters"] = est;
   std::vector<int> rows;
   for (int g = 0; g < p.num_groups(); ++g)
@@ -426,7 +429,11 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       rounds.push_back(rj);
       continue;
     }
-    if (!m.fit.summary.usable || !HasBlock(m.spec, c.name)) {
+    // Every block of the candidate, its lateral ones too: screened and held
+    // out with all of them, it is not the same effect without one.
+    bool complete = HasBlock(m.spec, c.name);
+    for (const auto& l : c.lateral) complete = complete && HasBlock(m.spec, LateralBlockName(c, l));
+    if (!m.fit.summary.usable || !complete) {
       rj["result"] = "refit of '" + c.name + "' not usable" + (m.notes.empty() ? std::string() : ": " + m.notes.front());
       rounds.push_back(rj);
       continue;

@@ -76,10 +76,11 @@ int Model::AddBlock(Block block) {
   if (size > (1 << 20)) throw std::invalid_argument("model block '" + block.name + "': too many coefficients");
   if (block.scales >= 0) {
     if (block.scales >= static_cast<int>(blocks_.size()) || blocks_[static_cast<std::size_t>(block.scales)].scales >= 0 ||
+        blocks_[static_cast<std::size_t>(block.scales)].axis != kAxisSag ||
         nf != static_cast<int>(blocks_[static_cast<std::size_t>(block.scales)].factors.size()) + 1 ||
         size != static_cast<long long>(block.factors[0].basis.size()) * blocks_[static_cast<std::size_t>(block.scales)].size)
       throw std::invalid_argument("model block '" + block.name +
-                                  "': a scaling block needs an earlier unscaled block and its factors after its own first one");
+                                  "': a scaling block needs an earlier unscaled sag block and its factors after its own first one");
   }
   if (z_factors > 1) quadratic = false;  // a product of z polynomials may exceed degree 2
   const bool horizontal = block.axis != kAxisSag;

@@ -34,6 +34,20 @@ std::string EffectLine(const json& e) {
     for (std::size_t i = 0; i < parts.size(); ++i) s += (i ? "; " : "") + parts[i];
     s += ".";
   }
+  // A tilt's sideways move (diagnosis `lateral`): fitted, not a height.
+  if (const json* lat = Get(e, "lateral"); lat && lat->is_array() && !lat->empty()) {
+    s += " Lateral part (fitted so it does not tilt the trackers' registration; not a height, not exported):";
+    for (const auto& l : *lat) {  // += piecewise: GCC 12 -Wrestrict false positive on " " + std::string
+      s += ' ';
+      s += E(Str(&l, "axis"));
+      s += ' ';
+      s += fmt::MmUnit(Num(&l, "rms_mm"));
+      s += " rms, max ";
+      s += fmt::MmUnit(Num(&l, "max_abs_mm"));
+      s += ';';
+    }
+    s.back() = '.';
+  }
   if (!Str(&e, "advice").empty()) s += " <i>Advice:</i> " + E(Str(&e, "advice"));
   return s + "</li>\n";
 }

@@ -79,8 +79,10 @@ struct Candidate {
 };
 
 // Adds the candidate as one block (compensable flag set), then its lateral
-// blocks (named NAME[x], NAME[y]), to a copy of spec.
+// blocks (LateralBlockName), to a copy of spec.
 model::Model WithCandidate(const model::Model& spec, const Candidate& c);
+// The block name of a lateral part: NAME[x] or NAME[y] (one per axis).
+std::string LateralBlockName(const Candidate& c, const Candidate::Lateral& l);
 
 // Whether a controller knows this channel at run time.
 bool ChannelKnownAtRunTime(const std::string& channel, const CandidateOptions& options);
