@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <memory>
+#include <set>
 #include <stdexcept>
 
 #include <Eigen/QR>
@@ -21,6 +23,12 @@ using nlohmann::json;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string Num6(double v) {  // a channel level, as %g prints it
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
 
 std::string Mm(double v) {
   char b[32];
@@ -88,6 +96,39 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   const std::size_t nb = m.blocks().size();
   const std::unique_ptr<bool[]> mask(new bool[nb]);
   for (std::size_t b = 0; b < nb; ++b) mask[b] = m.blocks()[b].compensable;
+  // Every level of a categorical channel of the compensation at every
+  // measured direction (Coverage::level_channel): the first level short of one.
+  // A scaling block (the sag times a level's scale, Block::scales) is left
+  // out: its shape at every direction is the base sag's, which every level's
+  // dwells measure; a level's own shape (levels(c)*(x/xm)^k) is not.
+  std::set<int> categorical;
+  for (const auto& b : m.blocks())
+    if (b.compensable && b.scales < 0)
+      for (const auto& f : b.factors)
+        if (f.basis.kind() == model::BasisKind::kIndicator && chan[static_cast<std::size_t>(f.variable)] >= 0)
+          categorical.insert(f.variable);
+  for (int k : categorical) {
+    std::map<double, std::set<std::size_t>> seen;  // level -> directions (thetas index)
+    for (int g = 0; g < p.num_groups(); ++g) {
+      if (!(g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active)) continue;
+      const double v = p.channel(g, chan[static_cast<std::size_t>(k)]);
+      if (!std::isfinite(v)) continue;
+      const double th = model::WrapDeg(p.groups[static_cast<std::size_t>(g)].theta_deg);
+      for (std::size_t t = 0; t < thetas.size(); ++t)
+        if (std::abs(model::WrapDeg(thetas[t] - th)) <= fit::kDirectionTolDeg) seen[v].insert(t);
+    }
+    for (const auto& [level, dirs] : seen) {
+      if (dirs.size() == thetas.size()) continue;
+      c.level_channel = m.variables()[static_cast<std::size_t>(k)];
+      c.level_value = level;
+      for (std::size_t t = 0; t < thetas.size(); ++t)
+        (dirs.count(t) ? c.level_measured_theta_deg : c.level_missing_theta_deg).push_back(thetas[t]);
+      std::sort(c.level_measured_theta_deg.begin(), c.level_measured_theta_deg.end());
+      std::sort(c.level_missing_theta_deg.begin(), c.level_missing_theta_deg.end());
+      break;
+    }
+    if (!c.level_channel.empty()) break;
+  }
   // T (mm) for the base-frame X of the gauge: the T_mm channel's mean when
   // the log has one.
   double T_mean_mm = 0.0;
@@ -286,9 +327,23 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   v.coverage.x_extrapolation_limit = o.max_x_extrapolation;
   // Without a covariance nothing says the compensation is determined.
   const bool extrapolated = v.coverage.x_extrapolation > o.max_x_extrapolation;
-  v.coverage.determined = v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm && !extrapolated;
+  const bool level_short = !v.coverage.level_channel.empty();
+  v.coverage.determined =
+      v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm && !extrapolated && !level_short;
   // Not determined by the reach alone (the covariance is small everywhere).
   const bool reach_only = extrapolated && v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm;
+  // ... or by a categorical level's directions alone.
+  const bool level_only =
+      level_short && !extrapolated && v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm;
+  auto deg_list = [](const std::vector<double>& d) {
+    std::string s;
+    char t[32];
+    for (double x : d) {
+      std::snprintf(t, sizeof t, "%s%.1f", s.empty() ? "" : ", ", x);
+      s += t;
+    }
+    return s;
+  };
 
   // What the remaining residual depends on.
   if (static_cast<int>(m.holdout.vertical_mm.size()) == p.num_groups()) {
@@ -378,8 +433,17 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   v.coverage.x_extrapolation_theta_deg, v.coverage.x_measured_max_mm, v.coverage.x_envelope_max_mm,
                   v.coverage.x_extrapolation, o.max_x_extrapolation, v.coverage.x_extrapolation * v.coverage.x_extrapolation);
     v.message += b;
+  } else if (level_only) {
+    v.message += "; the compensation is extrapolated for " + v.coverage.level_channel + " = " + Num6(v.coverage.level_value) +
+                 " at theta " + deg_list(v.coverage.level_missing_theta_deg) + " deg: that level was measured only at theta " +
+                 deg_list(v.coverage.level_measured_theta_deg) + " deg, and the shape fitted there is assumed at every direction";
   }
-  if (v.explained && reach_only) {
+  if (v.explained && level_only) {
+    v.next_step = "measure dwells with " + v.coverage.level_channel + " = " + Num6(v.coverage.level_value) + " at theta " +
+                  deg_list(v.coverage.level_missing_theta_deg) +
+                  " deg as well (every level of a channel the compensation uses, at every direction) and refit; until "
+                  "then the compensation there is an extrapolation";
+  } else if (v.explained && reach_only) {
     std::snprintf(b, sizeof b,
                   "measure dwells at theta %.1f deg out to x %.0f mm (the reflector must be visible there: another "
                   "station, or `deflect plan` for the poses that determine the model) and refit; until then the "
@@ -450,6 +514,12 @@ nlohmann::json ToJson(const Verdict& v) {
                                      {"envelope_x_max_mm", Num(v.coverage.x_envelope_max_mm)},
                                      {"extrapolation", Num(v.coverage.x_extrapolation)},
                                      {"limit", v.coverage.x_extrapolation_limit}}},
+                        {"level_reach", v.coverage.level_channel.empty()
+                                            ? json(nullptr)
+                                            : json{{"channel", v.coverage.level_channel},
+                                                   {"level", v.coverage.level_value},
+                                                   {"measured_theta_deg", v.coverage.level_measured_theta_deg},
+                                                   {"missing_theta_deg", v.coverage.level_missing_theta_deg}}},
                         {"determined", v.coverage.determined}}},
           {"message", v.message},
           {"next_step", v.next_step}};

@@ -77,6 +77,16 @@ struct Coverage {
   double x_extrapolation = 1.0;
   double x_extrapolation_theta_deg = 0.0, x_measured_max_mm = 0.0, x_envelope_max_mm = 0.0;
   double x_extrapolation_limit = 0.0;
+  // A level of a categorical channel the exported model gives its own shape
+  // (an indicator factor outside a scaling block: a fork's, an arm's, a
+  // payload's levels(c)*(x/xm)^k) measured at fewer directions than the log
+  // has: its compensation there assumes the shape holds at every direction,
+  // which no hold-out or covariance of this log can check. Empty channel:
+  // every such level was measured at every direction. Determined needs it
+  // empty.
+  std::string level_channel;
+  double level_value = 0.0;
+  std::vector<double> level_measured_theta_deg, level_missing_theta_deg;
   bool determined = true;
 };
 
