@@ -113,9 +113,10 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
       if (!(g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active)) continue;
       const double v = p.channel(g, chan[static_cast<std::size_t>(k)]);
       if (!std::isfinite(v)) continue;
+      const double level = std::round(v);  // the indicator's level (Basis::Indicator: round(v) == level)
       const double th = model::WrapDeg(p.groups[static_cast<std::size_t>(g)].theta_deg);
       for (std::size_t t = 0; t < thetas.size(); ++t)
-        if (std::abs(model::WrapDeg(thetas[t] - th)) <= fit::kDirectionTolDeg) seen[v].insert(t);
+        if (std::abs(model::WrapDeg(thetas[t] - th)) <= fit::kDirectionTolDeg) seen[level].insert(t);
     }
     for (const auto& [level, dirs] : seen) {
       if (dirs.size() == thetas.size()) continue;
