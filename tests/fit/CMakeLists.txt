@@ -9,6 +9,7 @@ libfit_test(fit_diff_cli_test diff_cli_test.cpp LIBS libfit::runtime libfit::exp
 libfit_test(fit_export_cli_test export_cli_test.cpp LIBS libfit::fit libfit::sim libfit::runtime libfit::io)
 libfit_test(fit_weights_test weights_test.cpp LIBS libfit::fit)
 libfit_test(fit_grouping_test grouping_test.cpp LIBS libfit::fit)
+libfit_test(fit_ties_test ties_test.cpp LIBS libfit::fit)
 libfit_test(fit_timing_test timing_test.cpp LIBS libfit::fit libfit::sim)
 # About 30 fits, simulations and checks: not under sanitizers (the same code
 # paths run there in fit_cli_test).

@@ -48,8 +48,22 @@ Eigen::Vector3d Residual(const FitProblem& p, const FitResult& f, int g, const E
     col += 6;
   }
   const double r0 = f.r0_mm + d[col], e = f.e_mm + d[col + 1];
+  // The fit's coefficient parameters are the free coefficients in model
+  // order (no scaling blocks here); a linked one (Block::links) follows its
+  // sources, applied here from the links themselves.
   model::Model m = f.model;
-  for (int k = 0; k < m.num_coefficients(); ++k) m.coefficients()[static_cast<std::size_t>(k)] += d[lin.coef_offset + k];
+  std::vector<char> linked(static_cast<std::size_t>(m.num_coefficients()), 0);
+  for (const auto& b : m.blocks())
+    for (const auto& l : b.links) linked[static_cast<std::size_t>(b.offset + l.coefficient)] = 1;
+  for (int k = 0, free = 0; k < m.num_coefficients(); ++k)
+    if (!linked[static_cast<std::size_t>(k)]) m.coefficients()[static_cast<std::size_t>(k)] += d[lin.coef_offset + free++];
+  std::vector<double> value(static_cast<std::size_t>(m.num_coefficients()), 0.0);
+  for (const auto& b : m.blocks())
+    for (const auto& l : b.links)
+      value[static_cast<std::size_t>(b.offset + l.coefficient)] +=
+          l.weight * m.coefficients()[static_cast<std::size_t>((l.block < 0 ? b.offset : m.blocks()[static_cast<std::size_t>(l.block)].offset) + l.source)];
+  for (int k = 0; k < m.num_coefficients(); ++k)
+    if (linked[static_cast<std::size_t>(k)]) m.coefficients()[static_cast<std::size_t>(k)] = value[static_cast<std::size_t>(k)];
   const std::vector<int> chmap = ModelChannelMap(p, m);
   std::vector<double> in(chmap.size());
   for (std::size_t k = 0; k < chmap.size(); ++k) in[k] = p.channel(g, chmap[k]);
@@ -64,6 +78,7 @@ Eigen::Vector3d Residual(const FitProblem& p, const FitResult& f, int g, const E
     model::Model one(m.variables());
     model::Block v = b;
     v.axis = model::kAxisSag;
+    v.links.clear();  // its coefficients are copied as they are
     one.AddBlock(v);
     for (int k = 0; k < b.size; ++k) one.coefficients()[static_cast<std::size_t>(k)] = m.coefficients()[static_cast<std::size_t>(b.offset + k)];
     P[b.axis] += one.Evaluate(in.data());
@@ -113,6 +128,26 @@ TEST(Linearized, JacobianWithHorizontalBlocksMatchesCentralDifferences) {
     h.axis = axis;
     spec.AddBlock(h);
   }
+  ExpectJacobianMatches(spec);
+}
+
+// With linked coefficients (a rigid tilt's lever and lateral part): the
+// columns are the free coefficients', each with the linked ones it drives.
+TEST(Linearized, JacobianWithLinkedCoefficientsMatchesCentralDifferences) {
+  model::Model spec = PaperSpec(Shared().problem);
+  const int first = static_cast<int>(spec.blocks().size());
+  model::Block v{"tilt",
+                 {{model::kSlotZ, model::Basis::Power({1}, 2400.0)},
+                  {model::kSlotX, model::Basis::Power({0, 1}, 3697.0)},
+                  {model::kSlotTheta, model::Basis::Fourier(1)}},
+                 true, 0, 0};
+  v.links = {{1, -1, 4, 0.23}, {1, -1, 5, 0.01}, {2, -1, 5, 0.23}, {2, -1, 4, -0.01}, {3, -1, 4, 0.0}};
+  spec.AddBlock(v);
+  model::Block h{"tilt[x]", {{model::kSlotZ, model::Basis::Power({1}, 2400.0)}, {model::kSlotTheta, model::Basis::Fourier(1)}},
+                 false, 0, 0};
+  h.axis = model::kAxisX;
+  h.links = {{1, first, 4, 0.65}};
+  spec.AddBlock(h);
   ExpectJacobianMatches(spec);
 }
 

@@ -161,13 +161,22 @@ model::Model WithCandidate(const model::Model& spec, const Candidate& c) {
     b.factors.insert(b.factors.end(), base.factors.begin(), base.factors.end());
     b.scales = 0;
   }
-  m.AddBlock(b);
-  for (const auto& l : c.lateral) {
+  auto links_of = [&](int cb, int main_index) {
+    std::vector<model::Link> out;
+    for (const auto& l : c.links)
+      if (l.block == cb) out.push_back({l.coefficient, main_index, l.source, l.weight});
+    return out;
+  };
+  b.links = links_of(0, -1);
+  const int main_index = m.AddBlock(b);
+  for (std::size_t i = 0; i < c.lateral.size(); ++i) {
+    const auto& l = c.lateral[i];
     model::Block h;
     h.name = LateralBlockName(c, l);
     h.compensable = false;
     h.axis = l.axis;
     for (const auto& [var, basis] : l.factors) h.factors.push_back({m.AddVariable(var), basis});
+    h.links = links_of(static_cast<int>(i) + 1, main_index);
     m.AddBlock(h);
   }
   return m;
@@ -309,6 +318,37 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
             Factors h = fn.factors;
             h.emplace_back("z_mm", model::Basis::Power({0, 1}, zm));
             t.lateral.push_back({a, h});
+          }
+          finish(t);
+        }
+        // The rigid tilt (see candidates.hpp): per function t of T, the
+        // coefficients of (x/xm) cos, (x/xm) sin are A = eb xm, B = -ea xm;
+        // those of cos, sin are (r0 A + e B)/xm, (r0 B - e A)/xm; the
+        // lateral z/zm terms are zm A/xm in X and zm B/xm in Y; the sag's
+        // constant s(T) is free (the pivot off the theta axis, and the
+        // linear term the stations' rotation leaves when it takes the tilt's
+        // mean), its x/xm term zero.
+        if (ch == "T_mm" && zinfo.num_levels >= 2 && std::isfinite(o.r0_mm) && std::isfinite(o.e_mm)) {
+          Factors g = fn.factors;
+          g.emplace_back("x_mm", model::Basis::Power({0, 1}, xm));
+          g.emplace_back("theta_deg", model::Basis::Fourier(1));
+          Candidate t{fn.label + "*tilt", "tilt", {ch, "x_mm", "theta_deg", "z_mm"}, true, adv, g};
+          for (int a : {model::kAxisX, model::kAxisY}) {
+            Factors h = fn.factors;
+            h.emplace_back("z_mm", model::Basis::Power({0, 1}, zm));
+            t.lateral.push_back({a, h});
+          }
+          const double r = o.r0_mm / xm, e = o.e_mm / xm;
+          for (int k = 0; k < fn.size; ++k) {
+            // (x/xm)^{0,1} (x) (1, cos, sin)
+            const int cos0 = 6 * k + 1, sin0 = 6 * k + 2, one1 = 6 * k + 3, cos1 = 6 * k + 4, sin1 = 6 * k + 5;
+            t.links.push_back({0, cos0, cos1, r});
+            t.links.push_back({0, cos0, sin1, e});
+            t.links.push_back({0, sin0, sin1, r});
+            t.links.push_back({0, sin0, cos1, -e});
+            t.links.push_back({0, one1, cos1, 0.0});           // held at zero
+            t.links.push_back({1, 2 * k + 1, cos1, zm / xm});  // X: (1, z/zm)
+            t.links.push_back({2, 2 * k + 1, sin1, zm / xm});  // Y
           }
           finish(t);
         }

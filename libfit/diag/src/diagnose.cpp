@@ -50,8 +50,12 @@ Eigen::MatrixXd Design(const fit::FitProblem& p, const model::Model& m, const st
 
 // Free coefficients of a candidate (a scaling block's are its scales).
 int CandidateSize(const Candidate& c) {
-  int n = 1;
-  for (const auto& f : c.factors) n *= f.second.size();
+  std::set<std::pair<int, int>> linked;
+  for (const auto& l : c.links) linked.insert({l.block, l.coefficient});
+  int n = -static_cast<int>(linked.size());
+  int k0 = 1;
+  for (const auto& f : c.factors) k0 *= f.second.size();
+  n += k0;
   for (const auto& l : c.lateral) {
     int k = 1;
     for (const auto& f : l.factors) k *= f.second.size();
@@ -282,7 +286,10 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   fit::FoldKind kind = hopt.kind;
   const std::vector<int> fold = fit::MakeFolds(p, hopt, &kind);
 
-  std::vector<Candidate> cands = BuildCandidates(p, o.candidates);
+  CandidateOptions copt = o.candidates;
+  copt.r0_mm = baseline.fit.r0_mm;  // the rigid tilt's lever arms
+  copt.e_mm = baseline.fit.e_mm;
+  std::vector<Candidate> cands = BuildCandidates(p, copt);
   for (auto& c : CompletionCandidates(p, baseline.fit.model, o.candidates)) cands.push_back(std::move(c));
   json cj = json::array();
   for (const auto& c : cands)

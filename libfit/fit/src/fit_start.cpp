@@ -133,14 +133,20 @@ void LinearStart(FitState& st) {
       Jg.col(col_off + 1) = R * Eigen::Vector3d(-std::sin(th), std::cos(th), 0.0);
     }
     if (col_c >= 0) {
+      // d P_tracker / d c: -R e_z times the sag's row, R e_X, R e_Y times the horizontal blocks'.
       res.model.DesignRow(st.in_of(g), row.data());
-      if (ties.any()) ties.FoldTiedRow(st.start_scales, row.data());  // scales held; tied columns zero
       for (int k = 0; k < nc; ++k) Jg.col(col_c + k) = -R.col(2) * row[static_cast<std::size_t>(k)];
-      for (int a : {model::kAxisX, model::kAxisY}) {  // horizontal blocks (never tied)
+      for (int a : {model::kAxisX, model::kAxisY}) {
         if (!res.model.HasHorizontal()) break;
         res.model.DesignRow(st.in_of(g), row.data(), nullptr, a);
         for (int k = 0; k < nc; ++k) Jg.col(col_c + k) += R.col(a) * row[static_cast<std::size_t>(k)];
       }
+      if (ties.any())  // scales held; tied and linked columns folded into their sources, then zero
+        for (int i = 0; i < 3; ++i) {
+          for (int k = 0; k < nc; ++k) row[static_cast<std::size_t>(k)] = Jg(i, col_c + k);
+          ties.FoldTiedRow(st.start_scales, row.data());
+          for (int k = 0; k < nc; ++k) Jg(i, col_c + k) = row[static_cast<std::size_t>(k)];
+        }
     }
     const Eigen::Vector3d w = gr.sigma_mm.cwiseInverse();
     const Eigen::MatrixXd Jw = w.asDiagonal() * Jg;

@@ -105,6 +105,16 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
         block.factors.insert(block.factors.end(), bf.begin(), bf.end());
       }
     }
+    // Links (model::Block::links) need their blocks as given: not refused, not reduced.
+    for (auto& l : block.links) {
+      if (l.block < 0 || refuse) continue;
+      const int nb = new_index[static_cast<std::size_t>(l.block)];
+      if (nb < 0 || out.model.blocks()[static_cast<std::size_t>(nb)].size != spec.blocks()[static_cast<std::size_t>(l.block)].size) {
+        refuse = true;
+        reason = "block '" + block.name + "': the block it is linked to was refused or reduced; refused";
+      }
+      l.block = nb;
+    }
     for (std::size_t fi = 0; !refuse && fi < (tied ? 1 : block.factors.size()); ++fi) {
       auto& f = block.factors[fi];
       const std::string& var = spec.variables()[static_cast<std::size_t>(f.variable)];
@@ -115,6 +125,11 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
       std::ostringstream os;
       os << "block '" << block.name << "': " << model::ToString(f.basis.kind()) << " basis in " << var << " has "
          << f.basis.size() << " functions but the data have " << levels << " distinct " << var << " levels";
+      if (!block.links.empty()) {
+        refuse = true;
+        reason = os.str() + "; refused (its coefficients are linked)";
+        break;
+      }
       if (Reduce(f.basis, levels, &reduced)) {
         os << "; reduced to " << reduced.size() << " functions";
         f.basis = reduced;
@@ -128,27 +143,37 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
     }
     if (!refuse) {
       // Design columns of the block on the data; a scaling block's are its
-      // scale functions times its base block's sag (the tied coefficients).
+      // scale functions times its base block's sag (the tied coefficients),
+      // a linked coefficient's are folded into its source in this block (a
+      // link to an earlier block adds no column).
       model::Model one(spec.variables());
       model::Block ob = block;
       ob.offset = 0;
       ob.scales = -1;
+      ob.links.clear();
       one.AddBlock(ob);
       const int size = one.num_coefficients();
       const int base_size = tied ? spec.blocks()[static_cast<std::size_t>(block0.scales)].size : 1;
-      const int m = tied ? size / base_size : size;
+      std::vector<char> linked(static_cast<std::size_t>(size), 0);
+      for (const auto& l : block.links) linked[static_cast<std::size_t>(l.coefficient)] = 1;
+      std::vector<int> col_of;  // column -> coefficient of the block (untied blocks)
+      for (int k = 0; k < size; ++k)
+        if (!linked[static_cast<std::size_t>(k)]) col_of.push_back(k);
+      const int m = tied ? size / base_size : static_cast<int>(col_of.size());
       const double* cb = tied ? spec.coefficients().data() + spec.blocks()[static_cast<std::size_t>(block0.scales)].offset : nullptr;
       Eigen::MatrixXd D(static_cast<Eigen::Index>(rows.size()), m);
       std::vector<double> row(static_cast<std::size_t>(size));
       for (std::size_t r = 0; r < rows.size(); ++r) {
         for (int k = 0; k < nv; ++k) in[static_cast<std::size_t>(k)] = problem.channel(rows[r], chmap[static_cast<std::size_t>(k)]);
         one.DesignRow(in.data(), row.data(), nullptr, ob.axis);
+        for (const auto& l : block.links)
+          if (l.block < 0) row[static_cast<std::size_t>(l.source)] += l.weight * row[static_cast<std::size_t>(l.coefficient)];
         for (int k = 0; k < m; ++k) {
           double v = 0.0;
           if (tied)
             for (int i = 0; i < base_size; ++i) v += row[static_cast<std::size_t>(k * base_size + i)] * cb[i];
           else
-            v = row[static_cast<std::size_t>(k)];
+            v = row[static_cast<std::size_t>(col_of[static_cast<std::size_t>(k)])];
           D(static_cast<Eigen::Index>(r), k) = v;
         }
       }

@@ -152,9 +152,21 @@ Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Line
                            const model::Model& model, int first_block) {
   const int n = lin.num_groups();
   const auto& blocks = model.blocks();
+  // Columns: a block's coefficients in order, but a scaling block's scales
+  // and no linked coefficient (model::Block::links: folded into its source
+  // when that is in these blocks).
+  std::vector<int> col_of(static_cast<std::size_t>(model.num_coefficients()), -1);
   int m = 0;
-  for (std::size_t b = static_cast<std::size_t>(first_block); b < blocks.size(); ++b)
-    m += blocks[b].scales >= 0 ? blocks[b].size / blocks[static_cast<std::size_t>(blocks[b].scales)].size : blocks[b].size;
+  for (std::size_t b = static_cast<std::size_t>(first_block); b < blocks.size(); ++b) {
+    if (blocks[b].scales >= 0) {
+      m += blocks[b].size / blocks[static_cast<std::size_t>(blocks[b].scales)].size;
+      continue;
+    }
+    std::vector<char> linked(static_cast<std::size_t>(blocks[b].size), 0);
+    for (const auto& l : blocks[b].links) linked[static_cast<std::size_t>(l.coefficient)] = 1;
+    for (int k = 0; k < blocks[b].size; ++k)
+      if (!linked[static_cast<std::size_t>(k)]) col_of[static_cast<std::size_t>(blocks[b].offset + k)] = m++;
+  }
   Eigen::MatrixXd K = Eigen::MatrixXd::Zero(lin.J.rows(), m);  // prior rows: 0
   const std::vector<int> chmap = ModelChannelMap(p, model);
   const double* c = model.coefficients().data();
@@ -181,14 +193,22 @@ Eigen::MatrixXd SagColumns(const FitProblem& p, const FitResult& fit, const Line
     int col = 0;
     for (std::size_t b = static_cast<std::size_t>(first_block); b < blocks.size(); ++b) {
       const model::Block& blk = blocks[b];
-      if (blk.axis != model::kAxisSag) {  // P_xy += h: -W R e_axis per unit coefficient
-        const Eigen::Vector3d d = -w.cwiseProduct(R.col(blk.axis));
-        const std::vector<double>& hr = hrow[static_cast<std::size_t>(blk.axis)];
-        for (int k = 0; k < blk.size; ++k) K.block<3, 1>(3 * i, col++) = d * hr[static_cast<std::size_t>(blk.offset + k)];
-        continue;
-      }
       if (blk.scales < 0) {
-        for (int k = 0; k < blk.size; ++k) K.block<3, 1>(3 * i, col++) = dz * row[static_cast<std::size_t>(blk.offset + k)];
+        // Sag: dz per unit coefficient; P_xy += h: -W R e_axis.
+        const bool sag = blk.axis == model::kAxisSag;
+        const Eigen::Vector3d d = sag ? dz : Eigen::Vector3d(-w.cwiseProduct(R.col(blk.axis)));
+        const std::vector<double>& r = sag ? row : hrow[static_cast<std::size_t>(blk.axis)];
+        for (int k = 0; k < blk.size; ++k) {
+          const int a = col_of[static_cast<std::size_t>(blk.offset + k)];
+          if (a < 0) continue;
+          K.block<3, 1>(3 * i, a) = d * r[static_cast<std::size_t>(blk.offset + k)];
+          ++col;
+        }
+        for (const auto& l : blk.links) {
+          const int src = (l.block < 0 ? blk.offset : blocks[static_cast<std::size_t>(l.block)].offset) + l.source;
+          const int a = col_of[static_cast<std::size_t>(src)];
+          if (a >= 0) K.block<3, 1>(3 * i, a) += l.weight * d * r[static_cast<std::size_t>(blk.offset + l.coefficient)];
+        }
         continue;
       }
       const model::Block& base = blocks[static_cast<std::size_t>(blk.scales)];

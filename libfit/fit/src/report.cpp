@@ -41,6 +41,13 @@ json ModelToJson(const model::Model& m) {
     for (int k = 0; k < b.size; ++k) c.push_back(m.coefficients()[static_cast<std::size_t>(b.offset + k)]);
     blocks.push_back({{"name", b.name}, {"compensable", b.compensable}, {"factors", factors}, {"coefficients", c}});
     if (b.axis != model::kAxisSag) blocks.back()["axis"] = b.axis == model::kAxisX ? "x" : "y";
+    if (b.links.empty()) continue;
+    json links = json::array();
+    for (const auto& l : b.links)
+      links.push_back({{"coefficient", l.coefficient},
+                       {"block", l.block < 0 ? b.name : m.blocks()[static_cast<std::size_t>(l.block)].name},
+                       {"source", l.source}, {"weight", l.weight}});
+    blocks.back()["links"] = links;
   }
   return {{"variables", m.variables()}, {"blocks", blocks}, {"coefficients", m.num_coefficients()}};
 }

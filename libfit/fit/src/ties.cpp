@@ -73,6 +73,21 @@ CoefficientTies::CoefficientTies(const model::Model& m) {
     for (int k = 0; k < b.size; ++k) tied[static_cast<std::size_t>(b.offset + k)] = 1;
     tied_.push_back(t);
   }
+  for (const auto& b : m.blocks()) {
+    for (const auto& l : b.links) {
+      const int a = b.offset + l.coefficient;
+      const int src = (l.block < 0 ? b.offset : m.blocks()[static_cast<std::size_t>(l.block)].offset) + l.source;
+      Linked* e = nullptr;
+      for (auto& q : linked_)
+        if (q.ambient == a) e = &q;
+      if (!e) {
+        linked_.push_back({a, {}});
+        e = &linked_.back();
+      }
+      e->terms.emplace_back(src, l.weight);
+      tied[static_cast<std::size_t>(a)] = 1;
+    }
+  }
   for (int a = 0; a < ambient_; ++a)
     if (!tied[static_cast<std::size_t>(a)]) {
       tangent_of_[static_cast<std::size_t>(a)] = static_cast<int>(free_.size());
@@ -106,6 +121,11 @@ Eigen::VectorXd CoefficientTies::Scales(const double* c) const {
 }
 
 void CoefficientTies::Apply(const Eigen::VectorXd& k, double* c) const {
+  for (const auto& l : linked_) {
+    double v = 0.0;
+    for (const auto& [b, w] : l.terms) v += w * c[b];
+    c[l.ambient] = v;
+  }
   for (const auto& t : tied_)
     for (int j = 0; j < t.q; ++j)
       for (int i = 0; i < t.base_size; ++i) c[t.offset + j * t.base_size + i] = k[t.scale_offset + j] * c[t.base_offset + i];
@@ -115,6 +135,8 @@ Eigen::MatrixXd CoefficientTies::PlusJacobian(const double* c) const {
   const int nfree = static_cast<int>(free_.size());
   Eigen::MatrixXd P = Eigen::MatrixXd::Zero(ambient_, tangent_size());
   for (int j = 0; j < nfree; ++j) P(free_[static_cast<std::size_t>(j)], j) = 1.0;
+  for (const auto& l : linked_)
+    for (const auto& [b, w] : l.terms) P(l.ambient, tangent_of_[static_cast<std::size_t>(b)]) += w;
   const Eigen::VectorXd k = Scales(c);
   for (const auto& t : tied_)
     for (int j = 0; j < t.q; ++j)
@@ -134,6 +156,10 @@ void CoefficientTies::FoldTiedRow(const Eigen::VectorXd& k, double* row) const {
         row[t.base_offset + i] += k[t.scale_offset + j] * r;
         r = 0.0;
       }
+  for (const auto& l : linked_) {
+    for (const auto& [b, w] : l.terms) row[b] += w * row[l.ambient];
+    row[l.ambient] = 0.0;
+  }
 }
 
 ceres::Manifold* CoefficientTies::NewManifold() const { return new TiedManifold(*this); }

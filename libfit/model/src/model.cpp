@@ -82,6 +82,21 @@ int Model::AddBlock(Block block) {
       throw std::invalid_argument("model block '" + block.name +
                                   "': a scaling block needs an earlier unscaled sag block and its factors after its own first one");
   }
+  if (block.scales >= 0 && (!block.links.empty() || !blocks_[static_cast<std::size_t>(block.scales)].links.empty()))
+    throw std::invalid_argument("model block '" + block.name + "': a scaling block neither has links nor scales a block with links");
+  for (const Link& l : block.links) {
+    const bool self = l.block < 0;
+    if (!self && l.block >= static_cast<int>(blocks_.size()))
+      throw std::invalid_argument("model block '" + block.name + "': a link's block must be earlier or -1 (this block)");
+    const Block* src = self ? nullptr : &blocks_[static_cast<std::size_t>(l.block)];
+    const long long src_size = self ? size : src->size;
+    if (l.coefficient < 0 || l.coefficient >= size || l.source < 0 || l.source >= src_size || !std::isfinite(l.weight))
+      throw std::invalid_argument("model block '" + block.name + "': a link's coefficient, source or weight is out of range");
+    bool source_linked = false;
+    for (const Link& o : self ? block.links : src->links) source_linked = source_linked || o.coefficient == l.source;
+    if (source_linked || (src && src->scales >= 0))
+      throw std::invalid_argument("model block '" + block.name + "': a link's source must be a free coefficient");
+  }
   if (z_factors > 1) quadratic = false;  // a product of z polynomials may exceed degree 2
   const bool horizontal = block.axis != kAxisSag;
   if (horizontal && (block.axis != kAxisX && block.axis != kAxisY))

@@ -11,6 +11,11 @@
 //                wobble * rho)
 //   lever3d      for T: lever plus the tilt's lateral part, c times
 //                (1, z/zm) in the base frame's X and in Y (Candidate::lateral)
+//   tilt         for T: a rigid tilt of the rail, pitch eb(T) about Y and
+//                roll ea(T) about X through a pivot on the theta axis: sag
+//                eb u - ea v (u, v the lever arms from r0, e), X += eb (z -
+//                z_p), Y -= ea (z - z_p); two tilt functions and the pivot's
+//                height terms are free, the rest linked (Candidate::links)
 // plus the error motions of the axes themselves (x-only powers beyond the
 // paper's x^2, theta's axial runout and wobble) and, for channels other than
 // the axes, the sag scaled by the channel (a payload, a second arm).
@@ -31,6 +36,7 @@
 // stays in the fit (Block::compensable = false) and is not exported.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -50,6 +56,10 @@ struct CandidateOptions {
   bool motion_inputs = false;
   // Channels a controller never knows (besides t_s and derived channels).
   std::vector<std::string> unknown_channels;
+  // The reflector's offsets (contract section 2) from the base fit, for the
+  // rigid tilt's lever arms u, v; NaN: no rigid tilt candidate.
+  double r0_mm = std::numeric_limits<double>::quiet_NaN();
+  double e_mm = std::numeric_limits<double>::quiet_NaN();
   bool IsValid(std::string* error) const;
 };
 
@@ -76,6 +86,16 @@ struct Candidate {
     std::vector<std::pair<std::string, model::Basis>> factors;
   };
   std::vector<Lateral> lateral = {};
+  // Coefficients tied to the main block's (model::Block::links): block 0 is
+  // the main block, k >= 1 its lateral block k - 1; source is a coefficient
+  // of the main block.
+  struct Link {
+    int block = 0;
+    int coefficient = 0;
+    int source = 0;
+    double weight = 0.0;
+  };
+  std::vector<Link> links = {};
 };
 
 // Adds the candidate as one block (compensable flag set), then its lateral

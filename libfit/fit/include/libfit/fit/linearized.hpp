@@ -58,7 +58,9 @@ Linearization Linearize(const FitProblem& problem, const FitResult& fit, const F
 // unit coefficient at the motor z), coefficient order; a scaling block
 // (Block::scales) gives one column per scale function, its base block's sag
 // (model's coefficients) times the function; a horizontal block
-// (model::Block::axis) gives -sqrt(w) W_g R_s e_axis row_g. Rows whose term inputs are not
+// (model::Block::axis) gives -sqrt(w) W_g R_s e_axis row_g; a linked
+// coefficient (Block::links) gives none, its column times the weight is
+// added to its source's (dropped when the source is before first_block). Rows whose term inputs are not
 // finite are NaN. Throws std::invalid_argument if a variable is not a channel.
 Eigen::MatrixXd SagColumns(const FitProblem& problem, const FitResult& fit, const Linearization& lin,
                            const model::Model& model, int first_block = 0);

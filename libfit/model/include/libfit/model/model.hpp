@@ -40,6 +40,17 @@ struct Factor {
   Basis basis;
 };
 
+// A linear tie of one coefficient to coefficients fitted freely (Block::links):
+// c[coefficient] = sum over its links of weight * c_block[source] (block: an
+// earlier block's index, or -1 for this block); one link of weight 0 holds
+// a coefficient at zero.
+struct Link {
+  int coefficient = 0;  // index within the linked block
+  int block = -1;
+  int source = 0;       // index within `block`
+  double weight = 0.0;
+};
+
 struct Block {
   std::string name;              // e.g. "paper", "x^3 bending", "rail(T_mm)"
   std::vector<Factor> factors;   // 1..kMaxFactors; coefficients are row-major, last factor fastest
@@ -58,6 +69,12 @@ struct Block {
   // registration. Such a block is never compensable nor a scaling block, and
   // Evaluate, Forward, SolveMotorZ and the sag's DesignRow do not see it.
   int axis = kAxisSag;
+  // Fit-time structure too: coefficients of this block that are linear
+  // combinations of free ones (a rigid tilt: its lateral part and its lever
+  // about the theta axis follow from one tilt function). Sources are neither
+  // linked nor in a scaling block; a scaling block has no links and scales
+  // no block with links. Evaluation uses the coefficients as they are.
+  std::vector<Link> links = {};
 };
 
 enum class ForwardStatus : int {
