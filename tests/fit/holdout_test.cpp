@@ -149,6 +149,26 @@ TEST(Linearized, JacobianWithLinkedCoefficientsMatchesCentralDifferences) {
   h.links = {{1, first, 4, 0.65}};
   spec.AddBlock(h);
   ExpectJacobianMatches(spec);
+
+  // The screening columns of those blocks (SagColumns, what the diagnosis
+  // tests a candidate with) are the linearisation's columns of their free
+  // coefficients, the linked ones folded in.
+  const auto& c = Shared();
+  FitOptions o;
+  const FitResult f = Fit(c.problem, spec, o);
+  ASSERT_TRUE(f.summary.usable);
+  const Linearization lin = Linearize(c.problem, f, o, WeightMode::kUnit);
+  const Eigen::MatrixXd K = SagColumns(c.problem, f, lin, f.model, first);
+  std::vector<int> cols;
+  for (int k = f.model.blocks()[static_cast<std::size_t>(first)].offset; k < f.model.num_coefficients(); ++k)
+    if (lin.tangent_of_coefficient[static_cast<std::size_t>(k)] >= 0) cols.push_back(lin.coef_offset + lin.tangent_of_coefficient[static_cast<std::size_t>(k)]);
+  ASSERT_EQ(static_cast<int>(cols.size()), 3 + 2);  // tilt: 6 - 3 linked; tilt[x]: 3 - 1
+  ASSERT_EQ(K.cols(), 5);
+  const Eigen::Index rows = 3 * lin.num_groups();
+  for (std::size_t j = 0; j < cols.size(); ++j) {
+    const Eigen::VectorXd a = K.col(static_cast<Eigen::Index>(j)).head(rows), b = lin.J.col(cols[j]).head(rows);
+    EXPECT_LT((a - b).norm(), 1e-9 * (1.0 + b.norm())) << "column " << j;
+  }
 }
 
 // The vertical residual of the linearisation at the solution is the fit's own.

@@ -203,6 +203,44 @@ TEST(FitSim, HoldoutAndRefusals) {
   for (const auto& n : rd.observability.non_identifiable) std::printf("  %s\n", n.c_str());
 }
 
+// Links (model::Block::links) survive the check with their blocks renumbered;
+// a block linked to a refused one is refused, and so is a linked block whose
+// basis would have to be reduced (its links index the full basis).
+TEST(FitSim, IdentifiabilityKeepsAndRenumbersLinks) {
+  const std::uint64_t seed = libfit::test::Seed() + 41;
+  auto c = MakeCase(TestScenario(seed), seed);
+  const double xm = c.problem.x_max_mm, zm = c.problem.z_max_mm;
+  model::Model m = PaperSpec(c.problem);
+  m.AddBlock({"constant in x", {{model::kSlotZ, model::Basis::Power({0, 1}, zm)}}, true, 0, 0});  // 1: refused (gauge)
+  model::Block tilt{"tilt",
+                    {{model::kSlotZ, model::Basis::Power({1}, zm)}, {model::kSlotX, model::Basis::Power({0, 1}, xm)},
+                     {model::kSlotTheta, model::Basis::Fourier(1)}},
+                    true, 0, 0};
+  tilt.links = {{1, -1, 4, 0.2}, {1, -1, 5, 0.01}, {2, -1, 5, 0.2}, {2, -1, 4, -0.01}, {3, -1, 4, 0.0}};
+  m.AddBlock(tilt);  // 2
+  model::Block lat{"tilt[x]", {{model::kSlotZ, model::Basis::Power({1}, zm)}, {model::kSlotTheta, model::Basis::Fourier(1)}},
+                   false, 0, 0};
+  lat.axis = model::kAxisX;
+  lat.links = {{1, 2, 4, 0.65}};
+  m.AddBlock(lat);  // 3
+  model::Block orphan{"orphan", {{model::kSlotX, model::Basis::Power({1, 3}, xm)}}, true, 0, 0};
+  orphan.links = {{0, 1, 1, 1.0}};  // to the refused block
+  m.AddBlock(orphan);
+  model::Block wide{"wide", {{model::kSlotX, model::Basis::Power({3}, xm)}, {model::kSlotTheta, model::Basis::Fourier(3)}}, true, 0, 0};
+  wide.links = {{1, -1, 2, 0.5}};  // Fourier(3) has more functions than the 4 directions
+  m.AddBlock(wide);
+  const ModelCheck mc = CheckIdentifiable(c.problem, m);
+  for (const auto& n : mc.notes) std::printf("note: %s\n", n.c_str());
+  ASSERT_EQ(mc.model.blocks().size(), 3u);
+  EXPECT_EQ(mc.model.blocks()[1].name, "tilt");
+  EXPECT_EQ(mc.model.blocks()[1].links.size(), 5u);
+  EXPECT_EQ(mc.model.blocks()[1].links[0].block, -1);
+  EXPECT_EQ(mc.model.blocks()[2].name, "tilt[x]");
+  ASSERT_EQ(mc.model.blocks()[2].links.size(), 1u);
+  EXPECT_EQ(mc.model.blocks()[2].links[0].block, 1);  // was 2
+  EXPECT_EQ(mc.refused, (std::vector<std::string>{"constant in x", "orphan", "wide"}));
+}
+
 // Stations that both see every direction: leave-one-station-out works, the
 // held-out station's registration fitted with the model fixed.
 TEST(FitSim, StationFoldsRegisterTheHeldOutStation) {

@@ -25,6 +25,7 @@ bool EndsWith(const std::string& s, const std::string& t) {
 
 struct ChannelInfo {
   double lo = 0.0, hi = 0.0;
+  double median = 0.0;         // over the groups
   std::vector<double> levels;  // distinct values
   int num_levels = 0;
   bool integer = true;
@@ -45,6 +46,7 @@ ChannelInfo Info(const fit::FitProblem& p, int c) {
   std::sort(v.begin(), v.end());
   ci.lo = v.front();
   ci.hi = v.back();
+  ci.median = v[v.size() / 2];
   for (double x : v)
     if (!io::IsIntegerValue(x)) ci.integer = false;
   const double tol = theta ? kDirectionTolDeg : std::max(1e-6 * (ci.hi - ci.lo), 1e-9);
@@ -96,7 +98,35 @@ struct Fn {
   // with the sag's x^2 shapes too. Any other harmonic times x^2 is partly
   // in the base block's span, which leaves every hold-out fold singular.
   bool beyond_base = false;
+  // A sensor's function (Anchored): the first factor is Chebyshev T_0..T_n
+  // and T_0's coefficient = sum_k anchor[k-1] c_k, so that f(c_ref) = 0.
+  std::vector<double> anchor = {};
 };
+
+// A sensor's function of degree n, zero at c_ref (its median over the log):
+// T_1..T_n of Chebyshev over [lo, hi] with T_0 linked (Candidate::links).
+// Not c q(c), zero at c = 0: the constant is the stations' offset either way,
+// but a function of a temperature forced through 0 at 0 C is extrapolated
+// over 20 K and exports a large offset (independent thermal 8600: f3(temp_C)
+// gave dz -44.5 mm at 21 C; the runtime's 50 mm cap then left 5.6 mm).
+Fn Anchored(const std::string& ch, const ChannelInfo& ci, int n) {
+  Fn f{"f" + std::to_string(n) + "(" + ch + ")", {{ch, model::Basis::Chebyshev(n + 1, ci.lo, ci.hi)}}, n};
+  std::vector<double> t(static_cast<std::size_t>(n + 1));
+  f.factors.front().second.Evaluate(ci.median, t.data(), nullptr);
+  for (int k = 1; k <= n; ++k) f.anchor.push_back(-t[static_cast<std::size_t>(k)] / t[0]);
+  return f;
+}
+
+// The links that make a candidate built on fn (fn's factor first, then
+// factors of total size m) zero where fn's function is.
+void AddAnchorLinks(const Fn& fn, Candidate* c) {
+  if (fn.anchor.empty()) return;
+  int m = 1;
+  for (std::size_t i = 1; i < c->factors.size(); ++i) m *= c->factors[i].second.size();
+  for (int j = 0; j < m; ++j)
+    for (std::size_t k = 1; k <= fn.anchor.size(); ++k)
+      c->links.push_back({0, j, static_cast<int>(k) * m + j, fn.anchor[k - 1]});
+}
 
 // The measured theta directions, one per direction (a direction at +-180 seen
 // on both sides of the wrap is one), and the Nyquist harmonic N/2 when there
@@ -197,6 +227,10 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       if (q.name == c.name) return;
     out.push_back(std::move(c));
   };
+  auto finish_fn = [&](Candidate c, const Fn& fn) {  // c's factors start with fn's
+    AddAnchorLinks(fn, &c);
+    finish(std::move(c));
+  };
   const int ix = p.FindChannel("x_mm"), ith = p.FindChannel("theta_deg");
   const ChannelInfo xi = Info(p, ix), ti = Info(p, ith), zinfo = Info(p, p.FindChannel("z_mm"));
   const double zm = p.z_max_mm > 0 ? p.z_max_mm : 1.0;
@@ -255,7 +289,11 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       std::set<int> degrees;
       for (int n : {1, 2, 3, 4, 6, 8, 12, 16})
         if (n <= cap) degrees.insert(n);
-      for (int n : degrees) fns.push_back({"f" + std::to_string(n) + "(" + ch + ")", Poly(ch, ci, n), n});
+      // A sensor (an extra channel or its lag) is zero at its median; an
+      // axis, time and a motion state at 0 (home, the start, at rest).
+      const bool sensor = !axis && !time && (!derived || lag);
+      for (int n : degrees)
+        fns.push_back(sensor ? Anchored(ch, ci, n) : Fn{"f" + std::to_string(n) + "(" + ch + ")", Poly(ch, ci, n), n});
     }
     const std::string kind1 = theta ? "runout" : time ? "drift" : direction ? "direction" : axis ? "axis" : lag ? "lag" : "offset";
     std::string adv;
@@ -269,7 +307,7 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       adv = "the error depends on the motion state: approach every pose the same way";
     for (const Fn& fn : fns) {
       // 1: the function alone.
-      finish({fn.label, kind1, {ch}, true, adv, fn.factors});
+      finish_fn({fn.label, kind1, {ch}, true, adv, fn.factors}, fn);
       // (x/xm)^k: bending that varies with the channel. The paper block spans
       // theta and z up to z^2 times (x/xm)^2: those are not offered.
       for (int k : {1, 2, 3}) {
@@ -286,7 +324,7 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
           label = "z^{3.." + std::to_string(fn.size) + "}";
         }
         f.emplace_back("x_mm", model::Basis::Power({k}, xm));
-        finish({label + "*(x/xm)^" + std::to_string(k), "interaction", {ch, "x_mm"}, true, adv, f});
+        finish_fn({label + "*(x/xm)^" + std::to_string(k), "interaction", {ch, "x_mm"}, true, adv, f}, fn);
       }
       // Growth along the column: the channel times z (a temperature, a load
       // on the z carriage), alone and with the fork's x^2.
@@ -294,13 +332,13 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
       if (ch != "z_mm" && (!theta || fn.beyond_base) && zi.num_levels >= 2) {
         Factors f = fn.factors;
         f.emplace_back("z_mm", model::Basis::Power({0, 1}, zm));
-        finish({fn.label + "*(1,z/zm)", "interaction", {ch, "z_mm"}, true, adv, f});
+        finish_fn({fn.label + "*(1,z/zm)", "interaction", {ch, "z_mm"}, true, adv, f}, fn);
         if (xi.num_levels >= 2 && f.size() < static_cast<std::size_t>(model::kMaxFactors)) {
           Factors g = fn.factors;
           g.emplace_back("x_mm", model::Basis::Power({2}, xm));
           g.emplace_back("z_mm", model::Basis::Power({1}, zm));
           if (g.size() <= static_cast<std::size_t>(model::kMaxFactors))
-            finish({fn.label + "*(x/xm)^2*(z/zm)", "interaction", {ch, "x_mm", "z_mm"}, true, adv, g});
+            finish_fn({fn.label + "*(x/xm)^2*(z/zm)", "interaction", {ch, "x_mm", "z_mm"}, true, adv, g}, fn);
         }
       }
       // Lever arms: tilts of the axis or the channel's state times u, v, rho.
@@ -309,7 +347,7 @@ std::vector<Candidate> BuildCandidates(const fit::FitProblem& p, const Candidate
         f.emplace_back("x_mm", model::Basis::Power({0, 1}, xm));
         f.emplace_back("theta_deg", model::Basis::Fourier(1));
         if (f.size() <= static_cast<std::size_t>(model::kMaxFactors))
-          finish({fn.label + "*lever", axis ? "tilt" : "interaction", {ch, "x_mm", "theta_deg"}, true, adv, f});
+          finish_fn({fn.label + "*lever", axis ? "tilt" : "interaction", {ch, "x_mm", "theta_deg"}, true, adv, f}, fn);
         // The rail's roll and pitch about a pivot below the carriage also
         // move the reflector by tilt(T) times its height (1, z/zm), in X and Y.
         if (ch == "T_mm" && zinfo.num_levels >= 2 && f.size() <= static_cast<std::size_t>(model::kMaxFactors)) {

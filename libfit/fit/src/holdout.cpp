@@ -229,7 +229,10 @@ HoldoutResult LinearCrossValidate(const FitProblem& problem, const Linearization
     if (not_exported)
       for (int k : *not_exported) {
         const int t = lin.tangent_of_coefficient[static_cast<std::size_t>(k)];
-        if (t < 0) continue;  // tied (a scaling block): not a nuisance
+        // Tied (a scaling block) or linked (Block::links): carried by its
+        // source's column, which stays when the source is exported (a rigid
+        // tilt's lateral z terms follow its compensable tilt functions).
+        if (t < 0) continue;
         const int col = lin.coef_offset + t;  // r(c = 0) = r(c) - dr/dc c (linear in c)
         ef -= Jf.col(col) * (lin.coefficients[k] + delta[col]);
       }

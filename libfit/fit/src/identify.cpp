@@ -145,7 +145,9 @@ ModelCheck CheckIdentifiable(const FitProblem& problem, const model::Model& spec
       // Design columns of the block on the data; a scaling block's are its
       // scale functions times its base block's sag (the tied coefficients),
       // a linked coefficient's are folded into its source in this block (a
-      // link to an earlier block adds no column).
+      // link to an earlier block adds no column: the check is conservative
+      // for a family such as the rigid tilt, whose lateral part also carries
+      // the earlier block's tilt functions).
       model::Model one(spec.variables());
       model::Block ob = block;
       ob.offset = 0;

@@ -15,13 +15,18 @@
 //                roll ea(T) about X through a pivot on the theta axis: sag
 //                eb u - ea v (u, v the lever arms from r0, e), X += eb (z -
 //                z_p), Y -= ea (z - z_p); two tilt functions and the pivot's
-//                height terms are free, the rest linked (Candidate::links)
+//                height terms and the sag's s(T) are free, the (x/xm) term
+//                of s held at zero, the rest linked (Candidate::links)
 // plus the error motions of the axes themselves (x-only powers beyond the
 // paper's x^2, theta's axial runout and wobble) and, for channels other than
 // the axes, the sag scaled by the channel (a payload, a second arm).
-// Functions of c are polynomials without a constant (c q(c), q Chebyshev) or
-// the levels of a categorical channel beyond the first: a constant is the
-// stations' vertical offset (gauge). Shapes that the paper's block already
+// Functions of c are polynomials without a constant or the levels of a
+// categorical channel beyond the first: a constant is the stations' vertical
+// offset (gauge). For an axis, time and a motion state, c q(c) (q Chebyshev),
+// zero at c = 0; for a sensor (an extra channel, its lag), Chebyshev T_0..T_n
+// over the log's range with T_0 linked so that it is zero at the channel's
+// median (Candidate::links): forced through 0 at 0 C, a function of a
+// temperature would be extrapolated over 20 K into a large exported offset. Shapes that the paper's block already
 // spans (theta or z with (x/xm)^2 up to z^2) are not offered; with 5 or more
 // directions, what the base block lacks of them at the measured directions
 // is (CompletionCandidates).
