@@ -232,7 +232,7 @@ int Run(const Args& a) {
   verdict_options.coverage_limit_mm = a.max_dz_sigma_mm;
   verdict_options.max_x_extrapolation = a.max_x_extrapolation;
   const libfit::diag::Verdict verdict =
-      libfit::diag::MakeVerdict(problem, ri.final_fit, noise, po.fit, advice, verdict_options);
+      libfit::diag::MakeVerdict(problem, ri.final_fit, noise, po.fit, advice, verdict_options, dr.rivals);
   ri.noise = &noise;
   ri.verdict = libfit::diag::ToJson(verdict);
   ri.exported_holdout = &verdict.exported_holdout;

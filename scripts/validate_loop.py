@@ -179,6 +179,8 @@ def one(gen, name, expected, also, expected_verdict, flags, seed, deflect, work)
     rec["max_dz_sigma_mm"] = cov.get("max_dz_sigma_mm")
     rec["determined"] = cov.get("determined", True)
     rec["x_reach"] = cov.get("x_reach")
+    rec["rival"] = cov.get("rival")
+    rec["max_abs_dz"] = cov.get("max_abs_dz")
     rec["after"] = truth_eval(gen, deflect, comp, truth)
     cb, rb = os.path.join(work, "cb.json"), os.path.join(work, "rb.json")
     p, _ = run([deflect, "fit", log, "--out", cb, "--report", rb, "--quiet", "--no-diagnose"])
@@ -196,6 +198,21 @@ def reach(r):
     if isinstance(lim, (int, float)) and e is None and x:
         return ", x reach: a direction not measured in x"  # an infinite ratio is null in the JSON
     return f", x reach {e:.1f}x" if isinstance(e, (int, float)) and isinstance(lim, (int, float)) and e > lim else ""
+
+
+def why_not(r):
+    """What flags a run not determined, beyond the dz sigma: the x reach, a rival, the runtime cap."""
+    out = reach(r)
+    rv = r.get("rival") or {}
+    if rv:
+        out += f", rival {rv.get('rival')} differs by {fmt(rv.get('max_diff_mm'))}"
+    cap = r.get("max_abs_dz") or {}
+    m, c = cap.get("mm"), cap.get("cap_mm")
+    if not isinstance(m, (int, float)) and cap:
+        out += ", dz does not evaluate"
+    elif isinstance(m, (int, float)) and isinstance(c, (int, float)) and m > c:
+        out += f", dz {m:.1f} mm beyond the {c:g} mm cap"
+    return out
 
 
 def fmt(v, d=4):
@@ -219,7 +236,7 @@ def markdown(recs, title):
             eff += " (known miss)"
         out.append(f"| {r['generator']} | {r['scenario']} | {r['seed']} | {eff} | {'yes' if r['found'] and not r['wrong'] else 'no'} | "
                    f"{fmt(b.get('work_max_mm'))} / {fmt(b.get('work_rms_mm'))} | {fmt(a.get('work_max_mm'))} / {fmt(a.get('work_rms_mm'))} | "
-                   f"{fmt(a.get('between_max_mm'))} | {land} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}){'' if r.get('determined', True) else ', not determined: dz sigma ' + fmt(r.get('max_dz_sigma_mm')) + reach(r)} | {r['fit_s']} |")
+                   f"{fmt(a.get('between_max_mm'))} | {land} | {r.get('verdict')} ({fmt(r.get('ratio'), 2)}){'' if r.get('determined', True) else ', not determined: dz sigma ' + fmt(r.get('max_dz_sigma_mm')) + why_not(r)} | {r['fit_s']} |")
     return "\n".join(out) + "\n"
 
 

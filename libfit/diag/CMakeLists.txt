@@ -8,5 +8,5 @@ add_library(libfit_diag ${LIBFIT_DIAG_SOURCES})
 add_library(libfit::diag ALIAS libfit_diag)
 target_include_directories(libfit_diag PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(libfit_diag PUBLIC libfit::fit libfit::model libfit::io Eigen3::Eigen nlohmann_json::nlohmann_json
-                      PRIVATE Boost::headers)
+                      PRIVATE Boost::headers libfit::runtime)
 libfit_warnings(libfit_diag)

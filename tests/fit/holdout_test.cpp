@@ -11,6 +11,7 @@
 #include "libfit/fit/identify.hpp"
 #include "libfit/fit/linearized.hpp"
 #include "libfit/model/kinematics.hpp"
+#include "horizontal.hpp"
 #include "refit_holdout.hpp"
 #include "sim_case.hpp"
 #include "sweep.hpp"
@@ -73,16 +74,8 @@ Eigen::Vector3d Residual(const FitProblem& p, const FitResult& f, int g, const E
   model::ReflectorPosition(gr.T_mm, gr.x_mm, std::cos(th), std::sin(th), gr.z_mm, r0, e, sag, P.data());
   // A horizontal block moves P along its axis by its value, evaluated here as
   // the same block would be as a sag (not through the fit's HorizontalOf).
-  for (const auto& b : m.blocks()) {
-    if (b.axis == model::kAxisSag) continue;
-    model::Model one(m.variables());
-    model::Block v = b;
-    v.axis = model::kAxisSag;
-    v.links.clear();  // its coefficients are copied as they are
-    one.AddBlock(v);
-    for (int k = 0; k < b.size; ++k) one.coefficients()[static_cast<std::size_t>(k)] = m.coefficients()[static_cast<std::size_t>(b.offset + k)];
-    P[b.axis] += one.Evaluate(in.data());
-  }
+  for (const auto& b : m.blocks())
+    if (b.axis != model::kAxisSag) P[b.axis] += libfit::test::HorizontalAsSag(m, b, in.data());
   return (gr.mean_mm - R * P - t).cwiseQuotient(gr.sigma_mm);
 }
 

@@ -9,6 +9,7 @@
 #include "libfit/fit/holdout.hpp"
 #include "libfit/fit/identify.hpp"
 #include "libfit/model/paper.hpp"
+#include "horizontal.hpp"
 #include "sim_case.hpp"
 #include "sweep.hpp"
 
@@ -299,15 +300,8 @@ double FittedHorizontal(const FitProblem& p, const FitResult& f, int g, int axis
   std::vector<double> in(chmap.size());
   for (std::size_t k = 0; k < chmap.size(); ++k) in[k] = p.channel(g, chmap[k]);
   double h = 0.0;
-  for (const auto& b : f.model.blocks()) {
-    if (b.axis != axis) continue;
-    model::Model one(f.model.variables());
-    model::Block v = b;
-    v.axis = model::kAxisSag;
-    one.AddBlock(v);
-    for (int k = 0; k < b.size; ++k) one.coefficients()[static_cast<std::size_t>(k)] = f.model.coefficients()[static_cast<std::size_t>(b.offset + k)];
-    h += one.Evaluate(in.data());
-  }
+  for (const auto& b : f.model.blocks())
+    if (b.axis == axis) h += libfit::test::HorizontalAsSag(f.model, b, in.data());
   return h;
 }
 

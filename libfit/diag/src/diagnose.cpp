@@ -197,6 +197,9 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
     return fail("majority_relative_improvement must be in (0, 1]");
   if (!(max_downweighted_fraction >= 0.0 && max_downweighted_fraction <= 1.0))
     return fail("max_downweighted_fraction must be in [0, 1]");
+  if (!(rival_max_z >= 0.0)) return fail("rival_max_z must be >= 0");
+  if (!(rival_max_extra_floors >= 0.0)) return fail("rival_max_extra_floors must be >= 0");
+  if (max_rivals_per_effect < 0) return fail("max_rivals_per_effect must be >= 0");
   return true;
 }
 
@@ -262,7 +265,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       {"residual", "vertical residual per dwell group (measured - predicted height, mm; + = fork higher than the model)"},
       {"units", "dwell groups are the units of the fit; sweeps (runs of groups at one station, theta, z, T) of the standard errors"},
       {"screen", "the fit linearised at its solution; each candidate's 3-D design columns, with every fit parameter projected out, regressed on the whitened residual; F statistic"},
-      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors (or, dominant structure, explains >= dominant_explained_floors noise floors and lowers it by dominant_relative_improvement, or majority_explained_floors and majority_relative_improvement); among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients"}};
+      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors (or, dominant structure, explains >= dominant_explained_floors noise floors and lowers it by dominant_relative_improvement, or majority_explained_floors and majority_relative_improvement); among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients; the rival of an added effect: an accepted candidate of another cause (not t_s, station) worse by fewer than rival_max_z standard errors and by at most rival_max_extra_floors noise floors of hold-out rms, refitted in its place (verdict.coverage.rival)"}};
   dj["options"] = {{"max_effects", o.max_effects}, {"holdouts_per_round", o.holdouts_per_round},
                    {"screen_p_max", o.screen_p_max}, {"min_explained_floor", o.min_explained_floor},
                    {"min_explained_rms_mm", o.min_explained_rms_mm},
@@ -272,6 +275,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
                    {"majority_explained_floors", o.majority_explained_floors},
                    {"majority_relative_improvement", o.majority_relative_improvement},
                    {"max_downweighted_fraction", o.max_downweighted_fraction},
+                   {"rival_max_z", o.rival_max_z}, {"rival_max_extra_floors", o.rival_max_extra_floors}, {"max_rivals_per_effect", o.max_rivals_per_effect},
                    {"motion_inputs", o.candidates.motion_inputs}, {"holdout_folds", fit::ToString(baseline.holdout.kind)}};
   if (!baseline.fit.summary.usable || !std::isfinite(baseline.holdout.rms_mm)) {
     dj["status"] = "skipped: the baseline fit has no usable hold-out";
@@ -427,6 +431,25 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     }
     const CandidateHoldout& hc = hs[static_cast<std::size_t>(chosen)];
     const Candidate& c = cands[static_cast<std::size_t>(hc.candidate)];
+    // Its strongest rivals: a cause in another channel (a lag of the same
+    // sensor is the same one) not rejected against it by the hold-out. Not
+    // the session's time or the station: the selection already ranks those
+    // below a compensable cause, and they do not recur in operation.
+    auto root = [](const std::string& ch) { return ch.substr(0, ch.find(":lag")); };
+    std::vector<std::pair<double, int>> rivals;  // (z, index in hs), strongest first below
+    for (std::size_t k = 0; k < hs.size() && o.rival_max_z > 0.0; ++k) {
+      const Candidate& cr = cands[static_cast<std::size_t>(hs[k].candidate)];
+      if (!hs[k].accepted || static_cast<int>(k) == chosen || cr.channels.empty() || c.channels.empty()) continue;
+      const std::string cause = root(cr.channels.front());
+      if (cause == root(c.channels.front()) || cause == "t_s" || cause == "station") continue;
+      const double extra = hs[k].holdout_rms_mm * hs[k].holdout_rms_mm - hc.holdout_rms_mm * hc.holdout_rms_mm;
+      if (!(extra <= std::pow(o.rival_max_extra_floors * floor, 2))) continue;
+      const fit::HoldoutDifference d = fit::CompareHoldouts(p, hs[k].vertical_mm, hc.vertical_mm);
+      const double z = d.se_mm2 > 0 ? d.diff_mm2 / d.se_mm2 : (d.diff_mm2 > 0 ? INFINITY : -INFINITY);
+      if (z < o.rival_max_z) rivals.emplace_back(z, static_cast<int>(k));
+    }
+    std::sort(rivals.begin(), rivals.end());
+    if (static_cast<int>(rivals.size()) > o.max_rivals_per_effect) rivals.resize(static_cast<std::size_t>(o.max_rivals_per_effect));
     used[static_cast<std::size_t>(hc.candidate)] = 1;
     fit::ModelFit m;
     try {
@@ -454,6 +477,17 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     for (const auto& s : sc)
       if (s.candidate == hc.candidate) e.screen = s;
     e.profile = Profile(p, InSampleVertical(current), p.FindChannel(c.channels.front()), o.profile);
+    for (const auto& [z, k] : rivals) {
+      const CandidateHoldout& hr = hs[static_cast<std::size_t>(k)];
+      RivalFit rf;
+      rf.effect = c.name;
+      rf.candidate = cands[static_cast<std::size_t>(hr.candidate)];
+      rf.holdout_rms_mm = hr.holdout_rms_mm;
+      rf.chosen_holdout_rms_mm = hc.holdout_rms_mm;
+      rf.z = z;
+      rf.extra_rms_mm = std::sqrt(std::max(0.0, hr.holdout_rms_mm * hr.holdout_rms_mm - hc.holdout_rms_mm * hc.holdout_rms_mm));
+      out.rivals.push_back(std::move(rf));
+    }
     rj["result"] = "added '" + c.name + "'" + (chosen != best ? " (within one standard error of '" + cands[static_cast<std::size_t>(hb.candidate)].name + "', preferred)" : std::string());
     rounds.push_back(rj);
     out.effects.push_back(e);
@@ -474,6 +508,51 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     out.final_fit = fin.fit.summary.usable ? fin : current;
     out.final_fit.name = name;
   }
+  // A rival added as an effect of its own later is in the model: not a rival.
+  out.rivals.erase(std::remove_if(out.rivals.begin(), out.rivals.end(),
+                                  [&](const RivalFit& rf) {
+                                    return std::any_of(out.effects.begin(), out.effects.end(), [&](const EffectResult& e) {
+                                      return e.candidate.name == rf.candidate.name;
+                                    });
+                                  }),
+                   out.rivals.end());
+  // Each rival refitted in place of its effect, the effects after it kept:
+  // what the log says the robot does had the diagnosis chosen the rival. No
+  // hold-out: the verdict compares the two fits' predictions. Not usable
+  // (and not compared) when the swapped model does not fit or loses a block.
+  for (RivalFit& rf : out.rivals) {
+    rf.fit.fit.summary.usable = false;
+    rf.fit.name = baseline.name;
+    std::vector<const Candidate*> kept;
+    try {
+      model::Model spec = baseline.fit.model;
+      for (const auto& e : out.effects) {
+        const Candidate& c = e.candidate.name == rf.effect ? rf.candidate : e.candidate;
+        spec = WithCandidate(spec, c);
+        rf.fit.name += "+" + c.kind;
+        kept.push_back(&c);
+      }
+      const fit::ModelCheck check = fit::CheckIdentifiable(p, spec);
+      rf.fit.spec = check.model;
+      rf.fit.notes = check.notes;
+      rf.fit.fit = fit::Fit(p, rf.fit.spec, trial.fit, &out.final_fit.fit);
+    } catch (const std::invalid_argument&) {
+      rf.fit.fit.summary.usable = false;
+      continue;
+    }
+    bool complete = true;
+    for (const Candidate* c : kept) {
+      complete = complete && HasBlock(rf.fit.spec, c->name);
+      for (const auto& l : c->lateral) complete = complete && HasBlock(rf.fit.spec, LateralBlockName(*c, l));
+    }
+    if (!complete) rf.fit.fit.summary.usable = false;
+  }
+  json rv = json::array();
+  for (const RivalFit& rf : out.rivals)
+    rv.push_back({{"effect", rf.effect}, {"rival", rf.candidate.name}, {"channels", rf.candidate.channels},
+                  {"holdout_rms_mm", Num(rf.holdout_rms_mm)}, {"chosen_holdout_rms_mm", Num(rf.chosen_holdout_rms_mm)},
+                  {"z", Num(rf.z)}, {"extra_rms_mm", Num(rf.extra_rms_mm)}, {"refit_usable", rf.fit.fit.summary.usable}});
+  dj["rivals"] = rv;
   json advice = json::array();
   for (const EffectResult& e : out.effects) {
     json j = {{"name", e.candidate.name}, {"channels", e.candidate.channels}, {"compensable", e.candidate.compensable},

@@ -15,6 +15,7 @@
 #include "libfit/fit/identify.hpp"
 #include "libfit/fit/linearized.hpp"
 #include "libfit/model/kinematics.hpp"
+#include "libfit/runtime/compensator.hpp"
 
 namespace libfit::diag {
 namespace {
@@ -36,61 +37,155 @@ std::string Mm(double v) {
   return b;
 }
 
+// The envelope grid of the coverage and of the rivals' comparison: z and x
+// over their measured ranges (levels x levels) at every measured direction
+// (wrapped, fit::kDirectionTolDeg apart), every channel at its mean over the
+// fit's active groups, then each one of `moved` (problem channel indices) at
+// the two ends of its measured range (a term in a sensor the grid holds
+// still cannot show); and the gauge over its points: a constant and a
+// plane in base-frame X, Y, which a tracker registered per station cannot
+// see and the controller's taught poses absorb (truth_eval removes the same).
+struct Grid {
+  struct Pt {
+    double z_mm, x_mm, theta_deg;
+    int channel;   // problem channel moved to `value`, -1: all at their mean
+    double value;
+  };
+  bool ok = false;
+  std::vector<double> thetas;      // measured directions (deg)
+  std::vector<double> reach_x_mm;  // per direction: its largest measured x (-inf: none)
+  std::vector<int> direction;      // per group: its index in thetas (-1: not active)
+  std::vector<double> mean;        // per problem channel: its mean over the active groups where finite
+  std::vector<Pt> pts;
+  Eigen::MatrixXd gauge;           // pts x 3, orthonormal columns
+};
+
+bool ActiveGroup(const fit::FitResult& fit, int g) {
+  return g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active;
+}
+
+bool FiniteRange(const fit::FitProblem& p, const std::string& name, std::pair<double, double>* r) {
+  const auto it = p.ranges.find(name);
+  if (it == p.ranges.end()) return false;
+  *r = it->second;
+  return std::isfinite(r->first) && std::isfinite(r->second);
+}
+
+Grid MakeGrid(const fit::FitProblem& p, const fit::FitResult& fit, const std::vector<int>& moved, int levels) {
+  Grid grid;
+  std::pair<double, double> zr, xr;
+  if (!FiniteRange(p, "z_mm", &zr) || !FiniteRange(p, "x_mm", &xr)) return grid;
+  const std::size_t nc = p.channel_names.size();
+  grid.mean.assign(nc, 0.0);
+  std::vector<int> count(nc, 0);
+  const int ix = p.FindChannel("x_mm");
+  int used = 0;
+  grid.direction.assign(static_cast<std::size_t>(p.num_groups()), -1);
+  for (int g = 0; g < p.num_groups(); ++g) {
+    if (!ActiveGroup(fit, g)) continue;
+    const double th = model::WrapDeg(p.groups[static_cast<std::size_t>(g)].theta_deg);
+    auto it = std::find_if(grid.thetas.begin(), grid.thetas.end(),
+                           [&](double t) { return std::abs(model::WrapDeg(t - th)) <= fit::kDirectionTolDeg; });
+    if (it == grid.thetas.end()) {
+      grid.thetas.push_back(th);
+      grid.reach_x_mm.push_back(-std::numeric_limits<double>::infinity());
+      it = grid.thetas.end() - 1;
+    }
+    grid.direction[static_cast<std::size_t>(g)] = static_cast<int>(it - grid.thetas.begin());
+    if (ix >= 0) {
+      double& r = grid.reach_x_mm[static_cast<std::size_t>(it - grid.thetas.begin())];
+      r = std::max(r, p.channel(g, ix));
+    }
+    for (std::size_t k = 0; k < nc; ++k)
+      if (const double v = p.channel(g, static_cast<int>(k)); std::isfinite(v)) grid.mean[k] += v, ++count[k];
+    ++used;
+  }
+  if (used == 0) return grid;
+  // A channel missing from some groups (a sensor of one log only) averages
+  // over the others; one missing everywhere is NaN.
+  for (std::size_t k = 0; k < nc; ++k) grid.mean[k] = count[k] > 0 ? grid.mean[k] / count[k] : kNaN;
+  std::vector<std::pair<int, double>> moves = {{-1, 0.0}};
+  for (int k : moved) {
+    std::pair<double, double> r;
+    if (FiniteRange(p, p.channel_names[static_cast<std::size_t>(k)], &r) && r.second > r.first) {
+      moves.emplace_back(k, r.first);
+      moves.emplace_back(k, r.second);
+    }
+  }
+  for (const auto& [channel, value] : moves)
+    for (double th : grid.thetas)
+      for (int i = 0; i < levels; ++i)
+        for (int j = 0; j < levels; ++j)
+          grid.pts.push_back({zr.first + (zr.second - zr.first) * i / (levels - 1),
+                              xr.first + (xr.second - xr.first) * j / (levels - 1), th, channel, value});
+  // T (mm) for the base-frame X of the gauge: the T_mm channel's mean when
+  // the log has one.
+  double T_mean_mm = 0.0;
+  if (const int ti = p.FindChannel("T_mm"); ti >= 0) {
+    int nt = 0;
+    for (int g = 0; g < p.num_groups(); ++g) {
+      const double v = p.channel(g, ti);
+      if (std::isfinite(v)) T_mean_mm += v, ++nt;
+    }
+    T_mean_mm = nt > 0 ? T_mean_mm / nt : 0.0;
+  }
+  const Eigen::Index np = static_cast<Eigen::Index>(grid.pts.size());
+  Eigen::MatrixXd B(np, 3);
+  for (Eigen::Index r = 0; r < np; ++r) {
+    const Grid::Pt& q = grid.pts[static_cast<std::size_t>(r)];
+    const double a = q.theta_deg * (3.14159265358979323846 / 180.0);
+    double P[3];
+    model::ReflectorPosition(T_mean_mm, q.x_mm, std::cos(a), std::sin(a), q.z_mm, fit.r0_mm, fit.e_mm, 0.0, P);
+    B(r, 0) = 1.0;
+    B(r, 1) = P[0] * 1e-3;  // m: keeps the columns' scales comparable
+    B(r, 2) = P[1] * 1e-3;
+  }
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(B);
+  grid.gauge = qr.householderQ() * Eigen::MatrixXd::Identity(np, 3);
+  grid.ok = np > 0;
+  return grid;
+}
+
+// A model's inputs at a grid point (its variables in slot order; `chan`:
+// each slot's problem channel, -1 for none).
+void GridInputs(const Grid& grid, const Grid::Pt& q, const std::vector<int>& chan, std::vector<double>* in) {
+  in->assign(chan.size(), 0.0);
+  for (std::size_t k = model::kSlotTheta + 1; k < chan.size(); ++k)
+    if (chan[k] >= 0) (*in)[k] = chan[k] == q.channel ? q.value : grid.mean[static_cast<std::size_t>(chan[k])];
+  (*in)[model::kSlotZ] = q.z_mm;
+  (*in)[model::kSlotX] = q.x_mm;
+  (*in)[model::kSlotTheta] = q.theta_deg;
+}
+
+std::vector<int> ChannelsOf(const fit::FitProblem& p, const model::Model& m) {
+  std::vector<int> chan;
+  for (const auto& v : m.variables()) chan.push_back(p.FindChannel(v));
+  return chan;
+}
+
 Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, int levels) {
   Coverage c;
   const model::Model& m = fit.model;
   const int n = m.num_coefficients();
   if (fit.coefficient_covariance.rows() != n || n == 0) return c;
-  auto range = [&](const char* name, std::pair<double, double>* r) {
-    const auto it = p.ranges.find(name);
-    if (it == p.ranges.end()) return false;
-    *r = it->second;
-    return std::isfinite(r->first) && std::isfinite(r->second);
-  };
-  std::pair<double, double> zr, xr;
-  if (!range("z_mm", &zr) || !range("x_mm", &xr)) return c;
-  // Measured directions (wrapped, fit::kDirectionTolDeg apart) and the mean of every other slot.
-  std::vector<double> thetas;
-  const int nv = m.num_variables();
-  std::vector<double> mean(static_cast<std::size_t>(nv), 0.0);
-  std::vector<int> chan(static_cast<std::size_t>(nv), -1);
-  for (int k = 0; k < nv; ++k) chan[static_cast<std::size_t>(k)] = p.FindChannel(m.variables()[static_cast<std::size_t>(k)]);
-  int used = 0;
-  std::vector<double> reach;  // per direction: its largest measured x (mm)
-  const int ix = p.FindChannel("x_mm");
-  for (int g = 0; g < p.num_groups(); ++g) {
-    if (!(g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active)) continue;
-    const double th = model::WrapDeg(p.groups[static_cast<std::size_t>(g)].theta_deg);
-    auto it = std::find_if(thetas.begin(), thetas.end(),
-                           [&](double t) { return std::abs(model::WrapDeg(t - th)) <= fit::kDirectionTolDeg; });
-    if (it == thetas.end()) {
-      thetas.push_back(th);
-      reach.push_back(-std::numeric_limits<double>::infinity());
-      it = thetas.end() - 1;
-    }
-    if (ix >= 0) {
-      double& r = reach[static_cast<std::size_t>(it - thetas.begin())];
-      r = std::max(r, p.channel(g, ix));
-    }
-    for (int k = model::kSlotTheta + 1; k < nv; ++k)
-      if (chan[static_cast<std::size_t>(k)] >= 0)
-        mean[static_cast<std::size_t>(k)] += p.channels[static_cast<std::size_t>(g) * p.channel_names.size() +
-                                                        static_cast<std::size_t>(chan[static_cast<std::size_t>(k)])];
-    ++used;
-  }
-  if (used == 0) return c;
-  for (double& v : mean) v /= used;
+  const std::vector<int> chan = ChannelsOf(p, m);
+  std::vector<int> moved;
+  for (std::size_t k = model::kSlotTheta + 1; k < chan.size(); ++k)
+    if (chan[k] >= 0) moved.push_back(chan[k]);
+  const Grid grid = MakeGrid(p, fit, moved, levels);
+  if (!grid.ok) return c;
+  const std::vector<double>& thetas = grid.thetas;
   // The direction measured least far in x, against the envelope's x max.
-  c.x_envelope_max_mm = xr.second;
+  const double x_max_mm = p.ranges.at("x_mm").second;
+  c.x_envelope_max_mm = x_max_mm;
   for (std::size_t k = 0; k < thetas.size(); ++k) {
     // A direction measured only at x <= 0 (or at no finite x) reaches nothing.
-    const double e = !(xr.second > 0.0) ? 1.0
-                     : reach[k] > 0.0   ? xr.second / reach[k]
-                                        : std::numeric_limits<double>::infinity();
+    const double reach = grid.reach_x_mm[k];
+    const double e = !(x_max_mm > 0.0) ? 1.0 : reach > 0.0 ? x_max_mm / reach : std::numeric_limits<double>::infinity();
     if (k == 0 || e > c.x_extrapolation) {
       c.x_extrapolation = e;
       c.x_extrapolation_theta_deg = thetas[k];
-      c.x_measured_max_mm = std::isfinite(reach[k]) ? reach[k] : 0.0;
+      c.x_measured_max_mm = std::isfinite(reach) ? reach : 0.0;
     }
   }
   const std::size_t nb = m.blocks().size();
@@ -110,13 +205,12 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   for (int k : categorical) {
     std::map<double, std::set<std::size_t>> seen;  // level -> directions (thetas index)
     for (int g = 0; g < p.num_groups(); ++g) {
-      if (!(g < static_cast<int>(fit.residuals.size()) && fit.residuals[static_cast<std::size_t>(g)].active)) continue;
+      const int t = grid.direction[static_cast<std::size_t>(g)];
+      if (t < 0) continue;  // not active
       const double v = p.channel(g, chan[static_cast<std::size_t>(k)]);
       if (!std::isfinite(v)) continue;
       const double level = std::round(v);  // the indicator's level (Basis::Indicator: round(v) == level)
-      const double th = model::WrapDeg(p.groups[static_cast<std::size_t>(g)].theta_deg);
-      for (std::size_t t = 0; t < thetas.size(); ++t)
-        if (std::abs(model::WrapDeg(thetas[t] - th)) <= fit::kDirectionTolDeg) seen[level].insert(t);
+      seen[level].insert(static_cast<std::size_t>(t));
     }
     for (const auto& [level, dirs] : seen) {
       if (dirs.size() == thetas.size()) continue;
@@ -130,66 +224,27 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
     }
     if (!c.level_channel.empty()) break;
   }
-  // T (mm) for the base-frame X of the gauge: the T_mm channel's mean when
-  // the log has one.
-  double T_mean_mm = 0.0;
-  if (const int ti = p.FindChannel("T_mm"); ti >= 0) {
-    int nt = 0;
-    for (int g = 0; g < p.num_groups(); ++g) {
-      const double v = p.channels[static_cast<std::size_t>(g) * p.channel_names.size() + static_cast<std::size_t>(ti)];
-      if (std::isfinite(v)) T_mean_mm += v, ++nt;
-    }
-    T_mean_mm = nt > 0 ? T_mean_mm / nt : 0.0;
-  }
-  // Every other channel at its mean, then one at a time at the ends of its
-  // measured range: a term in a sensor the grid holds still cannot show.
-  struct Pt {
-    double z_mm, x_mm, theta_deg;
-    int slot;      // channel slot moved to `value`, -1: all at their mean
-    double value;
-  };
-  std::vector<std::pair<int, double>> moves = {{-1, 0.0}};
-  for (int k = model::kSlotTheta + 1; k < nv; ++k) {
-    std::pair<double, double> r;
-    if (chan[static_cast<std::size_t>(k)] >= 0 && range(m.variables()[static_cast<std::size_t>(k)].c_str(), &r) &&
-        r.second > r.first) {
-      moves.emplace_back(k, r.first);
-      moves.emplace_back(k, r.second);
-    }
-  }
-  std::vector<Pt> pts;
-  for (const auto& [slot, value] : moves)
-    for (double th : thetas)
-      for (int i = 0; i < levels; ++i)
-        for (int j = 0; j < levels; ++j)
-          pts.push_back({zr.first + (zr.second - zr.first) * i / (levels - 1),
-                         xr.first + (xr.second - xr.first) * j / (levels - 1), th, slot, value});
-  const Eigen::Index np = static_cast<Eigen::Index>(pts.size());
-  Eigen::MatrixXd G(np, n), B(np, 3);
+  const Eigen::Index np = static_cast<Eigen::Index>(grid.pts.size());
+  Eigen::MatrixXd G(np, n);
   Eigen::VectorXd row(n);
-  std::vector<double> in = mean;
+  std::vector<double> in;
   for (Eigen::Index r = 0; r < np; ++r) {
-    const Pt& q = pts[static_cast<std::size_t>(r)];
-    in[model::kSlotZ] = q.z_mm;
-    in[model::kSlotX] = q.x_mm;
-    in[model::kSlotTheta] = q.theta_deg;
-    if (q.slot >= 0) in[static_cast<std::size_t>(q.slot)] = q.value;
+    const Grid::Pt& q = grid.pts[static_cast<std::size_t>(r)];
+    GridInputs(grid, q, chan, &in);
     m.DesignRow(in.data(), row.data(), mask.get());
-    if (q.slot >= 0) in[static_cast<std::size_t>(q.slot)] = mean[static_cast<std::size_t>(q.slot)];
     G.row(r) = row.transpose();
-    const double a = q.theta_deg * (3.14159265358979323846 / 180.0);
-    double P[3];
-    model::ReflectorPosition(T_mean_mm, q.x_mm, std::cos(a), std::sin(a), q.z_mm, fit.r0_mm, fit.e_mm, 0.0, P);
-    B(r, 0) = 1.0;
-    B(r, 1) = P[0] * 1e-3;  // m: keeps the columns' scales comparable
-    B(r, 2) = P[1] * 1e-3;
+    const double dz = std::abs(m.EvaluateCompensable(in.data()));
+    if (!(dz <= c.max_abs_dz_mm) && std::isfinite(c.max_abs_dz_mm)) {  // the first non-finite one stays
+      c.max_abs_dz_mm = std::isfinite(dz) ? dz : std::numeric_limits<double>::infinity();
+      c.max_abs_dz_z_mm = q.z_mm;
+      c.max_abs_dz_x_mm = q.x_mm;
+      c.max_abs_dz_theta_deg = q.theta_deg;
+      c.max_abs_dz_channel = q.channel >= 0 ? p.channel_names[static_cast<std::size_t>(q.channel)] : std::string();
+      c.max_abs_dz_channel_value = q.channel >= 0 ? q.value : 0.0;
+    }
   }
-  // The gauge: a tracker registered per station cannot see a constant or a
-  // plane (base-frame X, Y) added to dz, and the controller's taught poses
-  // absorb it; truth_eval removes the same. Project it out of each row.
-  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(B);
-  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(np, 3);
-  G -= Q * (Q.transpose() * G);
+  // The gauge projected out of each row.
+  G -= grid.gauge * (grid.gauge.transpose() * G);
   // The directions a rank-deficient fit's pseudo-inverse leaves out
   // (FitResult::coefficient_null_directions): dz along them is not
   // determined by the data, however small the covariance says it is.
@@ -211,13 +266,13 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
     if (std::isnan(s)) continue;
     sig.push_back(s);
     if (s > c.max_dz_sigma_mm) {
-      const Pt& q = pts[static_cast<std::size_t>(r)];
+      const Grid::Pt& q = grid.pts[static_cast<std::size_t>(r)];
       c.max_dz_sigma_mm = s;
       c.z_mm = q.z_mm;
       c.x_mm = q.x_mm;
       c.theta_deg = q.theta_deg;
-      c.channel = q.slot >= 0 ? m.variables()[static_cast<std::size_t>(q.slot)] : std::string();
-      c.channel_value = q.slot >= 0 ? q.value : 0.0;
+      c.channel = q.channel >= 0 ? p.channel_names[static_cast<std::size_t>(q.channel)] : std::string();
+      c.channel_value = q.channel >= 0 ? q.value : 0.0;
     }
   }
   if (sig.empty()) return c;
@@ -225,6 +280,45 @@ Coverage MeasureCoverage(const fit::FitProblem& p, const fit::FitResult& fit, in
   c.median_dz_sigma_mm = sig[sig.size() / 2];
   c.computed = true;
   return c;
+}
+
+// The largest difference of two models' dz (every term: what each says the
+// robot does) on the grid over both models' channels, the gauge projected
+// out. The session's time and the station stay at their means: they do not
+// recur in operation. max_diff_mm inf when a point does not evaluate.
+Coverage::Rival ComparePredictions(const fit::FitProblem& p, const fit::FitResult& a, const fit::FitResult& b,
+                                   int levels) {
+  Coverage::Rival out;
+  out.max_diff_mm = std::numeric_limits<double>::infinity();
+  const std::vector<int> chan_a = ChannelsOf(p, a.model), chan_b = ChannelsOf(p, b.model);
+  std::set<int> moved;
+  for (const auto* chan : {&chan_a, &chan_b})
+    for (std::size_t k = model::kSlotTheta + 1; k < chan->size(); ++k)
+      if (const int ch = (*chan)[k]; ch >= 0 && p.channel_names[static_cast<std::size_t>(ch)] != "t_s" &&
+                                     p.channel_names[static_cast<std::size_t>(ch)] != "station")
+        moved.insert(ch);
+  const Grid grid = MakeGrid(p, a, {moved.begin(), moved.end()}, levels);
+  if (!grid.ok) return out;
+  const Eigen::Index np = static_cast<Eigen::Index>(grid.pts.size());
+  Eigen::VectorXd d(np);
+  std::vector<double> in_a, in_b;
+  for (Eigen::Index r = 0; r < np; ++r) {
+    const Grid::Pt& q = grid.pts[static_cast<std::size_t>(r)];
+    GridInputs(grid, q, chan_a, &in_a);
+    GridInputs(grid, q, chan_b, &in_b);
+    d(r) = a.model.Evaluate(in_a.data()) - b.model.Evaluate(in_b.data());
+    if (!std::isfinite(d(r))) return out;
+  }
+  d -= grid.gauge * (grid.gauge.transpose() * d);
+  Eigen::Index at = 0;
+  out.max_diff_mm = d.cwiseAbs().maxCoeff(&at);
+  const Grid::Pt& q = grid.pts[static_cast<std::size_t>(at)];
+  out.z_mm = q.z_mm;
+  out.x_mm = q.x_mm;
+  out.theta_deg = q.theta_deg;
+  out.channel = q.channel >= 0 ? p.channel_names[static_cast<std::size_t>(q.channel)] : std::string();
+  out.channel_value = q.channel >= 0 ? q.value : 0.0;
+  return out;
 }
 
 }  // namespace
@@ -247,7 +341,7 @@ bool VerdictOptions::IsValid(std::string* error) const {
 
 Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit::NoiseFloor& noise,
                     const fit::FitOptions& fit_options, const std::vector<std::string>& advice,
-                    const VerdictOptions& o) {
+                    const VerdictOptions& o, const std::vector<RivalFit>& rivals) {
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("VerdictOptions: " + why);
   Verdict v;
@@ -329,8 +423,26 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
   // Without a covariance nothing says the compensation is determined.
   const bool extrapolated = v.coverage.x_extrapolation > o.max_x_extrapolation;
   const bool level_short = !v.coverage.level_channel.empty();
-  v.coverage.determined =
-      v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm && !extrapolated && !level_short;
+  // The rival that says the robot sags most differently, when by more than
+  // the limit (or on a point where either does not evaluate: inf).
+  for (const RivalFit& rf : rivals) {
+    if (!rf.fit.fit.summary.usable) continue;  // a refit that fails is no explanation of the log
+    Coverage::Rival r = ComparePredictions(p, m.fit, rf.fit.fit, o.coverage_levels);
+    if (!(r.max_diff_mm > v.coverage.limit_mm) || (!v.coverage.rival.effect.empty() && !(r.max_diff_mm > v.coverage.rival.max_diff_mm)))
+      continue;
+    r.effect = rf.effect;
+    r.rival = rf.candidate.name;
+    r.channels = rf.candidate.channels;
+    r.holdout_rms_mm = rf.holdout_rms_mm;
+    r.chosen_holdout_rms_mm = rf.chosen_holdout_rms_mm;
+    r.z = rf.z;
+    v.coverage.rival = std::move(r);
+  }
+  const bool rival = !v.coverage.rival.effect.empty();
+  v.coverage.dz_cap_mm = runtime::CompensatorOptions{}.max_abs_dz_mm;
+  const bool capped = v.coverage.computed && !(v.coverage.max_abs_dz_mm <= v.coverage.dz_cap_mm);
+  v.coverage.determined = v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm && !extrapolated &&
+                          !level_short && !rival && !capped;
   // Not determined by the reach alone (the covariance is small everywhere).
   const bool reach_only = extrapolated && v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm;
   // ... or by a categorical level's directions alone.
@@ -439,7 +551,39 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                  " at theta " + deg_list(v.coverage.level_missing_theta_deg) + " deg: that level was measured only at theta " +
                  deg_list(v.coverage.level_measured_theta_deg) + " deg, and the shape fitted there is assumed at every direction";
   }
-  if (v.explained && level_only) {
+  const Coverage::Rival& rv = v.coverage.rival;
+  std::string rival_at;
+  if (rival) {
+    char zb[48];
+    if (std::isfinite(rv.z))
+      std::snprintf(zb, sizeof zb, "not rejected: z %.1f", rv.z);
+    else
+      std::snprintf(zb, sizeof zb, "no standard error: fewer than 3 sweeps");
+    std::snprintf(b, sizeof b, "theta %.1f deg, x %.0f mm, z %.0f mm", rv.theta_deg, rv.x_mm, rv.z_mm);
+    rival_at = b;
+    if (!rv.channel.empty()) rival_at += " with " + rv.channel + " at " + Num6(rv.channel_value);
+    v.message += "; the log fits a rival as well: '" + rv.rival + "' in place of '" + rv.effect + "' (hold-out " +
+                 Mm(rv.holdout_rms_mm) + " against " + Mm(rv.chosen_holdout_rms_mm) + ", " + zb +
+                 ") and says the robot sags differently by up to " +
+                 (std::isfinite(rv.max_diff_mm) ? Mm(rv.max_diff_mm) + " at " + rival_at
+                                                : std::string("an amount that does not evaluate on the envelope"));
+  }
+  if (capped) {
+    std::snprintf(b, sizeof b,
+                  "; the exported dz reaches %s at theta %.1f deg, x %.0f mm, z %.0f mm, beyond the runtime's cap of "
+                  "%s: a controller applies the cap there, not the model",
+                  std::isfinite(v.coverage.max_abs_dz_mm) ? Mm(v.coverage.max_abs_dz_mm).c_str() : "a non-finite value",
+                  v.coverage.max_abs_dz_theta_deg, v.coverage.max_abs_dz_x_mm, v.coverage.max_abs_dz_z_mm,
+                  Mm(v.coverage.dz_cap_mm).c_str());
+    v.message += b;
+    if (!v.coverage.max_abs_dz_channel.empty())
+      v.message += " (with " + v.coverage.max_abs_dz_channel + " at " + Num6(v.coverage.max_abs_dz_channel_value) + ")";
+  }
+  if (v.explained && capped) {
+    v.next_step = "do not export this file: a term of the compensation grows beyond the runtime's cap at an end of "
+                  "the envelope (see the message); refit with --no-diagnose or measure that end of the range, and "
+                  "compare";
+  } else if (v.explained && level_only) {
     v.next_step = "measure dwells with " + v.coverage.level_channel + " = " + Num6(v.coverage.level_value) + " at theta " +
                   deg_list(v.coverage.level_missing_theta_deg) +
                   " deg as well (every level of a channel the compensation uses, at every direction) and refit; until "
@@ -451,6 +595,13 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
                   "compensation there is an extrapolation",
                   v.coverage.x_extrapolation_theta_deg, v.coverage.x_envelope_max_mm);
     v.next_step = b;
+  } else if (v.explained && rival && v.coverage.computed && v.coverage.max_dz_sigma_mm <= v.coverage.limit_mm) {
+    v.next_step = "log dwells where '" + rv.rival + "' and '" + rv.effect + "' differ" +
+                  (rival_at.empty() ? std::string() : " (most at " + rival_at + ")") +
+                  ", with " + (rv.channels.empty() ? std::string("its channel") : rv.channels.front()) +
+                  " varying on its own (a direction: each pose approached from both sides; a sensor: a temperature "
+                  "that does not follow the time; an axis: the poses between those measured), and refit; until then "
+                  "the compensation assumes '" + rv.effect + "'";
   } else if (v.explained && v.coverage.computed && !v.coverage.determined) {
     std::snprintf(b, sizeof b,
                   "measure dwells near theta %.1f deg, x %.0f mm, z %.0f mm (the reflector must be visible there: "
@@ -521,6 +672,24 @@ nlohmann::json ToJson(const Verdict& v) {
                                                    {"level", v.coverage.level_value},
                                                    {"measured_theta_deg", v.coverage.level_measured_theta_deg},
                                                    {"missing_theta_deg", v.coverage.level_missing_theta_deg}}},
+                        {"rival", v.coverage.rival.effect.empty()
+                                      ? json(nullptr)
+                                      : json{{"effect", v.coverage.rival.effect},
+                                             {"rival", v.coverage.rival.rival},
+                                             {"channels", v.coverage.rival.channels},
+                                             {"holdout_rms_mm", Num(v.coverage.rival.holdout_rms_mm)},
+                                             {"chosen_holdout_rms_mm", Num(v.coverage.rival.chosen_holdout_rms_mm)},
+                                             {"z", Num(v.coverage.rival.z)},
+                                             {"max_diff_mm", Num(v.coverage.rival.max_diff_mm)},
+                                             {"at", {{"z_mm", v.coverage.rival.z_mm}, {"x_mm", v.coverage.rival.x_mm},
+                                                     {"theta_deg", v.coverage.rival.theta_deg},
+                                                     {"channel", v.coverage.rival.channel.empty() ? json(nullptr) : json(v.coverage.rival.channel)},
+                                                     {"value", v.coverage.rival.channel.empty() ? json(nullptr) : json(v.coverage.rival.channel_value)}}}}},
+                        {"max_abs_dz", !v.coverage.computed ? json(nullptr) : json{{"mm", Num(v.coverage.max_abs_dz_mm)}, {"cap_mm", Num(v.coverage.dz_cap_mm)},
+                                        {"at", {{"z_mm", v.coverage.max_abs_dz_z_mm}, {"x_mm", v.coverage.max_abs_dz_x_mm},
+                                                {"theta_deg", v.coverage.max_abs_dz_theta_deg},
+                                                {"channel", v.coverage.max_abs_dz_channel.empty() ? json(nullptr) : json(v.coverage.max_abs_dz_channel)},
+                                                {"value", v.coverage.max_abs_dz_channel.empty() ? json(nullptr) : json(v.coverage.max_abs_dz_channel_value)}}}}},
                         {"determined", v.coverage.determined}}},
           {"message", v.message},
           {"next_step", v.next_step}};

@@ -71,6 +71,20 @@ struct DiagnosisOptions {
   // More down-weighted groups than this share means the robust loss is
   // absorbing misfit: candidates are then screened at full weight.
   double max_downweighted_fraction = 0.05;
+  // A rival of an added effect (DiagnosisResult::rivals): a candidate of
+  // the same round with another cause (its first channel; a lag of the same
+  // sensor is the same cause; not t_s or station, which the selection ranks
+  // below a compensable cause and which do not recur in operation),
+  // accepted too, that the hold-out does not reject against the one added:
+  // its mean-square hold-out above the added one's by fewer than
+  // rival_max_z standard errors, and its extra hold-out error,
+  // sqrt(rms_rival^2 - rms_added^2), at most rival_max_extra_floors noise
+  // floors (below the measurement's own scatter). The log cannot tell the
+  // two apart; where they say the robot sags differently the compensation
+  // is not determined (VerdictOptions::coverage_limit_mm). rival_max_z 0: off.
+  double rival_max_z = 3.0;
+  double rival_max_extra_floors = 1.0;
+  int max_rivals_per_effect = 3;     // the strongest (lowest z), each refitted: they cost a fit each
   bool progress = false;             // rounds on stderr (terminal only)
   bool IsValid(std::string* error) const;
 };
@@ -104,9 +118,22 @@ struct EffectResult {
   ResidualProfile profile;       // residual before the effect, against its first channel
 };
 
+// The final model with one added effect replaced by one of its rivals
+// (DiagnosisOptions::rival_max_z), refitted: what the log says the robot
+// does had the diagnosis chosen the rival.
+struct RivalFit {
+  std::string effect;            // the added effect's name
+  Candidate candidate;           // the rival
+  double holdout_rms_mm = 0.0, chosen_holdout_rms_mm = 0.0;  // linearised hold-out in the round (mm)
+  double z = 0.0;                // (rival - chosen) mean-square hold-out / its standard error
+  double extra_rms_mm = 0.0;     // sqrt(max(0, rival^2 - chosen^2)) of the hold-out rms (mm)
+  fit::ModelFit fit;             // usable: summary.usable
+};
+
 struct DiagnosisResult {
   fit::ModelFit final_fit;       // baseline + added effects (covariance computed); the baseline when none
   std::vector<EffectResult> effects;
+  std::vector<RivalFit> rivals;  // at most max_rivals_per_effect per effect, strongest first
   fit::NoiseFloor noise;         // of the baseline fit
   nlohmann::json effects_json = nlohmann::json::array();  // REPORT.json "effects"
   nlohmann::json diagnosis_json;                          // profiles, rounds, advice

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "libfit/diag/diagnose.hpp"
 #include "libfit/diag/profile.hpp"
 #include "libfit/fit/noise.hpp"
 #include "libfit/fit/report.hpp"
@@ -87,6 +88,29 @@ struct Coverage {
   std::string level_channel;
   double level_value = 0.0;
   std::vector<double> level_measured_theta_deg, level_missing_theta_deg;
+  // A rival explanation (diag::RivalFit) whose dz (every term, nuisances
+  // too: what it says the robot does) differs from this model's by more
+  // than limit_mm somewhere on the grid, with every channel of either model
+  // but t_s and station moved to the ends of its range (gauge removed): the
+  // log fits both, and the compensation is wrong by that much there if the
+  // rival is right. Empty effect: none. Determined needs it empty.
+  struct Rival {
+    std::string effect, rival;
+    std::vector<std::string> channels;  // the rival's
+    double holdout_rms_mm = 0.0, chosen_holdout_rms_mm = 0.0, z = 0.0;
+    double max_diff_mm = 0.0;           // largest |dz this - dz rival| on the grid, gauge removed (mm)
+    double z_mm = 0.0, x_mm = 0.0, theta_deg = 0.0;  // where
+    std::string channel;                // the channel at an end of its range there ("": all at their mean)
+    double channel_value = 0.0;
+  } rival;
+  // The largest |exported dz| on the grid (mm; inf when a point does not
+  // evaluate) and where, against the runtime's default cap
+  // (runtime::CompensatorOptions::max_abs_dz_mm): beyond it a controller
+  // applies the cap, not the model. Determined needs max_abs_dz_mm <= dz_cap_mm.
+  double max_abs_dz_mm = 0.0, dz_cap_mm = 0.0;
+  double max_abs_dz_z_mm = 0.0, max_abs_dz_x_mm = 0.0, max_abs_dz_theta_deg = 0.0;
+  std::string max_abs_dz_channel;  // at an end of its range there ("": all at their mean)
+  double max_abs_dz_channel_value = 0.0;
   bool determined = true;
 };
 
@@ -114,11 +138,12 @@ struct Verdict {
 };
 
 // final_fit: the model to export (with its hold-out); advice: the nuisance
-// effects' advice lines (may be empty). Throws std::invalid_argument on
-// invalid options.
+// effects' advice lines (may be empty); rivals: the diagnosis's refitted
+// rivals (DiagnosisResult::rivals; unusable ones are skipped). Throws
+// std::invalid_argument on invalid options.
 Verdict MakeVerdict(const fit::FitProblem& problem, const fit::ModelFit& final_fit, const fit::NoiseFloor& noise,
                     const fit::FitOptions& fit_options, const std::vector<std::string>& advice,
-                    const VerdictOptions& options);
+                    const VerdictOptions& options, const std::vector<RivalFit>& rivals = {});
 
 // REPORT.json "verdict".
 nlohmann::json ToJson(const Verdict& v);
