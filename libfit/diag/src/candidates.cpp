@@ -173,6 +173,8 @@ bool ChannelKnownAtRunTime(const std::string& ch, const CandidateOptions& o) {
   return true;
 }
 
+bool SessionOnly(const std::string& channel) { return channel == "t_s" || channel == "station"; }
+
 std::string LateralBlockName(const Candidate& c, const Candidate::Lateral& l) {
   return c.name + (l.axis == model::kAxisX ? "[x]" : "[y]");
 }

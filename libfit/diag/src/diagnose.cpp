@@ -441,7 +441,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       const Candidate& cr = cands[static_cast<std::size_t>(hs[k].candidate)];
       if (!hs[k].accepted || static_cast<int>(k) == chosen || cr.channels.empty() || c.channels.empty()) continue;
       const std::string cause = root(cr.channels.front());
-      if (cause == root(c.channels.front()) || cause == "t_s" || cause == "station") continue;
+      if (cause == root(c.channels.front()) || SessionOnly(cause)) continue;
       const double extra = hs[k].holdout_rms_mm * hs[k].holdout_rms_mm - hc.holdout_rms_mm * hc.holdout_rms_mm;
       if (!(extra <= std::pow(o.rival_max_extra_floors * floor, 2))) continue;
       const fit::HoldoutDifference d = fit::CompareHoldouts(p, hs[k].vertical_mm, hc.vertical_mm);

@@ -11,6 +11,7 @@
 
 #include <Eigen/QR>
 
+#include "libfit/diag/candidates.hpp"
 #include "libfit/fit/holdout.hpp"
 #include "libfit/fit/identify.hpp"
 #include "libfit/fit/linearized.hpp"
@@ -294,8 +295,7 @@ Coverage::Rival ComparePredictions(const fit::FitProblem& p, const fit::FitResul
   std::set<int> moved;
   for (const auto* chan : {&chan_a, &chan_b})
     for (std::size_t k = model::kSlotTheta + 1; k < chan->size(); ++k)
-      if (const int ch = (*chan)[k]; ch >= 0 && p.channel_names[static_cast<std::size_t>(ch)] != "t_s" &&
-                                     p.channel_names[static_cast<std::size_t>(ch)] != "station")
+      if (const int ch = (*chan)[k]; ch >= 0 && !SessionOnly(p.channel_names[static_cast<std::size_t>(ch)]))
         moved.insert(ch);
   const Grid grid = MakeGrid(p, a, {moved.begin(), moved.end()}, levels);
   if (!grid.ok) return out;
@@ -407,7 +407,7 @@ Verdict MakeVerdict(const fit::FitProblem& p, const fit::ModelFit& m, const fit:
       if (f.variable <= model::kSlotTheta) continue;
       beyond_axes = true;
       const std::string& name = vars[static_cast<std::size_t>(f.variable)];
-      if (name != "t_s" && name != "station") recurs = true;
+      if (!SessionOnly(name)) recurs = true;
     }
     if (!beyond_axes) recurs = true;  // a shape in z, x, theta alone is the robot's
     if (recurs) v.uncompensated_effects.push_back(blk.name);

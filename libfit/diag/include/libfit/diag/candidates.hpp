@@ -106,6 +106,10 @@ struct Candidate {
 // Adds the candidate as one block (compensable flag set), then its lateral
 // blocks (LateralBlockName), to a copy of spec.
 model::Model WithCandidate(const model::Model& spec, const Candidate& c);
+// The session's time (t_s) or the tracker station: what depends on them
+// alone does not recur in operation (the verdict's uncompensated effects,
+// the rivals of an added effect).
+bool SessionOnly(const std::string& channel);
 // The block name of a lateral part: NAME[x] or NAME[y] (one per axis).
 std::string LateralBlockName(const Candidate& c, const Candidate::Lateral& l);
 
