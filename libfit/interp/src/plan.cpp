@@ -27,7 +27,12 @@ bool Fail(PlanError* e, int seg, std::string field, std::string msg) {
   return false;
 }
 
+// Callers check t_s / ts <= kMaxFilterTaps first (TapsOk), so the cast cannot overflow.
 int Taps(double t_s, double ts) { return std::max(1, static_cast<int>(std::lround(t_s / ts))); }
+
+bool TapsOk(double t_s, double ts) { return t_s / ts <= kMaxFilterTaps; }
+
+std::string Samples(double n, double ts) { return Num(n) + " samples (" + Num(n * ts) + " s)"; }
 
 // Ramp of t_s as a filter: order 1 one moving average of round(t/Ts) taps;
 // order 2 two cascaded, m1 + m2 - 1 = round(t/Ts), m2 = round(jerk/Ts).
@@ -123,6 +128,12 @@ bool Interpolator::Plan(PlanError* err) {
     if (!(Fin(s.overlap_s) && s.overlap_s >= 0.0)) return Fail(err, i, "overlap_s", "overlap_s must be finite and >= 0");
     if (!Fin(s.overlap_mm)) return Fail(err, i, "overlap_mm", "overlap_mm must be finite");
     if (!Fin(s.jerk_s)) return Fail(err, i, "jerk_s", "jerk_s must be finite");
+    for (const auto& [name, v] : {std::pair{"acc_s", s.acc_s}, {"dec_s", s.dec_s}, {"jerk_s", s.jerk_s}})
+      if (!TapsOk(v, ts))
+        return Fail(err, i, name, std::string(name) + " is " + Samples(v / ts, ts) + " at sample_time_s " + Num(ts) +
+                                      ": a ramp has at most " + Samples(kMaxFilterTaps, ts));
+    if (!(s.overlap_s / ts <= kMaxProgramSamples))
+      return Fail(err, i, "overlap_s", "overlap_s is longer than a program may be (" + Samples(kMaxProgramSamples, ts) + ")");
     if (p.filter_order == 2 && s.jerk_s >= 0.0 && (s.jerk_s > s.acc_s || s.jerk_s > s.dec_s))
       return Fail(err, i, "jerk_s", "jerk_s must not exceed acc_s and dec_s");
     sp.acc = Shape(p.filter_order, s.acc_s, s.jerk_s, ts);
@@ -195,12 +206,20 @@ bool Interpolator::Plan(PlanError* err) {
   Slot probe;
   probe.filt.Reserve(max_taps);
   std::vector<double> prof;
+  long program_samples = 0;  // sum of the planned segments' samples
+  long simulated = 0;        // samples simulated, retries included
+  constexpr long kMaxPlanSteps = 4 * kMaxProgramSamples;
   for (int i = 0; i < n; ++i) {
     SegmentPlan& sp = plan_.segments[i];
     const SegmentSpec& s = p.segments[i];
-    // Refuse a hopelessly slow segment before simulating its samples.
-    if (!(sp.geometry.length / sp.rate < 1e8))
-      return Fail(err, i, "speed_mm_s", "segment is too slow (more than 1e8 samples)");
+    // Refuse a program longer than kMaxProgramSamples before simulating it:
+    // at full rate throughout, a segment would take length / rate samples, so no fewer.
+    const double estimate = sp.geometry.length / sp.rate;
+    if (!(program_samples + estimate <= kMaxProgramSamples))
+      return Fail(err, i, "speed_mm_s",
+                  "the program up to this segment takes at least " + Samples(program_samples + estimate, ts) +
+                      ", more than the " + Samples(kMaxProgramSamples, ts) + " a program may have: raise the speed "
+                      "or split the program");
     for (int attempt = 0;; ++attempt) {
       probe.gen.Reset(sp.geometry.length, sp.acc, sp.dec);
       probe.filt.Reset(sp.acc, sp.dec);
@@ -213,7 +232,13 @@ bool Interpolator::Plan(PlanError* err) {
         sum += ds;
         prof.push_back(sum);
         if (probe.gen.done && k >= probe.gen.LastMotion()) break;
-        if (k > 100000000L) return Fail(err, i, "speed_mm_s", "segment is too slow (more than 1e8 samples)");
+        if (program_samples + k > kMaxProgramSamples)
+          return Fail(err, i, "speed_mm_s",
+                      "the program up to this segment takes more than the " + Samples(kMaxProgramSamples, ts) +
+                          " a program may have: raise the speed or split the program");
+        if (++simulated > kMaxPlanSteps)
+          return Fail(err, i, "dec_s", "cannot plan this segment without backwards motion (slowed " +
+                                           std::to_string(attempt) + " times)");
       }
       if (!backwards) break;
       if (attempt > 200) return Fail(err, i, "dec_s", "cannot plan this segment without backwards motion");
@@ -221,6 +246,7 @@ bool Interpolator::Plan(PlanError* err) {
       sp.speed_scale *= 0.95;
     }
     sp.duration_steps = static_cast<long>(prof.size());
+    program_samples += sp.duration_steps;
     if (i + 1 == n) {
       sp.overlap_samples = 0;
     } else if (s.overlap_mm >= 0.0) {

@@ -40,6 +40,11 @@ struct RobotSpec {
   double radial_offset_mm = 0.0;  // SCARA: model x = TCP radius - this (ScaraKinematics::CompensationInputs)
 };
 
+// Planning limits, refused by Interpolator::Load with a PlanError: they bound
+// the memory of the filters and the time Load spends (it simulates every sample).
+inline constexpr int kMaxFilterTaps = 100000;         // samples per ramp (100 s at 1 ms)
+inline constexpr long kMaxProgramSamples = 1000000;   // sum of the segments' samples (1000 s at 1 ms)
+
 struct Program {
   RobotSpec robot;
   double sample_time_s = 0.001;
