@@ -11,4 +11,5 @@ libfit_test(diag_lateral_test lateral_test.cpp LIBS libfit::diag libfit::sim lib
 libfit_test(diag_coverage_level_test coverage_level_test.cpp LIBS libfit::diag libfit::sim)
 libfit_test(diag_anchor_test anchor_test.cpp LIBS libfit::diag libfit::sim libfit::runtime)
 libfit_test(diag_rival_test rival_test.cpp LIBS libfit::diag libfit::sim)
+libfit_test(diag_upgrade_test upgrade_test.cpp LIBS libfit::diag libfit::sim)
 libfit_test(diag_coverage_cap_test coverage_cap_test.cpp LIBS libfit::diag libfit::sim libfit::runtime)

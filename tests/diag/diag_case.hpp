@@ -85,13 +85,14 @@ inline std::vector<double> Linspace(double lo, double hi, int n) {
 // the measured range; T at the measured levels and their midpoints. A constant
 // difference is removed: it is the stations' vertical offset (gauge), not
 // observable by a tracker. Channels of nuisance blocks get their median.
-inline double TruthError(const sim::Scenario& s, const fit::FitProblem& p, const model::Model& m) {
+// midpoints = false: the measured T levels only.
+inline double TruthError(const sim::Scenario& s, const fit::FitProblem& p, const model::Model& m, bool midpoints = true) {
   const sim::TrueDeflection truth(s);
   const auto th = Levels(p, "theta_deg");
   const auto zl = Levels(p, "z_mm"), xl = Levels(p, "x_mm");
   const auto zs = Linspace(zl.front(), zl.back(), 7), xs = Linspace(xl.front(), xl.back(), 7);
   std::vector<double> Ts = Levels(p, "T_mm");
-  for (std::size_t k = 0, n = Ts.size(); k + 1 < n; ++k) Ts.push_back(0.5 * (Ts[k] + Ts[k + 1]));
+  for (std::size_t k = 0, n = Ts.size(); k + 1 < n && midpoints; ++k) Ts.push_back(0.5 * (Ts[k] + Ts[k + 1]));
   std::vector<double> pay = Levels(p, "payload_kg"), arm = Levels(p, "arm_id");
   if (pay.empty()) pay = {0.0};
   if (arm.empty()) arm = {0.0};

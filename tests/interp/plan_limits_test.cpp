@@ -75,7 +75,8 @@ TEST(PlanLimits, ARampLongerThanTheFilterIsRefused) {
     EXPECT_TRUE(Has(e.message, "a ramp has at most 100000 samples (100 s)")) << e.message;
   }
   li::Program p = OneLine(100.0, 0.1, ts);
-  p.segments[0].overlap_s = 1e9;
+  p.segments.push_back(lt::Lp(1000.0, 500.0, 0.0, 100.0, 0.1));
+  p.segments[0].overlap_s = 1e9;  // used: the next segment starts that long before this one ends
   const li::PlanError e = Refusal(p);
   EXPECT_EQ(e.field, "overlap_s");
 }
@@ -91,6 +92,26 @@ TEST(PlanLimits, ARampAtTheLimitPlans) {
   ASSERT_TRUE(ip.Load(p, li::Method::kDual, &e)) << e.Format();
   EXPECT_EQ(ip.plan().segments[0].acc.taps[0], li::kMaxFilterTaps);
   EXPECT_NEAR(ip.plan().segments[0].duration_steps, 10000 + li::kMaxFilterTaps - 1, 2);
+}
+
+TEST(PlanLimits, TooManySegmentsAreRefusedBeforeTheyAreWalked) {
+  li::Program p = OneLine(100.0, 0.0, 1e-3);
+  for (int k = 0; k < li::kMaxSegments; ++k)  // back and forth: kMaxSegments + 1 in all
+    p.segments.push_back(lt::Lp(k % 2 ? 900.0 : 1000.0, 500.0, 0.0, 100.0, 0.0));
+  const li::PlanError e = Refusal(p);
+  EXPECT_EQ(e.segment, -1);
+  EXPECT_EQ(e.field, "segments");
+  EXPECT_TRUE(Has(e.message, "10001 segments, at most 10000")) << e.message;
+}
+
+TEST(PlanLimits, ValuesThePlanDoesNotUseAreNotLimited) {
+  // jerk_s with filter_order 1, overlap_s of the last segment: ignored, so not refused.
+  li::Program p = OneLine(100.0, 0.1, 1e-3);
+  p.segments[0].jerk_s = 1e9;
+  p.segments[0].overlap_s = 1e9;
+  li::Interpolator ip;
+  li::PlanError e;
+  EXPECT_TRUE(ip.Load(p, li::Method::kDual, &e)) << e.Format();
 }
 
 }  // namespace

@@ -172,6 +172,38 @@ Eigen::MatrixXd CandidateColumns(const fit::FitProblem& p, const fit::FitResult&
 // Thin orthonormal basis of the columns of J (what the fit absorbs).
 Eigen::MatrixXd AbsorbedBasis(const fit::Linearization& lin) { return OrthoBasis(lin.J); }
 
+// Orthonormal basis of the directions of K (finite) outside span(Q) (Q
+// orthonormal): columns of K - Q Q^T K not negligible against K's own.
+Eigen::MatrixXd NewDirections(const Eigen::MatrixXd& K, const Eigen::MatrixXd& Q) {
+  const Eigen::Index n = K.rows();
+  Eigen::MatrixXd Ks = K - Q * (Q.transpose() * K);
+  for (Eigen::Index k = 0; k < Ks.cols(); ++k) {
+    const double nk = K.col(k).norm();
+    Ks.col(k) = nk > 0 ? Eigen::VectorXd(Ks.col(k) / nk) : Eigen::VectorXd::Zero(n);
+  }
+  if (Ks.cols() == 0) return Eigen::MatrixXd(n, 0);
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Ks);
+  qr.setThreshold(1e-7);
+  return qr.householderQ() * Eigen::MatrixXd::Identity(n, qr.rank());
+}
+
+// Whether two candidates have one cause: their first channel, a lag of a
+// sensor being the sensor's.
+bool SameCause(const Candidate& a, const Candidate& b) {
+  auto root = [](const std::string& ch) { return ch.substr(0, ch.find(":lag")); };
+  return !a.channels.empty() && !b.channels.empty() && root(a.channels.front()) == root(b.channels.front());
+}
+
+// Whether every column of E lies in span(K) (both finite), to 1e-6 of its norm.
+bool Contains(const Eigen::MatrixXd& K, const Eigen::MatrixXd& E) {
+  if (E.cols() == 0 || K.cols() == 0 || !K.allFinite() || !E.allFinite()) return false;
+  const Eigen::MatrixXd Qk = OrthoBasis(K);
+  const Eigen::MatrixXd res = E - Qk * (Qk.transpose() * E);
+  for (Eigen::Index k = 0; k < E.cols(); ++k)
+    if (!(res.col(k).norm() <= 1e-6 * E.col(k).norm())) return false;
+  return true;
+}
+
 
 }  // namespace
 
@@ -228,23 +260,14 @@ std::vector<ScreenResult> Screen(const fit::FitProblem& p, const fit::FitResult&
       out.push_back(s);
       continue;
     }
-    const Eigen::MatrixXd Kp = K - Q * (Q.transpose() * K);
-    // New directions: columns of Kp not negligible against K.
-    Eigen::MatrixXd Ks = Kp;
-    for (Eigen::Index k = 0; k < Ks.cols(); ++k) {
-      const double nk = K.col(k).norm();
-      Ks.col(k) = nk > 0 ? Eigen::VectorXd(Kp.col(k) / nk) : Eigen::VectorXd::Zero(n);
-    }
-    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Ks);
-    qr.setThreshold(1e-7);
-    const Eigen::Index m = qr.rank();
+    const Eigen::MatrixXd QK = NewDirections(K, Q);
+    const Eigen::Index m = QK.cols();
     s.added_rank = static_cast<int>(m);
     const Eigen::Index dof = n - Q.cols() - m;
     if (m == 0 || dof < 1) {
       out.push_back(s);
       continue;
     }
-    const Eigen::MatrixXd QK = qr.householderQ() * Eigen::MatrixXd::Identity(n, m);
     const double gain = (QK.transpose() * rp).squaredNorm();
     s.rss_after = std::max(rss0 - gain, 1e-300);
     s.f_stat = (gain / static_cast<double>(m)) / (s.rss_after / static_cast<double>(dof));
@@ -265,7 +288,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       {"residual", "vertical residual per dwell group (measured - predicted height, mm; + = fork higher than the model)"},
       {"units", "dwell groups are the units of the fit; sweeps (runs of groups at one station, theta, z, T) of the standard errors"},
       {"screen", "the fit linearised at its solution; each candidate's 3-D design columns, with every fit parameter projected out, regressed on the whitened residual; F statistic"},
-      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors (or, dominant structure, explains >= dominant_explained_floors noise floors and lowers it by dominant_relative_improvement, or majority_explained_floors and majority_relative_improvement); among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients; the rival of an added effect: an accepted candidate of another cause (not t_s, station) worse by fewer than rival_max_z standard errors and by at most rival_max_extra_floors noise floors of hold-out rms, refitted in its place (verdict.coverage.rival)"}};
+      {"selection", "linearised hold-out of the best screened candidates on the baseline's folds; accepted when it explains >= min_explained_floor noise floors and min_explained_rms_mm of hold-out rms, lowers it by min_relative_improvement, with a mean-square gain of min_z standard errors (or, dominant structure, explains >= dominant_explained_floors noise floors and lowers it by dominant_relative_improvement, or majority_explained_floors and majority_relative_improvement); among accepted candidates within one standard error of the best: compensable, then fewer channels the model does not use yet, then main effect, then fewer coefficients; the rival of an added effect: an accepted candidate of another cause (not t_s, station) worse by fewer than rival_max_z standard errors and by at most rival_max_extra_floors noise floors of hold-out rms, refitted in its place (verdict.coverage.rival); an upgrade (a candidate whose columns contain an added effect's) is held out on its directions outside the fit and takes that effect's place"}};
   dj["options"] = {{"max_effects", o.max_effects}, {"holdouts_per_round", o.holdouts_per_round},
                    {"screen_p_max", o.screen_p_max}, {"min_explained_floor", o.min_explained_floor},
                    {"min_explained_rms_mm", o.min_explained_rms_mm},
@@ -275,7 +298,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
                    {"majority_explained_floors", o.majority_explained_floors},
                    {"majority_relative_improvement", o.majority_relative_improvement},
                    {"max_downweighted_fraction", o.max_downweighted_fraction},
-                   {"rival_max_z", o.rival_max_z}, {"rival_max_extra_floors", o.rival_max_extra_floors}, {"max_rivals_per_effect", o.max_rivals_per_effect},
+                   {"rival_max_z", o.rival_max_z}, {"rival_max_extra_floors", o.rival_max_extra_floors}, {"max_rivals_per_effect", o.max_rivals_per_effect}, {"upgrades", o.upgrades},
                    {"motion_inputs", o.candidates.motion_inputs}, {"holdout_folds", fit::ToString(baseline.holdout.kind)}};
   if (!baseline.fit.summary.usable || !std::isfinite(baseline.holdout.rms_mm)) {
     dj["status"] = "skipped: the baseline fit has no usable hold-out";
@@ -317,7 +340,8 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   std::vector<char> used(cands.size(), 0);
   json rounds = json::array();
   std::string stop = "max_effects reached";
-  for (int round = 0; round < o.max_effects; ++round) {
+  int upgraded = 0;  // rounds that replaced an effect: they do not count against max_effects
+  for (int round = 0; round < o.max_effects + upgraded; ++round) {
     json rj;
     rj["round"] = round + 1;
     const int G = std::max(current.fit.summary.groups, 1);
@@ -349,12 +373,39 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       rounds.push_back(rj);
       break;
     }
-    // Linearised hold-out of each screened candidate.
+    // Linearised hold-out of each screened candidate. An upgrade (its columns
+    // contain an added effect's: the same function of the same channel to a
+    // higher order) would make the model rank-deficient beside that effect:
+    // it is held out on its directions outside the fit's, which spans the
+    // model with the effect replaced by it, and refitted in the effect's place.
+    std::vector<Eigen::MatrixXd> effect_columns(out.effects.size());  // empty: not an upgrade's
+    for (std::size_t j = 0; j < out.effects.size() && o.upgrades; ++j) {
+      try {
+        effect_columns[j] = fit::SagColumns(p, current.fit, lin, WithCandidate(baseline.fit.model, out.effects[j].candidate),
+                                            static_cast<int>(baseline.fit.model.blocks().size()));
+      } catch (const std::invalid_argument&) {
+      }
+    }
+    Eigen::MatrixXd absorbed;  // AbsorbedBasis(lin), when an upgrade needs it
     std::vector<CandidateHoldout> hs;
+    std::vector<int> upgrade_of;  // per hs: the effect it replaces, -1 none
     json tj = json::array();
     for (const auto& s : pass) {
       const Candidate& c = cands[static_cast<std::size_t>(s.candidate)];
-      const Eigen::MatrixXd K = CandidateColumns(p, current.fit, lin, c);
+      Eigen::MatrixXd K = CandidateColumns(p, current.fit, lin, c);
+      int replaces = -1;
+      for (std::size_t j = 0; j < out.effects.size() && replaces < 0; ++j) {
+        const Candidate& ce = out.effects[j].candidate;
+        // The same cause, compensable alike: a categorical channel or the
+        // station may span an effect of another cause by the log's layout.
+        if (ce.name != c.name && SameCause(ce, c) && ce.compensable == c.compensable && Contains(K, effect_columns[j]))
+          replaces = static_cast<int>(j);
+      }
+      if (replaces >= 0) {
+        if (absorbed.size() == 0) absorbed = AbsorbedBasis(lin);
+        K = NewDirections(K, absorbed);
+      }
+      upgrade_of.push_back(replaces);
       const fit::HoldoutResult h = fit::LinearCrossValidate(p, lin, fold, kind, &K);
       CandidateHoldout ch;
       ch.candidate = s.candidate;
@@ -377,6 +428,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       tj.push_back({{"name", c.name}, {"holdout_rms_mm", Num(h.rms_mm)}, {"explained_rms_mm", ch.explained_rms_mm},
                     {"relative_improvement", Num(ch.relative_improvement)}, {"z", Num(ch.z)},
                     {"unidentifiable_folds", h.unidentifiable_folds}, {"accepted", ch.accepted}});
+      if (replaces >= 0) tj.back()["replaces"] = out.effects[static_cast<std::size_t>(replaces)].candidate.name;
       hs.push_back(std::move(ch));
     }
     rj["holdouts"] = tj;
@@ -435,13 +487,14 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     // sensor is the same one) not rejected against it by the hold-out. Not
     // the session's time or the station: the selection already ranks those
     // below a compensable cause, and they do not recur in operation.
-    auto root = [](const std::string& ch) { return ch.substr(0, ch.find(":lag")); };
+    // None in a round that upgrades an effect (their hold-outs were beside
+    // the effect it replaces), and an upgrade is no rival.
     std::vector<std::pair<double, int>> rivals;  // (z, index in hs), strongest first below
-    for (std::size_t k = 0; k < hs.size() && o.rival_max_z > 0.0; ++k) {
+    const bool upgrade_round = upgrade_of[static_cast<std::size_t>(chosen)] >= 0;
+    for (std::size_t k = 0; k < hs.size() && o.rival_max_z > 0.0 && !upgrade_round; ++k) {
       const Candidate& cr = cands[static_cast<std::size_t>(hs[k].candidate)];
       if (!hs[k].accepted || static_cast<int>(k) == chosen || cr.channels.empty() || c.channels.empty()) continue;
-      const std::string cause = root(cr.channels.front());
-      if (cause == root(c.channels.front()) || SessionOnly(cause)) continue;
+      if (upgrade_of[k] >= 0 || SameCause(cr, c) || SessionOnly(cr.channels.front())) continue;
       const double extra = hs[k].holdout_rms_mm * hs[k].holdout_rms_mm - hc.holdout_rms_mm * hc.holdout_rms_mm;
       if (!(extra <= std::pow(o.rival_max_extra_floors * floor, 2))) continue;
       const fit::HoldoutDifference d = fit::CompareHoldouts(p, hs[k].vertical_mm, hc.vertical_mm);
@@ -451,9 +504,22 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     std::sort(rivals.begin(), rivals.end());
     if (static_cast<int>(rivals.size()) > o.max_rivals_per_effect) rivals.resize(static_cast<std::size_t>(o.max_rivals_per_effect));
     used[static_cast<std::size_t>(hc.candidate)] = 1;
+    const int replaces = upgrade_of[static_cast<std::size_t>(chosen)];
     fit::ModelFit m;
     try {
-      m = fit::FitModel(p, WithCandidate(current.fit.model, c), current.name + "+" + c.kind, trial, &current.fit);
+      model::Model spec = current.fit.model;
+      std::string name = current.name + "+" + c.kind;
+      if (replaces >= 0) {  // the baseline and the other effects, in order, then the upgrade
+        spec = baseline.fit.model;
+        name = baseline.name;
+        for (std::size_t j = 0; j < out.effects.size(); ++j)
+          if (static_cast<int>(j) != replaces) {
+            spec = WithCandidate(spec, out.effects[j].candidate);
+            name += "+" + out.effects[j].candidate.kind;
+          }
+        name += "+" + c.kind;
+      }
+      m = fit::FitModel(p, WithCandidate(spec, c), name, trial, &current.fit);
     } catch (const std::invalid_argument& e) {
       rj["result"] = "refit of '" + c.name + "' failed: " + std::string(e.what());
       rounds.push_back(rj);
@@ -461,8 +527,15 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
     }
     // Every block of the candidate, its lateral ones too: screened and held
     // out with all of them, it is not the same effect without one.
+    // An upgrade's refit rebuilds the model: the other effects' blocks too.
     bool complete = HasBlock(m.spec, c.name);
     for (const auto& l : c.lateral) complete = complete && HasBlock(m.spec, LateralBlockName(c, l));
+    for (std::size_t j = 0; j < out.effects.size() && replaces >= 0; ++j) {
+      const Candidate& ce = out.effects[j].candidate;
+      if (static_cast<int>(j) == replaces) continue;
+      complete = complete && HasBlock(m.spec, ce.name);
+      for (const auto& l : ce.lateral) complete = complete && HasBlock(m.spec, LateralBlockName(ce, l));
+    }
     if (!m.fit.summary.usable || !complete) {
       rj["result"] = "refit of '" + c.name + "' not usable" + (m.notes.empty() ? std::string() : ": " + m.notes.front());
       rounds.push_back(rj);
@@ -488,11 +561,20 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
       rf.extra_rms_mm = std::sqrt(std::max(0.0, hr.holdout_rms_mm * hr.holdout_rms_mm - hc.holdout_rms_mm * hc.holdout_rms_mm));
       out.rivals.push_back(std::move(rf));
     }
-    rj["result"] = "added '" + c.name + "'" + (chosen != best ? " (within one standard error of '" + cands[static_cast<std::size_t>(hb.candidate)].name + "', preferred)" : std::string());
+    rj["result"] = "added '" + c.name + "'" +
+                   (replaces >= 0 ? " in place of '" + out.effects[static_cast<std::size_t>(replaces)].candidate.name + "'" : std::string()) +
+                   (chosen != best ? " (within one standard error of '" + cands[static_cast<std::size_t>(hb.candidate)].name + "', preferred)" : std::string());
     rounds.push_back(rj);
+    if (replaces >= 0) {
+      e.replaces = out.effects[static_cast<std::size_t>(replaces)].candidate.name;
+      for (RivalFit& rf : out.rivals)  // the same cause: a rival of the effect is one of its upgrade
+        if (rf.effect == e.replaces) rf.effect = c.name;
+      out.effects.erase(out.effects.begin() + replaces);
+      ++upgraded;
+    }
     out.effects.push_back(e);
     current = std::move(m);
-    if (progress) progress->Update(static_cast<std::size_t>(round + 1));
+    if (progress) progress->Update(static_cast<std::size_t>(std::min(round + 1 - upgraded, o.max_effects)));
   }
   if (static_cast<int>(out.effects.size()) >= o.max_effects && o.max_effects > 0) stop = "max_effects reached";
   dj["rounds"] = rounds;
@@ -557,7 +639,7 @@ DiagnosisResult Diagnose(const fit::FitProblem& p, const fit::ModelFit& baseline
   for (const EffectResult& e : out.effects) {
     json j = {{"name", e.candidate.name}, {"channels", e.candidate.channels}, {"compensable", e.candidate.compensable},
               {"holdout_rms_before_mm", e.holdout_rms_before_mm}, {"holdout_rms_after_mm", e.holdout_rms_after_mm},
-              {"kind", e.candidate.kind}, {"order", e.candidate.order},
+              {"kind", e.candidate.kind}, {"order", e.candidate.order}, {"replaces", e.replaces.empty() ? json(nullptr) : json(e.replaces)},
               {"explained_rms_mm", e.selection.explained_rms_mm},
               {"relative_improvement", e.selection.relative_improvement}, {"z", Num(e.selection.z)},
               {"screen", {{"f_stat", Num(e.screen.f_stat)}, {"p_value", Num(e.screen.p_value)}, {"added_rank", e.screen.added_rank},
@@ -616,6 +698,8 @@ std::string FormatDiagnosisText(const json& d, const json& effects) {
     os << "    effect '" << e.value("name", std::string("?")) << "' on";
     for (const auto& c : e["channels"]) os << " " << c.get<std::string>();
     os << (e.value("compensable", false) ? " [compensable, exported]" : " [nuisance: fitted, not exported]") << "\n";
+    if (e.contains("replaces") && e["replaces"].is_string())
+      os << "      in place of '" << e["replaces"].get<std::string>() << "' (a higher order of it)\n";
     os << "      hold-out rms " << f(e["holdout_rms_before_mm"]) << " -> " << f(e["holdout_rms_after_mm"]) << " mm";
     if (e.contains("explained_rms_mm"))
       os << " (explains " << f(e["explained_rms_mm"]) << " mm, z " << f(e["z"], 1) << ")";

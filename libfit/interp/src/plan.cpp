@@ -114,6 +114,9 @@ bool Interpolator::Plan(PlanError* err) {
     return Fail(err, -1, "start", std::string("start pose is ") + IkWhy(ik0));
   q_start_ = q0;
 
+  if (p.segments.size() > static_cast<std::size_t>(kMaxSegments))
+    return Fail(err, -1, "segments", "the program has " + std::to_string(p.segments.size()) + " segments, at most " +
+                                         std::to_string(kMaxSegments) + " are planned: split the program");
   const int n = static_cast<int>(p.segments.size());
   plan_.segments.resize(n);
   Pose pose = p.start;
@@ -128,11 +131,12 @@ bool Interpolator::Plan(PlanError* err) {
     if (!(Fin(s.overlap_s) && s.overlap_s >= 0.0)) return Fail(err, i, "overlap_s", "overlap_s must be finite and >= 0");
     if (!Fin(s.overlap_mm)) return Fail(err, i, "overlap_mm", "overlap_mm must be finite");
     if (!Fin(s.jerk_s)) return Fail(err, i, "jerk_s", "jerk_s must be finite");
-    for (const auto& [name, v] : {std::pair{"acc_s", s.acc_s}, {"dec_s", s.dec_s}, {"jerk_s", s.jerk_s}})
+    // jerk_s (order 2 only) is bounded by acc_s and dec_s below.
+    for (const auto& [name, v] : {std::pair{"acc_s", s.acc_s}, {"dec_s", s.dec_s}})
       if (!TapsOk(v, ts))
         return Fail(err, i, name, std::string(name) + " is " + Samples(v / ts, ts) + " at sample_time_s " + Num(ts) +
                                       ": a ramp has at most " + Samples(kMaxFilterTaps, ts));
-    if (!(s.overlap_s / ts <= kMaxProgramSamples))
+    if (i + 1 < n && s.overlap_mm < 0.0 && !(s.overlap_s / ts <= kMaxProgramSamples))
       return Fail(err, i, "overlap_s", "overlap_s is longer than a program may be (" + Samples(kMaxProgramSamples, ts) + ")");
     if (p.filter_order == 2 && s.jerk_s >= 0.0 && (s.jerk_s > s.acc_s || s.jerk_s > s.dec_s))
       return Fail(err, i, "jerk_s", "jerk_s must not exceed acc_s and dec_s");
@@ -232,13 +236,18 @@ bool Interpolator::Plan(PlanError* err) {
         sum += ds;
         prof.push_back(sum);
         if (probe.gen.done && k >= probe.gen.LastMotion()) break;
+        auto slowed = [&] {
+          return attempt == 0 ? std::string()
+                              : " (this segment slowed " + std::to_string(attempt) +
+                                    " times by 5 % to avoid backwards motion: lengthen it or shorten dec_s)";
+        };
         if (program_samples + k > kMaxProgramSamples)
-          return Fail(err, i, "speed_mm_s",
+          return Fail(err, i, attempt == 0 ? "speed_mm_s" : "dec_s",
                       "the program up to this segment takes more than the " + Samples(kMaxProgramSamples, ts) +
-                          " a program may have: raise the speed or split the program");
+                          " a program may have" + (attempt == 0 ? ": raise the speed or split the program" : slowed()));
         if (++simulated > kMaxPlanSteps)
-          return Fail(err, i, "dec_s", "cannot plan this segment without backwards motion (slowed " +
-                                           std::to_string(attempt) + " times)");
+          return Fail(err, i, "dec_s", "planning the program up to this segment simulates more than " +
+                                           Samples(static_cast<double>(kMaxPlanSteps), ts) + slowed());
       }
       if (!backwards) break;
       if (attempt > 200) return Fail(err, i, "dec_s", "cannot plan this segment without backwards motion");

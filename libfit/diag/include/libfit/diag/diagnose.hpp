@@ -46,7 +46,7 @@ struct DiagnosisOptions {
   fit::PipelineOptions pipeline;     // fit and hold-out options (those of the baseline)
   CandidateOptions candidates;
   ProfileOptions profile;
-  int max_effects = 4;               // rounds
+  int max_effects = 4;               // rounds; a round that upgrades an effect adds one more
   int holdouts_per_round = 12;       // screened candidates that get the linearised hold-out
   double screen_p_max = 1e-3;        // screen F-test p-value below which a candidate gets a hold-out
   double min_explained_floor = 1.0;  // explained hold-out rms, in noise floors
@@ -85,6 +85,11 @@ struct DiagnosisOptions {
   double rival_max_z = 3.0;
   double rival_max_extra_floors = 1.0;
   int max_rivals_per_effect = 3;     // the strongest (lowest z), each refitted: they cost a fit each
+  // An upgrade: a candidate whose columns contain an added effect's (the same
+  // function of the same channel to a higher order, which the one-standard-
+  // error rule passed over while larger effects remained) is held out on its
+  // directions outside the fit and, accepted, takes the effect's place.
+  bool upgrades = true;
   bool progress = false;             // rounds on stderr (terminal only)
   bool IsValid(std::string* error) const;
 };
@@ -116,6 +121,7 @@ struct EffectResult {
   CandidateHoldout selection;
   ScreenResult screen;
   ResidualProfile profile;       // residual before the effect, against its first channel
+  std::string replaces = {};     // an upgrade: the added effect it took the place of (its columns contain them)
 };
 
 // The final model with one added effect replaced by one of its rivals

@@ -44,6 +44,7 @@ struct RobotSpec {
 // the memory of the filters and the time Load spends (it simulates every sample).
 inline constexpr int kMaxFilterTaps = 100000;         // samples per ramp (100 s at 1 ms)
 inline constexpr long kMaxProgramSamples = 1000000;   // sum of the segments' samples (1000 s at 1 ms)
+inline constexpr int kMaxSegments = 10000;            // each walked at 2000 points for reachability
 
 struct Program {
   RobotSpec robot;
